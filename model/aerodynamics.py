@@ -1,0 +1,102 @@
+"""Canopy aerodynamics: the force on one canopy particle (SI).
+
+Axial force along the canopy axis e (unit vector from the load's attach point to the
+canopy), away from the load, and a normal force along n ⟂ e::
+
+    F = q·S·(C_A·e + C_N·n),   C_N = C_Nα·(α − α_trim) + C_Nα̇·α̇·ℓ_ref/(2V)
+
+A positive C_N turns the axis toward the direction it is restored to (the relative
+wind, or the vertical), so C_Nα > 0 is statically stable and C_Nα̇ > 0 damps.
+The C_Nα̇ term is non-dimensionalised with ℓ_ref/(2V), ℓ_ref = D0 by default and
+V = √(2q/ρ); the appendix does not state this choice, it is recorded in the cases.
+
+Angle-of-attack definitions (``aero.angle``):
+
+``wind`` (0, physical)
+    The flow seen by the canopy is w = −(v_canopy − W)/|v_canopy − W|. α is the total
+    angle between e and w, n the unit component of w normal to e, and
+    q = ½ρ|v_canopy − W|². The α̇ term is the kinematic rate of the axis relative to a
+    flow direction held fixed, as a vector: C_Nα̇·(ℓ_ref/2V)·(−ė). The flow
+    direction's own rate would need the canopy's acceleration, an algebraic loop; this
+    choice keeps the right-hand side explicit. At α = 0 with α_trim ≠ 0 the normal
+    direction is undefined and the static normal force is taken as zero.
+``geometric`` (1, prescribed, Appendix K)
+    α is the riser's angle from the vertical, n lies in the vertical plane through
+    the riser and points toward the vertical, α̇ = −ė·n exactly (no loop: α depends on
+    positions only). q = q_fixed when it is set (V∞ = √(2q∞/ρ)).
+``small_angle`` (2, linearised, Appendices D–E)
+    The flow is split into its axial part w_a = w·e·|v_rel| and normal part; α = tan α
+    = |w⟂|/(w·e), and q = ½ρ·w_a² (the normal flow adds nothing to q). With the axis
+    vertical this is Appendix E's C_X = C_Xα·(Ẋ + V_W)/Ż with q from the descent rate.
+"""
+
+import math
+
+from .jit import inline
+from .parameters import C, G
+from .workspace import W
+
+WIND, GEOMETRIC, SMALL_ANGLE = 0, 1, 2
+_TINY = 1e-12
+
+
+@inline
+def canopy_force(i, work, vn, ve, vd, rho, glob, chutes):
+    """Aerodynamic force on canopy i, written into its row of ``work``.
+
+    Reads the axis e (``W.axis_*``, unit, load → canopy) and its rate ė
+    (``W.rate_*``) [1/s]; writes the force (``W.force_*``) [N], ``W.alpha`` [rad] and
+    ``W.q`` [Pa]. (vn, ve, vd) is the canopy velocity relative to the air [m/s] and rho
+    the density at the canopy [kg/m3].
+    """
+    angle = int(glob[G.aero_angle])
+    q_fixed = glob[G.aero_q_fixed]
+    e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
+    r0, r1, r2 = work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d]
+    speed = math.sqrt(vn * vn + ve * ve + vd * vd)
+    if angle == GEOMETRIC:
+        # restoring direction: the vertical (up is -D)
+        cos_a = -e2
+        p0, p1, p2 = -cos_a * e0, -cos_a * e1, -1.0 - cos_a * e2
+        q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
+    else:
+        if speed < _TINY:
+            work[i, W.force_n] = work[i, W.force_e] = work[i, W.force_d] = 0.0
+            work[i, W.alpha] = work[i, W.q] = 0.0
+            return
+        w0, w1, w2 = -vn / speed, -ve / speed, -vd / speed
+        cos_a = w0 * e0 + w1 * e1 + w2 * e2
+        p0, p1, p2 = w0 - cos_a * e0, w1 - cos_a * e1, w2 - cos_a * e2
+        if angle == SMALL_ANGLE:
+            axial_speed = speed * cos_a
+            q = q_fixed if q_fixed > 0.0 else 0.5 * rho * axial_speed * axial_speed
+        else:
+            q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
+    sin_a = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    if angle == SMALL_ANGLE:
+        alpha = sin_a / max(cos_a, _TINY)
+    else:
+        alpha = math.atan2(sin_a, cos_a)
+
+    qs = q * chutes[i, C.area]
+    v_ref = math.sqrt(2.0 * q / rho) if q > 0.0 else 0.0
+    damping = chutes[i, C.CN_alphadot] * chutes[i, C.ref_length] / (2.0 * v_ref) \
+        if v_ref > 0.0 else 0.0
+    c_normal = chutes[i, C.CN_alpha] * (alpha - chutes[i, C.alpha_trim])
+    f0, f1, f2 = qs * chutes[i, C.CA] * e0, qs * chutes[i, C.CA] * e1, qs * chutes[i, C.CA] * e2
+    vector_damping = True
+    if sin_a > _TINY:
+        n0, n1, n2 = p0 / sin_a, p1 / sin_a, p2 / sin_a
+        if angle == GEOMETRIC:
+            # scalar law in the vertical plane of the riser: alpha-dot = -edot . n
+            c_normal -= damping * (r0 * n0 + r1 * n1 + r2 * n2)
+            vector_damping = False
+        f0 += qs * c_normal * n0
+        f1 += qs * c_normal * n1
+        f2 += qs * c_normal * n2
+    if vector_damping:  # the angle-of-attack vector turns at -edot
+        f0 -= qs * damping * r0
+        f1 -= qs * damping * r1
+        f2 -= qs * damping * r2
+    work[i, W.force_n], work[i, W.force_e], work[i, W.force_d] = f0, f1, f2
+    work[i, W.alpha], work[i, W.q] = alpha, q

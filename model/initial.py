@@ -1,0 +1,141 @@
+"""The initial state from the ``init.*`` and ``chute[i].init_*`` parameters.
+
+The capsule starts at (0, 0, −h). Canopy i sits at r_0 + ℓ_i·e_i with
+e = (sin φ cos χ, sin φ sin χ, −cos φ) for flyout φ and azimuth χ, and moves relative
+to the capsule at ℓ_i·(φ̇·∂e/∂φ + χ̇·∂e/∂χ); at φ = 0, ∂e/∂φ = (cos χ, sin χ, 0), so χ
+gives the direction in which the flyout rate moves the canopy. The velocities are
+then shifted so that the centre of mass moves at ``init.v_n|v_e|v_d``.
+
+With ``init.equilibrium`` the canopy directions (and, for elastic risers, the riser
+stretches) are solved so that every canopy starts with the capsule's acceleration
+and no relative velocity: a terminal-descent or glide start has no transient, and any
+other start accelerates as one body. Locked risers need no solve. The solve is a
+Newton-type root find (scipy ``hybr``) on the relative accelerations, started from
+the given angles; the directions are parametrised by the riser's horizontal slope
+(e ∝ (a, b, −1)), valid below 90° of flyout.
+"""
+
+import math
+
+import numpy as np
+from scipy.optimize import root
+
+from .dynamics import ELASTIC, LOCKED, RIGID
+from .outputs import evaluate_kernel
+from .workspace import W, workspace
+from .parameters import G, ParameterError, Parameters
+
+
+def _direction(flyout: float, azimuth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    sf, cf, sc, cc = math.sin(flyout), math.cos(flyout), math.sin(azimuth), math.cos(azimuth)
+    e = np.array([sf * cc, sf * sc, -cf])
+    de_dflyout = np.array([cf * cc, cf * sc, sf])
+    de_dazimuth = np.array([-sf * sc, sf * cc, 0.0])
+    return e, de_dflyout, de_dazimuth
+
+
+def _assemble(params: Parameters, axes, lengths, rel_velocities) -> np.ndarray:
+    """State with the capsule at (0, 0, −h) and the centre of mass at init velocity."""
+    n = params.n_chutes
+    x = np.zeros(6 * (n + 1))
+    x[2] = -params.init.h
+    v_cm = np.array([params.init.v_n, params.init.v_e, params.init.v_d])
+    shift = sum(c.mass * w for c, w in zip(params.chutes, rel_velocities)) / params.total_mass
+    v0 = v_cm - shift
+    x[3:6] = v0
+    for i in range(n):
+        b = 6 * (i + 1)
+        x[b:b + 3] = x[0:3] + lengths[i] * axes[i]
+        x[b + 3:b + 6] = v0 + rel_velocities[i]
+    return x
+
+
+def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.ndarray:
+    """The initial state vector for ``params`` (see the module text).
+
+    Parameters
+    ----------
+    params : Parameters
+    u : array_like, shape (3,)
+        External wind at the start [m/s] (the equilibrium is solved with it).
+    t : float
+        Start time [s] (the wind field may depend on it).
+
+    Raises
+    ------
+    ParameterError
+        ``init.equilibrium`` was asked for and no equilibrium was found.
+    """
+    axes, rates, lengths = [], [], []
+    for c in params.chutes:
+        e, de_f, de_a = _direction(c.init_flyout, c.init_azimuth)
+        axes.append(e)
+        lengths.append(c.riser_length)
+        rates.append(c.riser_length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
+    model = params.riser.model
+    if not params.init.equilibrium or model == LOCKED:
+        return _assemble(params, axes, lengths, rates)
+    return _equilibrium(params, np.asarray(u, dtype=float), t, axes, lengths)
+
+
+def _equilibrium(params, u, t, axes, lengths):
+    n = params.n_chutes
+    glob, chutes, profile = params.packed
+    elastic = params.riser.model == ELASTIC
+    per = 3 if elastic else 2
+    zero = [np.zeros(3)] * n
+    work, acc, matrix = workspace(n)
+    scale = [max(c.riser_stiffness, 1.0) for c in params.chutes]
+
+    def unpack(z):
+        dirs, lens = [], []
+        for i in range(n):
+            a, b = z[per * i], z[per * i + 1]
+            e = np.array([a, b, -1.0]) / math.sqrt(1.0 + a * a + b * b)
+            dirs.append(e)
+            lens.append(lengths[i] + (z[per * i + 2] / scale[i] if elastic else 0.0))
+        return dirs, lens
+
+    def residual(z):
+        dirs, lens = unpack(z)
+        x = _assemble(params, dirs, lens, zero)
+        evaluate_kernel(t, x, u, glob, chutes, profile, work, acc, matrix)
+        out = []
+        for i in range(n):
+            rel = acc[i + 1] - acc[0]
+            # rigid risers: the along-riser part vanishes by the constraint, keep two
+            out.append(rel if elastic else _tangent(work[i, W.axis_n:W.axis_d + 1]) @ rel)
+        return np.concatenate(out)
+
+    z0 = []
+    for i in range(n):
+        e = axes[i]
+        if e[2] >= 0.0:
+            raise ParameterError(f"chute[{i + 1}].init_flyout", math.degrees(math.acos(-e[2])),
+                                 "below 90 deg when init.equilibrium is true")
+        z0 += [e[0] / -e[2], e[1] / -e[2]]
+        if elastic:
+            z0.append(0.0)
+    if elastic:  # start the stretches at the tensions rigid risers would carry
+        rigid = glob.copy()
+        rigid[G.riser_model] = RIGID
+        evaluate_kernel(t, _assemble(params, axes, lengths, zero), u, rigid, chutes, profile,
+                        work, acc, matrix)
+        for i in range(n):
+            z0[per * i + 2] = max(work[i, W.tension], 0.0)
+    sol = root(residual, np.array(z0), method="hybr", options={"xtol": 1e-14})
+    res = residual(sol.x)
+    if not np.all(np.isfinite(res)) or np.max(np.abs(res)) > 1e-8:
+        raise ParameterError("init.equilibrium", True,
+                             f"an equilibrium near the given init angles (residual "
+                             f"{np.max(np.abs(res)):.3g} m/s2 after the solve)")
+    dirs, lens = unpack(sol.x)
+    return _assemble(params, dirs, lens, zero)
+
+
+def _tangent(e: np.ndarray) -> np.ndarray:
+    """Two unit vectors spanning the plane normal to e, as the rows of a 2×3 matrix."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(e[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(e, helper)
+    t1 /= np.linalg.norm(t1)
+    return np.vstack([t1, np.cross(e, t1)])

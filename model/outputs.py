@@ -1,0 +1,158 @@
+"""Output variables: names, units, descriptions, and the kernel that computes them.
+
+The list below is the single declaration of the outputs; the FMU registers exactly
+these, in this order, and the direct simulator returns the same vector.
+
+Definitions:
+* ``h`` capsule altitude (−r_d); ``q`` mean of the canopies' dynamic pressures;
+  ``rho`` air density at the capsule.
+* ``chute[i].flyout`` riser angle from the vertical (0..π, unsigned);
+  ``chute[i].azimuth`` χ = atan2(Δr_e, Δr_n), canopy relative to capsule (Appendix H);
+  ``swing`` the angle of the cluster's mean riser vector from the vertical.
+* ``chute[i].prox_distance`` distance to the nearest other canopy;
+  ``chute[i].prox_angle`` Appendix J: φ_prox = atan2(Δr·ĵ, Δr·k̂), Δr = r_i − r_other,
+  in canopy i's wind axes î = −e_i (canopy to load), ĵ = −î × v_rel/|…|, k̂ = î × ĵ
+  (0 where ĵ is undefined: flow along the axis, or a single canopy).
+"""
+
+import math
+
+from .atmosphere import density
+from .dynamics import evaluate
+from .jit import inline, kernel
+from .parameters import G
+from .wind import wind_at
+from .workspace import W
+
+#: (name, unit, description) of the outputs that do not repeat per canopy.
+GLOBAL_OUTPUTS = (
+    ("h", "m", "capsule altitude"),
+    ("q", "Pa", "mean dynamic pressure of the canopies"),
+    ("rho", "kg/m3", "air density at the capsule"),
+    ("capsule.r_n", "m", "capsule position, North"),
+    ("capsule.r_e", "m", "capsule position, East"),
+    ("capsule.r_d", "m", "capsule position, Down"),
+    ("capsule.v_n", "m/s", "capsule velocity, North"),
+    ("capsule.v_e", "m/s", "capsule velocity, East"),
+    ("capsule.v_d", "m/s", "capsule velocity, Down"),
+    ("capsule.a_n", "m/s2", "capsule acceleration, North"),
+    ("capsule.a_e", "m/s2", "capsule acceleration, East"),
+    ("capsule.a_d", "m/s2", "capsule acceleration, Down"),
+    ("capsule.vrel_n", "m/s", "capsule velocity relative to the air, North"),
+    ("capsule.vrel_e", "m/s", "capsule velocity relative to the air, East"),
+    ("capsule.vrel_d", "m/s", "capsule velocity relative to the air, Down"),
+    ("swing", "rad", "angle of the cluster's mean riser from the vertical"),
+)
+#: (name, unit, description) of the outputs of each canopy, ``{i}`` its index.
+CHUTE_OUTPUTS = (
+    ("chute[{i}].r_n", "m", "canopy position, North"),
+    ("chute[{i}].r_e", "m", "canopy position, East"),
+    ("chute[{i}].r_d", "m", "canopy position, Down"),
+    ("chute[{i}].v_n", "m/s", "canopy velocity, North"),
+    ("chute[{i}].v_e", "m/s", "canopy velocity, East"),
+    ("chute[{i}].v_d", "m/s", "canopy velocity, Down"),
+    ("chute[{i}].alpha", "rad", "canopy angle of attack (aero.angle definition)"),
+    ("chute[{i}].flyout", "rad", "riser angle from the vertical"),
+    ("chute[{i}].azimuth", "rad", "azimuth of the canopy about the capsule, atan2(dr_e, dr_n)"),
+    ("chute[{i}].tension", "N", "riser tension"),
+    ("chute[{i}].q", "Pa", "dynamic pressure at the canopy"),
+    ("chute[{i}].prox_distance", "m", "distance to the nearest other canopy"),
+    ("chute[{i}].prox_angle", "rad", "proximity angle in the canopy's wind axes (Appendix J)"),
+)
+N_GLOBAL = len(GLOBAL_OUTPUTS)
+N_CHUTE = len(CHUTE_OUTPUTS)
+
+
+def output_names(n_chutes: int) -> list[tuple[str, str, str]]:
+    """(name, unit, description) of every output for N canopies, in vector order."""
+    rows = list(GLOBAL_OUTPUTS)
+    for i in range(1, n_chutes + 1):
+        rows += [(name.format(i=i), unit, text) for name, unit, text in CHUTE_OUTPUTS]
+    return rows
+
+
+@inline
+def _angle_from_vertical(dn, de, dd):
+    return math.atan2(math.sqrt(dn * dn + de * de), -dd)
+
+
+@inline
+def outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y):
+    """Write every output at (t, x, u) into y (length N_GLOBAL + N·N_CHUTE).
+
+    work, acc, matrix: scratch from :func:`.workspace.workspace`.
+    """
+    n = chutes.shape[0]
+    evaluate(t, x, u, glob, chutes, profile, work, acc, matrix)
+    h = -x[2]
+    air = wind_at(t, h, u, glob, profile)
+    y[0] = h
+    y[1] = work[:, W.q].mean()
+    y[2] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
+                   glob[G.atmosphere_A], glob[G.atmosphere_B])
+    for j in range(3):
+        y[3 + j] = x[j]
+        y[6 + j] = x[3 + j]
+        y[9 + j] = acc[0, j]
+        y[12 + j] = x[3 + j] - air[j]
+    mean_n, mean_e, mean_d = 0.0, 0.0, 0.0
+    for i in range(n):
+        mean_n += x[6 * (i + 1)] - x[0]
+        mean_e += x[6 * (i + 1) + 1] - x[1]
+        mean_d += x[6 * (i + 1) + 2] - x[2]
+    y[15] = _angle_from_vertical(mean_n, mean_e, mean_d)
+    for i in range(n):
+        k = 16 + 13 * i
+        b = 6 * (i + 1)
+        for j in range(6):
+            y[k + j] = x[b + j]
+        dn, de, dd = x[b] - x[0], x[b + 1] - x[1], x[b + 2] - x[2]
+        y[k + 6] = work[i, W.alpha]
+        y[k + 7] = _angle_from_vertical(dn, de, dd)
+        y[k + 8] = math.atan2(de, dn)
+        y[k + 9] = work[i, W.tension]
+        y[k + 10] = work[i, W.q]
+        # proximity: nearest other canopy, in canopy i's wind axes
+        best, other = math.inf, -1
+        for m in range(n):
+            if m != i:
+                dist = 0.0
+                for j in range(3):
+                    dist += (x[b + j] - x[6 * (m + 1) + j]) ** 2
+                if dist < best:
+                    best, other = dist, m
+        if other < 0:
+            y[k + 11] = 0.0
+            y[k + 12] = 0.0
+            continue
+        y[k + 11] = math.sqrt(best)
+        air = wind_at(t, -x[b + 2], u, glob, profile)
+        i0, i1, i2 = -work[i, W.axis_n], -work[i, W.axis_e], -work[i, W.axis_d]
+        v0, v1, v2 = x[b + 3] - air[0], x[b + 4] - air[1], x[b + 5] - air[2]
+        # j-hat = -(i-hat x v_rel) / |.|
+        j0 = -(i1 * v2 - i2 * v1)
+        j1 = -(i2 * v0 - i0 * v2)
+        j2 = -(i0 * v1 - i1 * v0)
+        jn = math.sqrt(j0 * j0 + j1 * j1 + j2 * j2)
+        if jn < 1e-12:
+            y[k + 12] = 0.0
+            continue
+        j0, j1, j2 = j0 / jn, j1 / jn, j2 / jn
+        k0 = i1 * j2 - i2 * j1
+        k1 = i2 * j0 - i0 * j2
+        k2 = i0 * j1 - i1 * j0
+        ob = 6 * (other + 1)
+        r0, r1, r2 = x[b] - x[ob], x[b + 1] - x[ob + 1], x[b + 2] - x[ob + 2]
+        y[k + 12] = math.atan2(r0 * j0 + r1 * j1 + r2 * j2, r0 * k0 + r1 * k1 + r2 * k2)
+
+
+@kernel
+def compute_outputs(t, x, u, glob, chutes, profile, work, acc, matrix, y):
+    """:func:`outputs_at` compiled on its own, to be called from Python."""
+    outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y)
+
+
+@kernel
+def evaluate_kernel(t, x, u, glob, chutes, profile, work, acc, matrix):
+    """:func:`..dynamics.evaluate` compiled on its own, to be called from Python."""
+    evaluate(t, x, u, glob, chutes, profile, work, acc, matrix)

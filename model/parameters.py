@@ -1,0 +1,419 @@
+"""Parameters of the capsule–parachute system: one typed, validated object.
+
+Every parameter is declared exactly once, here, as a dataclass field whose metadata
+holds its SI unit, description, accepted range and (for enumerations) the names of its
+values. Everything else derives from these declarations:
+
+* the FMU's variable list, start values, units and descriptions (``fmu_src``),
+* the case-file keys and their unit conversion (:mod:`.cases`),
+* the packed arrays the numerical core reads (:func:`pack`, :data:`G`, :data:`C`),
+* the numbers the analytic references are given.
+
+Values are SI and unitless floats inside (poliastro style); units are converted once,
+at the edge (case loading, reports). The defaults describe the report's system
+(NESC Vol. II, Appendix A.2 common data) with 150 ft elastic risers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from enum import IntEnum
+from functools import cached_property
+from typing import Any, Iterator
+
+import numpy as np
+
+#: Standard gravity [m/s2] (flat, non-rotating Earth).
+G0 = 9.80665
+#: International foot [m], pound-force [N]: the report's units, used for defaults.
+FT = 0.3048
+LBF = 4.4482216152605
+LBM = LBF / G0
+SLUG = LBF / FT  # 1 slug = 1 lbf s2/ft, in kg
+SLUG_PER_FT3 = SLUG / FT**3
+
+#: Number of points of the wind-profile table the FMU exposes.
+PROFILE_CAPACITY = 8
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its accepted range.
+
+    Attributes
+    ----------
+    name : str
+        The FMU / case-file name of the parameter (e.g. ``chute[1].area``).
+    value : object
+        The offending value.
+    accepted : str
+        The accepted range, in words, with the unit.
+    """
+
+    def __init__(self, name: str, value: Any, accepted: str):
+        self.name, self.value, self.accepted = name, value, accepted
+        super().__init__(f"{name} = {value!r} is not accepted: {accepted}")
+
+
+# ----------------------------------------------------------------------------------
+# Field declarations
+# ----------------------------------------------------------------------------------
+
+def real(default: float, unit: str, description: str, *, low: float = -math.inf,
+         high: float = math.inf, low_open: bool = False, high_open: bool = False):
+    """Declare a real parameter (SI ``unit``) with its accepted closed/open range."""
+    return field(default=float(default), metadata=dict(
+        kind="real", unit=unit, description=description,
+        low=low, high=high, low_open=low_open, high_open=high_open))
+
+
+def choice(default: str, description: str, choices: tuple[str, ...]):
+    """Declare an enumeration, stored as its integer code (FMI Integer)."""
+    return field(default=choices.index(default), metadata=dict(
+        kind="enum", unit="", description=description, choices=choices))
+
+
+def flag(default: bool, description: str):
+    """Declare a Boolean parameter."""
+    return field(default=bool(default), metadata=dict(
+        kind="bool", unit="", description=description))
+
+
+def describe_range(meta: dict) -> str:
+    """Text of the accepted range of a field, e.g. ``a finite number > 0 [kg]``."""
+    if meta["kind"] == "enum":
+        codes = ", ".join(f"{i} ({n})" for i, n in enumerate(meta["choices"]))
+        return f"one of {codes}"
+    if meta["kind"] == "bool":
+        return "true or false"
+    lo, hi = meta["low"], meta["high"]
+    parts = []
+    if lo > -math.inf:
+        parts.append(f"{'>' if meta['low_open'] else '>='} {lo:g}")
+    if hi < math.inf:
+        parts.append(f"{'<' if meta['high_open'] else '<='} {hi:g}")
+    text = "a finite number" + (" " + " and ".join(parts) if parts else "")
+    return text + (f" [{meta['unit']}]" if meta["unit"] else "")
+
+
+def check_value(name: str, value: Any, meta: dict) -> Any:
+    """Return ``value`` converted to the field's type, or raise :class:`ParameterError`."""
+    kind = meta["kind"]
+    if kind == "bool":
+        if isinstance(value, (bool, np.bool_)) or value in (0, 1):
+            return bool(value)
+        raise ParameterError(name, value, describe_range(meta))
+    if kind == "enum":
+        if isinstance(value, str) and value in meta["choices"]:
+            return meta["choices"].index(value)
+        if isinstance(value, (int, np.integer)) and not isinstance(value, bool) \
+                and 0 <= value < len(meta["choices"]):
+            return int(value)
+        raise ParameterError(name, value, describe_range(meta))
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, describe_range(meta)) from None
+    if isinstance(value, bool) or not math.isfinite(x):
+        raise ParameterError(name, value, describe_range(meta))
+    lo, hi = meta["low"], meta["high"]
+    if (x < lo or (meta["low_open"] and x == lo)
+            or x > hi or (meta["high_open"] and x == hi)):
+        raise ParameterError(name, value, describe_range(meta))
+    return x
+
+
+class _Group:
+    """Common behaviour of the parameter groups: validation and iteration."""
+
+    def _validated(self, prefix: str):
+        """Check every field; return a copy holding the converted values."""
+        changes = {}
+        for f in fields(self):
+            if "kind" in f.metadata:
+                value = getattr(self, f.name)
+                changes[f.name] = check_value(f"{prefix}.{f.name}", value, f.metadata)
+        return replace(self, **changes)
+
+    @classmethod
+    def declared(cls) -> Iterator[tuple[str, dict, Any]]:
+        """(field name, metadata, default) of every declared scalar parameter."""
+        for f in fields(cls):
+            if "kind" in f.metadata:
+                yield f.name, f.metadata, f.default
+
+
+# ----------------------------------------------------------------------------------
+# The groups (their names are the FMU prefixes and the case-file sections)
+# ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CapsuleParameters(_Group):
+    """The load: a point mass carrying the riser attach point."""
+
+    mass: float = real(20862.9 * LBM, "kg", "capsule (load) mass",
+                       low=0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class ChuteParameters(_Group):
+    """One main parachute: canopy particle, aerodynamics and its riser."""
+
+    mass: float = real(328.087 * LBM, "kg", "canopy particle mass",
+                       low=0.0, low_open=True)
+    area: float = real(10562.9 * FT**2, "m2", "canopy reference area S",
+                       low=0.0, low_open=True)
+    D0: float = real(math.sqrt(4 * 10562.9 / math.pi) * FT, "m",
+                     "nominal diameter D0 = sqrt(4 S / pi)", low=0.0, low_open=True)
+    CA: float = real(0.85, "1", "axial force coefficient C_A (along the canopy axis, away from the load)")
+    CN_alpha: float = real(0.85, "1/rad", "normal force slope C_N_alpha (positive: restoring)")
+    CN_alphadot: float = real(0.0, "1",
+                              "normal force damping C_N_alphadot, on alphadot * ref_length / (2 V)")
+    alpha_trim: float = real(0.0, "rad", "trim angle of attack (C_N = 0 there)",
+                             low=-math.pi, high=math.pi)
+    ref_length: float = real(0.0, "m", "reference length of the C_N_alphadot term (0: use D0)",
+                             low=0.0)
+    riser_length: float = real(150.0 * FT, "m",
+                               "unstretched riser length, load attach point to canopy particle",
+                               low=0.0, low_open=True)
+    riser_stiffness: float = real(5.0e4, "N/m", "elastic riser stiffness k",
+                                  low=0.0, low_open=True)
+    riser_damping: float = real(1.0e3, "N.s/m", "elastic riser damping c", low=0.0)
+    init_flyout: float = real(0.0, "rad", "initial riser angle from the vertical",
+                              low=0.0, high=math.pi)
+    init_azimuth: float = real(0.0, "rad",
+                               "initial azimuth chi = atan2(dr_e, dr_n) of the canopy about the capsule",
+                               low=-2 * math.pi, high=2 * math.pi)
+    init_flyout_rate: float = real(0.0, "rad/s", "initial rate of the flyout angle")
+    init_azimuth_rate: float = real(0.0, "rad/s", "initial rate of the azimuth angle")
+
+
+@dataclass(frozen=True)
+class AtmosphereParameters(_Group):
+    """Air density model."""
+
+    model: int = choice("constant", "atmosphere model",
+                        ("constant", "exponential", "us1976"))
+    rho0: float = real(2.05e-3 * SLUG_PER_FT3, "kg/m3", "density of the constant model",
+                       low=0.0, low_open=True)
+    A: float = real(0.002377 * SLUG_PER_FT3, "kg/m3",
+                    "exponential model rho = A exp(-B h): sea-level density A",
+                    low=0.0, low_open=True)
+    B: float = real(0.0000299 / FT, "1/m", "exponential model rho = A exp(-B h): decay B",
+                    low=0.0)
+
+
+@dataclass(frozen=True)
+class AeroParameters(_Group):
+    """How the canopy angle of attack and dynamic pressure are defined."""
+
+    angle: int = choice("wind", "angle-of-attack definition",
+                        ("wind", "geometric", "small_angle"))
+    q_fixed: float = real(0.0, "Pa", "fixed dynamic pressure q_inf (0: computed from the air speed)",
+                          low=0.0)
+
+
+@dataclass(frozen=True)
+class RiserParameters(_Group):
+    """Riser formulation shared by all canopies."""
+
+    model: int = choice("elastic", "riser model", ("rigid", "elastic", "locked"))
+
+
+@dataclass(frozen=True)
+class WindFieldParameters(_Group):
+    """Case-defined wind (NED air velocity); the FMU's wind inputs are added on top."""
+
+    n: float = real(0.0, "m/s", "constant wind, North")
+    e: float = real(0.0, "m/s", "constant wind, East")
+    d: float = real(0.0, "m/s", "constant wind, Down")
+    shear_time: float = real(0.0, "s", "time from which the step shear is added")
+    shear_n: float = real(0.0, "m/s", "step shear wind, North")
+    shear_e: float = real(0.0, "m/s", "step shear wind, East")
+    shear_d: float = real(0.0, "m/s", "step shear wind, Down")
+    profile: tuple = field(default=(), metadata=dict(
+        description="altitude profile: (h [m], n, e, d [m/s]) rows, h increasing; "
+                    "linear in h, held constant outside the table"))
+
+
+@dataclass(frozen=True)
+class InitParameters(_Group):
+    """Initial state."""
+
+    h: float = real(5000.0 * FT, "m", "initial altitude of the capsule", low=0.0, low_open=True)
+    v_n: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, North")
+    v_e: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, East")
+    v_d: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, Down")
+    equilibrium: bool = flag(False, "solve canopy angles and riser stretches so that the "
+                                    "bodies start without relative acceleration")
+
+
+@dataclass(frozen=True)
+class SolverParameters(_Group):
+    """Fixed-step integrator."""
+
+    max_step: float = real(0.01, "s", "largest internal (RK4) step", low=0.0, low_open=True,
+                           high=1.0)
+
+
+#: The groups of global parameters, by their FMU / case-file prefix.
+GROUPS: dict[str, type] = {
+    "capsule": CapsuleParameters,
+    "atmosphere": AtmosphereParameters,
+    "aero": AeroParameters,
+    "riser": RiserParameters,
+    "windfield": WindFieldParameters,
+    "init": InitParameters,
+    "solver": SolverParameters,
+}
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """The whole, validated parameter set of one simulation.
+
+    Parameters
+    ----------
+    chutes : tuple of ChuteParameters
+        One entry per parachute; their number is fixed when an FMU is built.
+    capsule, atmosphere, aero, riser, windfield, init, solver
+        The parameter groups (see their classes for the fields and units).
+
+    Raises
+    ------
+    ParameterError
+        If any value is outside its accepted range; the message names the parameter
+        (``chute[2].area``), the value and the range.
+    """
+
+    chutes: tuple = (ChuteParameters(), ChuteParameters())
+    capsule: CapsuleParameters = CapsuleParameters()
+    atmosphere: AtmosphereParameters = AtmosphereParameters()
+    aero: AeroParameters = AeroParameters()
+    riser: RiserParameters = RiserParameters()
+    windfield: WindFieldParameters = WindFieldParameters()
+    init: InitParameters = InitParameters()
+    solver: SolverParameters = SolverParameters()
+
+    def __post_init__(self):
+        chutes = tuple(self.chutes)
+        if len(chutes) < 1:
+            raise ParameterError("chutes", len(chutes), "at least one parachute")
+        set_ = object.__setattr__
+        set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
+        for prefix in GROUPS:
+            set_(self, prefix, getattr(self, prefix)._validated(prefix))
+        set_(self, "windfield", replace(self.windfield,
+                                        profile=_check_profile(self.windfield.profile)))
+
+    @property
+    def n_chutes(self) -> int:
+        """Number of parachutes N."""
+        return len(self.chutes)
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of capsule and canopies [kg]."""
+        return self.capsule.mass + sum(c.mass for c in self.chutes)
+
+    def with_values(self, values: dict[str, Any]) -> "Parameters":
+        """A copy with values given by their FMU names (``chute[1].CA``, ``init.h``…)."""
+        groups = {p: {} for p in GROUPS}
+        chutes = [{} for _ in self.chutes]
+        for name, value in values.items():
+            prefix, _, key = name.partition(".")
+            if prefix.startswith("chute[") and prefix.endswith("]"):
+                try:
+                    i = int(prefix[6:-1]) - 1
+                except ValueError:
+                    i = -1
+                if not 0 <= i < len(chutes):
+                    raise ParameterError(name, value, f"chute index 1..{len(chutes)}")
+                target, cls = chutes[i], ChuteParameters
+            elif prefix in GROUPS:
+                target, cls = groups[prefix], GROUPS[prefix]
+            else:
+                raise ParameterError(name, value, "a known parameter name")
+            if key not in {f.name for f in fields(cls)}:
+                raise ParameterError(name, value, "a known parameter name")
+            target[key] = value
+        return replace(
+            self,
+            chutes=tuple(replace(c, **chutes[i]) for i, c in enumerate(self.chutes)),
+            **{p: replace(getattr(self, p), **groups[p]) for p in GROUPS},
+        )
+
+    def named_values(self) -> Iterator[tuple[str, dict, Any]]:
+        """(FMU name, metadata, value) of every scalar parameter, in FMU order."""
+        for prefix in ("capsule",):
+            yield from _named(prefix, self.capsule)
+        for i, chute in enumerate(self.chutes):
+            yield from _named(f"chute[{i + 1}]", chute)
+        for prefix in GROUPS:
+            if prefix != "capsule":
+                yield from _named(prefix, getattr(self, prefix))
+
+    @cached_property
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays the numerical core reads: see :func:`pack`."""
+        return pack(self)
+
+
+def _named(prefix: str, group) -> Iterator[tuple[str, dict, Any]]:
+    for name, meta, _ in group.declared():
+        yield f"{prefix}.{name}", meta, getattr(group, name)
+
+
+def _check_profile(rows) -> tuple:
+    out = []
+    for k, row in enumerate(rows):
+        name = f"windfield.profile[{k + 1}]"
+        try:
+            values = tuple(float(v) for v in row)
+        except (TypeError, ValueError):
+            raise ParameterError(name, row, "four finite numbers (h [m], n, e, d [m/s])") from None
+        if len(values) != 4 or not all(math.isfinite(v) for v in values):
+            raise ParameterError(name, row, "four finite numbers (h [m], n, e, d [m/s])")
+        if out and values[0] <= out[-1][0]:
+            raise ParameterError(name, row, "altitudes strictly increasing down the table")
+        out.append(values)
+    if len(out) > PROFILE_CAPACITY:
+        raise ParameterError("windfield.profile", len(out), f"at most {PROFILE_CAPACITY} rows")
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------------
+# Packing for the numerical core
+# ----------------------------------------------------------------------------------
+
+def _global_fields() -> list[tuple[str, str]]:
+    return [(prefix, name) for prefix, cls in GROUPS.items()
+            for name, _, _ in cls.declared()]
+
+
+#: Index of every global scalar in the packed vector, e.g. ``G.atmosphere_rho0``.
+G = IntEnum("G", {f"{p}_{n}": k for k, (p, n) in enumerate(_global_fields())})
+#: Column of every per-chute scalar in the packed matrix, e.g. ``C.riser_length``.
+C = IntEnum("C", {n: k for k, (n, _, _) in enumerate(ChuteParameters.declared())})
+
+
+def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flatten the parameters into the arrays of the numerical core.
+
+    Returns
+    -------
+    glob : ndarray, shape (len(G),)
+        Global scalars, indexed by :data:`G` (enumerations and flags as floats).
+    chutes : ndarray, shape (N, len(C))
+        Per-chute scalars, indexed by :data:`C`; ``ref_length`` is resolved (0 → D0).
+    profile : ndarray, shape (M, 4)
+        Wind-profile rows (h, n, e, d); M may be 0.
+    """
+    glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
+    chutes = np.array([[float(getattr(c, n)) for n, _, _ in ChuteParameters.declared()]
+                       for c in params.chutes])
+    for row in chutes:
+        if row[C.ref_length] == 0.0:
+            row[C.ref_length] = row[C.D0]
+    profile = np.array(params.windfield.profile, dtype=float).reshape(-1, 4)
+    return glob, chutes, profile

@@ -1,0 +1,104 @@
+"""Direct simulation of the model: the object the FMU wraps, usable without FMI.
+
+>>> from parafmu.model.simulation import Simulator
+>>> sim = Simulator(params)               # initial state from params.init
+>>> sim.step(0.01)                        # one communication step, wind input held
+>>> result = sim.run(stop_time=10, step=0.01)   # structured array like fmpy's
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .initial import initial_state
+from .integrator import GROUND, OK, advance, stepper_workspace
+from .outputs import compute_outputs, output_names
+from .parameters import Parameters
+
+
+class DomainError(RuntimeError):
+    """The state left the model's domain (ground reached, non-finite values)."""
+
+
+class Simulator:
+    """State, time and input of one run of the model.
+
+    Parameters
+    ----------
+    params : Parameters
+    start_time : float
+        [s]
+    wind : array_like, shape (3,)
+        External wind input (N, E, D) [m/s] at the start.
+    """
+
+    def __init__(self, params: Parameters, start_time: float = 0.0, wind=(0.0, 0.0, 0.0)):
+        self.params = params
+        self.glob, self.chutes, self.profile = params.packed
+        self.names = [name for name, _, _ in output_names(params.n_chutes)]
+        self.u = np.array(wind, dtype=float)
+        self.time = float(start_time)
+        self.x = initial_state(params, self.u, self.time)
+        self.y = np.empty(len(self.names))
+        self.workspace = stepper_workspace(params.n_chutes)
+        message = domain_violation(self.x)
+        if message:
+            raise DomainError(f"initial state: {message}")
+        self.update_outputs()
+
+    def update_outputs(self) -> np.ndarray:
+        """Recompute the output vector ``y`` at the current state and input."""
+        compute_outputs(self.time, self.x, self.u, self.glob, self.chutes, self.profile,
+                        *self.workspace[1:], self.y)
+        return self.y
+
+    def set_wind(self, wind) -> None:
+        """Set the external wind input (N, E, D) [m/s], held until changed."""
+        self.u[:] = wind
+        self.update_outputs()
+
+    def step(self, dt: float) -> None:
+        """Advance one communication step of dt [s].
+
+        Raises
+        ------
+        DomainError
+            The step would leave the domain; the state and time are left unchanged.
+        """
+        status = advance(self.time, self.x, dt, self.params.solver.max_step, self.u,
+                         self.glob, self.chutes, self.profile, *self.workspace, self.y)
+        if status != OK:
+            reason = ("the capsule would reach the ground" if status == GROUND
+                      else "a state would become non-finite")
+            raise DomainError(f"step from t = {self.time:.6g} s over {dt:.6g} s: {reason}; "
+                              "the state is left at the start of the step")
+        self.time += dt
+
+    def run(self, stop_time: float, step: float) -> np.ndarray:
+        """Step to ``stop_time`` and return the outputs at every communication point.
+
+        Returns
+        -------
+        ndarray
+            Structured array with a ``time`` field and one field per output name.
+        """
+        steps = int(round((stop_time - self.time) / step))
+        start = self.time
+        rows = np.empty((steps + 1, len(self.names) + 1))
+        rows[0, 0], rows[0, 1:] = self.time, self.y
+        for k in range(1, steps + 1):
+            self.step(start + k * step - self.time)
+            rows[k, 0], rows[k, 1:] = self.time, self.y
+        dtype = [("time", float)] + [(name, float) for name in self.names]
+        return np.rec.fromarrays(rows.T, dtype=dtype)
+
+
+def domain_violation(x: np.ndarray) -> str | None:
+    """Why the state ``x`` is outside the model's domain, or None."""
+    if not np.all(np.isfinite(x)):
+        return "a state became non-finite"
+    if -x[2] <= 0.0:
+        return f"the capsule reached the ground (altitude {-x[2]:.3f} m)"
+    return None
