@@ -1,0 +1,230 @@
+"""FMI 2.0 co-simulation slave ``CapsuleParachutes``: a thin shell over parafmu's model.
+
+The equations live in the model package (``parafmu.model``); this file only maps FMI
+variables to its parameter object, inputs and output vector. The FMU carries its own
+copy of the model package in ``resources/parafmu_core`` and loads it by path under a
+name derived from its content hash, so a host module called ``model`` (or another
+parafmu version) can neither shadow it nor be shadowed by it. The copy is first
+placed in a per-user cache folder named by that hash (``$PARAFMU_CACHE_DIR``, else
+``$XDG_CACHE_HOME/parafmu``, else ``~/.cache/parafmu``), so that the compiled kernels
+are cached across runs and processes; where that folder cannot be written the copy in
+``resources`` is used directly (and compiled on every new extraction).
+
+Variables (SI units): every parameter of ``parafmu.model.parameters`` under its
+structured name (``capsule.mass``, ``chute[1].area``, ``init.h`` …), the wind inputs
+``wind.n|e|d`` and the outputs of ``parafmu.model.outputs``.
+
+Errors: a parameter out of range fails ``fmi2ExitInitializationMode`` with a log
+message naming it and its accepted range (pythonfmu 0.7 reports every Python exception
+as fmi2Fatal; the host process survives). A step that would leave the domain (ground
+reached, non-finite state) returns fmi2Discard with a log message and leaves the
+state at the start of the step.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+CORE_FOLDER = "parafmu_core"
+BUILD_FILE = "parafmu_build.json"
+
+
+def _cache_root() -> Path:
+    if os.environ.get("PARAFMU_CACHE_DIR"):
+        return Path(os.environ["PARAFMU_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "parafmu"
+
+
+def _stable_copy(source: Path, digest: str) -> Path:
+    """The core folder in the per-user cache (created once), or ``source`` itself."""
+    target = _cache_root() / f"fmu-core-{digest[:16]}" / CORE_FOLDER
+    if target.is_dir():
+        return target
+    try:
+        target.parent.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=target.parent.parent))
+        shutil.copytree(source, staging / CORE_FOLDER)
+        try:
+            os.replace(staging, target.parent)
+        except OSError:  # another process won the race: use its copy
+            shutil.rmtree(staging, ignore_errors=True)
+        return target if target.is_dir() else source
+    except OSError:
+        return source
+
+
+def load_core(resources: str, digest: str):
+    """Import the FMU's own model package by path, under a content-derived name."""
+    name = f"_parafmu_core_{digest[:16]}"
+    if name in sys.modules:
+        return sys.modules[name]
+    folder = _stable_copy(Path(resources) / CORE_FOLDER, digest)
+    spec = importlib.util.spec_from_file_location(
+        name, folder / "__init__.py", submodule_search_locations=[str(folder)])
+    package = importlib.util.module_from_spec(spec)
+    sys.modules[name] = package
+    spec.loader.exec_module(package)
+    return package
+
+
+class CapsuleParachutes(Fmi2Slave):
+    """Capsule under N main parachutes: descent, swing and flyout dynamics."""
+
+    author = "parafmu developers"
+    description = ("Capsule-parachute descent dynamics (NESC parachute system "
+                   "identification verification cases); SI units")
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        build = json.loads((Path(self.resources) / BUILD_FILE).read_text())
+        core = load_core(self.resources, build["core_sha256"])
+        self._params_mod = importlib.import_module(core.__name__ + ".parameters")
+        outputs = importlib.import_module(core.__name__ + ".outputs")
+        self._sim_mod = importlib.import_module(core.__name__ + ".simulation")
+        self.n_chutes = int(build["chutes"])
+        pm = self._params_mod
+        defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * self.n_chutes)
+        self._defaults = defaults
+        self._values: dict = {}
+        self._meta: dict = {}
+        for name, meta, value in defaults.named_values():
+            self._register_parameter(name, meta, value)
+        self._register_profile()
+        self._wind = [0.0, 0.0, 0.0]
+        for k, axis in enumerate("ned"):
+            self.register_variable(Real(
+                f"wind.{axis}", causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous, start=0.0,
+                description=f"external wind (air velocity), {'North East Down'.split()[k]} [m/s]",
+                getter=lambda k=k: self._wind[k], setter=lambda v, k=k: self._set_wind(k, v)))
+        self._output_rows = outputs.output_names(self.n_chutes)
+        self._y = [0.0] * len(self._output_rows)
+        self._first_output = len(self.vars)
+        for k, (name, unit, text) in enumerate(self._output_rows):
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                initial=Fmi2Initial.calculated, description=f"{text} [{unit}]",
+                getter=lambda k=k: self._y[k]))
+        self._sim = None
+        self._failed = False
+
+    # -- variable registration ---------------------------------------------------------
+
+    def _register_parameter(self, name, meta, value):
+        self._values[name] = value
+        self._meta[name] = meta
+        kind = meta["kind"]
+        text = meta["description"]
+        if kind == "real":
+            cls, text = Real, f"{text} [{meta['unit']}]"
+        elif kind == "enum":
+            cls = Integer
+            text += ": " + ", ".join(f"{i} {c}" for i, c in enumerate(meta["choices"]))
+        else:
+            cls = Boolean
+        self.register_variable(cls(
+            name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            start=value, description=text,
+            getter=lambda name=name: self._values[name],
+            setter=lambda v, name=name: self._set_parameter(name, v)))
+
+    def _register_profile(self):
+        pm = self._params_mod
+        self._profile = [[0.0, 0.0, 0.0, 0.0] for _ in range(pm.PROFILE_CAPACITY)]
+        self._profile_points = 0
+        self.register_variable(Integer(
+            "windfield.profile_points", causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed, start=0,
+            description=f"number of rows of the wind profile used (0..{pm.PROFILE_CAPACITY})",
+            getter=lambda: self._profile_points,
+            setter=lambda v: setattr(self, "_profile_points", int(v))))
+        names = (("h", "m", "altitude"), ("n", "m/s", "wind North"), ("e", "m/s", "wind East"),
+                 ("d", "m/s", "wind Down"))
+        for k in range(pm.PROFILE_CAPACITY):
+            for j, (field, unit, text) in enumerate(names):
+                self.register_variable(Real(
+                    f"windfield.profile[{k + 1}].{field}", causality=Fmi2Causality.parameter,
+                    variability=Fmi2Variability.fixed, start=0.0,
+                    description=f"wind profile row {k + 1}: {text} [{unit}]",
+                    getter=lambda k=k, j=j: self._profile[k][j],
+                    setter=lambda v, k=k, j=j: self._profile[k].__setitem__(j, float(v))))
+
+    def _set_parameter(self, name, value):
+        self._values[name] = value
+
+    def _set_wind(self, k, value):
+        self._wind[k] = float(value)
+        if self._sim is not None:
+            self._sim.u[k] = self._wind[k]
+
+    # -- FMI life cycle ----------------------------------------------------------------
+
+    def exit_initialization_mode(self):
+        pm = self._params_mod
+        try:
+            values = dict(self._values)
+            points = self._profile_points
+            if not 0 <= points <= pm.PROFILE_CAPACITY:
+                raise pm.ParameterError("windfield.profile_points", points,
+                                        f"an integer 0..{pm.PROFILE_CAPACITY}")
+            params = self._defaults.with_values(values)
+            if points:
+                params = params.with_values({"windfield.profile": tuple(
+                    tuple(row) for row in self._profile[:points])})
+            wind = self._wind
+            if not all(math.isfinite(w) for w in wind):
+                raise pm.ParameterError("wind.n|e|d", wind, "finite numbers [m/s]")
+            self._sim = self._sim_mod.Simulator(params, start_time=self._start_time, wind=wind)
+        except (pm.ParameterError, self._sim_mod.DomainError) as exc:
+            self._failed = True
+            self.log(f"initialisation failed: {exc}", Fmi2Status.error)
+            raise
+        self._publish()
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = float(start_time)
+
+    _start_time = 0.0
+
+    def do_step(self, current_time, step_size):
+        sim = self._sim
+        if sim is None or self._failed:
+            self.log("doStep called without a successful initialisation", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.log(f"doStep: communicationStepSize = {step_size!r}: accepted > 0 [s]",
+                     Fmi2Status.error)
+            return False
+        if not all(math.isfinite(v) for v in sim.u):
+            self.log(f"doStep: wind input {list(sim.u)} is not finite", Fmi2Status.error)
+            return False
+        sim.time = float(current_time)
+        try:
+            sim.step(step_size)
+        except self._sim_mod.DomainError as exc:
+            self.log(str(exc), Fmi2Status.discard)
+            return False
+        self._publish()
+        return True
+
+    def _publish(self):
+        self._y = self._sim.y.tolist()
+
+    def get_real(self, vrs):
+        # The outputs are read every step: index the published list directly.
+        first, y, variables = self._first_output, self._y, self.vars
+        return [y[vr - first] if vr >= first else float(variables[vr].getter()) for vr in vrs]
