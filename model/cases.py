@@ -204,5 +204,6 @@ def case_files(folder=None) -> list[Path]:
     """The case files shipped with parafmu (or those in ``folder``), sorted."""
     if folder is None:
         from importlib.resources import files
-        folder = Path(str(files("parafmu.cases")))
+        return sorted(Path(str(p)) for p in files("parafmu.cases").iterdir()
+                      if p.name.endswith(".toml"))
     return sorted(Path(folder).glob("*.toml"))

@@ -359,6 +359,11 @@ class Parameters:
         return pack(self)
 
 
+def replace_windfield(params: Parameters, **changes) -> Parameters:
+    """A copy of ``params`` with wind-field fields changed (SI)."""
+    return replace(params, windfield=replace(params.windfield, **changes))
+
+
 def _named(prefix: str, group) -> Iterator[tuple[str, dict, Any]]:
     for name, meta, _ in group.declared():
         yield f"{prefix}.{name}", meta, getattr(group, name)

@@ -39,6 +39,7 @@ def histories(case, t) -> dict[str, np.ndarray]:
                                      rho=p.atmosphere.rho0, h0=h0)
         return {"h": r["h"], "capsule.v_d": r["v_down"], "q": np.full_like(t, r["q"])}
     if kind == "exponential_descent":
+        # the drag acts at the canopies, a riser length above the capsule (rigid risers)
         r = descent.exponential_descent(t, **c, a=p.atmosphere.A, b=p.atmosphere.B, h0=h0,
                                         v0=p.init.v_d, drag_offset=p.chutes[0].riser_length)
         return {"h": r["h"], "capsule.v_d": r["v_down"], "q": r["q"],

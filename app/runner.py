@@ -1,0 +1,74 @@
+"""Run a case file through the built FMU with fmpy.
+
+The case's parameter object gives every start value (by the FMU's variable names); the
+communication step is the case's ``[run] step`` (fmpy's ``output_interval``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.parameters import PROFILE_CAPACITY, replace_windfield
+
+
+class IncompleteRun(RuntimeError):
+    """The FMU stopped before the case's stop time (fmi2Discard or an error)."""
+
+
+def start_values(params) -> dict:
+    """FMU start values of every parameter of ``params``."""
+    values = {name: value for name, meta, value in params.named_values()}
+    profile = params.windfield.profile
+    values["windfield.profile_points"] = len(profile)
+    for k, row in enumerate(profile[:PROFILE_CAPACITY]):
+        for field, value in zip("hned", row):
+            values[f"windfield.profile[{k + 1}].{field}"] = value
+    return values
+
+
+def wind_input(params, stop_time: float):
+    """The case's constant and step-shear wind as an fmpy input signal, and the
+    parameters with that wind removed from the wind field (profiles stay)."""
+    w = params.windfield
+    base = np.array([w.n, w.e, w.d])
+    shear = np.array([w.shear_n, w.shear_e, w.shear_d])
+    if w.shear_time <= 0.0:
+        rows = [(0.0, *(base + shear)), (stop_time, *(base + shear))]
+    else:
+        rows = [(0.0, *base), (w.shear_time, *base), (w.shear_time, *(base + shear)),
+                (stop_time, *(base + shear))]
+    signal = np.array(rows, dtype=[("time", float), ("wind.n", float), ("wind.e", float),
+                                   ("wind.d", float)])
+    return signal, replace_windfield(params, n=0.0, e=0.0, d=0.0, shear_n=0.0, shear_e=0.0,
+                                     shear_d=0.0)
+
+
+def run_case_fmu(case, fmu, *, wind_as_input: bool = False, output=None, **kwargs):
+    """Simulate ``case`` with the FMU at path ``fmu``; returns fmpy's structured array.
+
+    Parameters
+    ----------
+    wind_as_input : bool
+        Drive the case's constant and shear wind through the ``wind.*`` inputs instead
+        of the FMU's wind-field parameters.
+    output : list of str, optional
+        Outputs to record (default all).
+
+    Raises
+    ------
+    IncompleteRun
+        The run ended before the stop time.
+    """
+    import fmpy
+
+    params = case.params
+    signal = None
+    if wind_as_input:
+        signal, params = wind_input(params, case.stop_time)
+    result = fmpy.simulate_fmu(
+        str(fmu), start_time=0.0, stop_time=case.stop_time, output_interval=case.step,
+        start_values=start_values(params), input=signal, output=output, **kwargs)
+    if result["time"][-1] < case.stop_time - 1e-9 * max(1.0, case.stop_time):
+        raise IncompleteRun(f"{case.id}: the FMU stopped at t = {result['time'][-1]:g} s "
+                            f"before the stop time {case.stop_time:g} s")
+    return result

@@ -1,0 +1,1 @@
+"""The verification case files (TOML), shipped as package data."""
