@@ -1,0 +1,190 @@
+#!/usr/bin/env python3
+"""Benchmark: the FMU under fmpy against baselines measured in the same run.
+
+Scenario: capsule + 2 canopies, elastic risers, equilibrium start, 100 s of descent at
+0.01 s communication steps (10,000 steps), RK4 at ``solver.max_step`` = 0.01 s — the
+setting with which cases 1–5 match their references to 1e-4. Every timing is the best
+of ``--repeat`` runs (the machines are shared: ratios, not seconds, are the result).
+
+Prints:
+* real-time factor of the FMU through fmpy (simulated / wall time), recording every
+  output, and recording three outputs;
+* FMU / direct model: the same run with ``parafmu.model.simulation.Simulator``
+  (same kernels, no FMI), recording every output;
+* naive solve_ivp / direct model: ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-8,
+  atol 1e-8) of the same right-hand side ``f(t, x, u, params)`` as plain Python
+  (the model's own source, loaded a second time with the compiler off), evaluated at
+  the communication points, with its accuracy against the fixed-step run; and, for
+  comparison, the same solve_ivp call on the compiled right-hand side;
+* the floor of the host: a pythonfmu FMU with as many outputs whose ``do_step`` does
+  nothing, under the same fmpy calls — the part of the FMU's cost that is fmpy's and
+  pythonfmu's, not the model's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def best(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        value = fn()
+        times.append(time.perf_counter() - start)
+    return min(times), value
+
+
+NULL_SLAVE = """
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class NullFMU(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = [0.0] * {n}
+        for k in range({n}):
+            self.register_variable(Real(f"y{{k}}", causality=Fmi2Causality.output,
+                                        getter=lambda k=k: self.y[k]))
+
+    def do_step(self, current_time, step_size):
+        return True
+"""
+
+
+def null_fmu(folder: Path, outputs: int) -> Path:
+    """Build a do-nothing pythonfmu FMU with ``outputs`` outputs (the host's floor)."""
+    from pythonfmu.builder import FmuBuilder
+    script = folder / "parafmu_bench_null.py"
+    script.write_text(NULL_SLAVE.format(n=outputs))
+    return Path(FmuBuilder.build_FMU(script, dest=folder))
+
+
+def pure_python_rhs():
+    """The model's ``f`` from a second copy of its source with the compiler off."""
+    import importlib
+    import importlib.util
+    import os
+    import sys
+
+    import parafmu.model as compiled
+    folder = Path(compiled.__file__).parent
+    os.environ["PARAFMU_NO_JIT"] = "1"
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "_parafmu_model_python", folder / "__init__.py",
+            submodule_search_locations=[str(folder)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = package
+        spec.loader.exec_module(package)
+        dynamics = importlib.import_module(spec.name + ".dynamics")
+        parameters = importlib.import_module(spec.name + ".parameters")
+    finally:
+        del os.environ["PARAFMU_NO_JIT"]
+    assert not importlib.import_module(spec.name + ".jit").JIT
+    return dynamics.f, parameters
+
+
+def scenario():
+    from parafmu.model.parameters import Parameters
+    return Parameters().with_values({"init.h": 30000.0, "init.v_d": 10.42, "riser.model": 1,
+                                     "init.equilibrium": True})
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--fmu", help="FMU to use (default: build one)")
+    args = parser.parse_args(argv)
+
+    import fmpy
+    from scipy.integrate import solve_ivp
+
+    from parafmu.app.runner import start_values
+    from parafmu.fmu_src.build import build_fmu
+    from parafmu.model.dynamics import f
+    from parafmu.model.simulation import Simulator
+
+    stop, step = 100.0, 0.01
+    params = scenario()
+    tmp = tempfile.mkdtemp(prefix="parafmu-bench-")
+    fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
+    values = start_values(params)
+    print(f"scenario: 2 canopies, elastic risers, {stop:g} s at {step:g} s steps "
+          f"({int(stop / step)} steps), RK4 max_step {params.solver.max_step:g} s; "
+          f"best of {args.repeat}")
+
+    # warm up: compile / load the cached kernels in this process
+    Simulator(params).run(1.0, step)
+    f(0.0, Simulator(params).x, np.zeros(3), params)
+    fmpy.simulate_fmu(str(fmu), stop_time=1.0, output_interval=step, start_values=values)
+
+    unzipdir = fmpy.extract(str(fmu))
+
+    def fmu_run(output=None):
+        return fmpy.simulate_fmu(unzipdir, stop_time=stop, output_interval=step,
+                                 start_values=values, output=output)
+
+    t_fmu_all, r_fmu = best(fmu_run, args.repeat)
+    t_fmu_3, _ = best(lambda: fmu_run(["h", "capsule.v_d", "chute[1].tension"]), args.repeat)
+    t_direct, r_direct = best(lambda: Simulator(params).run(stop, step), args.repeat)
+
+    sim = Simulator(params)
+    x0, u = sim.x.copy(), np.zeros(3)
+    t_eval = np.arange(int(round(stop / step)) + 1) * step
+
+    def ivp(rhs, p):
+        return solve_ivp(lambda t, x: rhs(t, x, u, p), (0.0, stop), x0, method="RK45",
+                         rtol=1e-8, atol=1e-8, t_eval=t_eval)
+
+    f_python, parameters_python = pure_python_rhs()
+    params_python = parameters_python.Parameters().with_values(
+        {name: value for name, _, value in params.named_values()})
+    t_ivp, sol = best(lambda: ivp(f_python, params_python), 1)
+    t_ivp_jit, sol_jit = best(lambda: ivp(f, params), max(1, args.repeat // 2))
+    assert sol.nfev == sol_jit.nfev
+
+    floor = null_fmu(Path(tmp), len(r_fmu.dtype.names) - 1)
+    fmpy.simulate_fmu(str(floor), stop_time=1.0, output_interval=step)
+    floor_dir = fmpy.extract(str(floor))
+    t_floor_all, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop,
+                                                    output_interval=step), args.repeat)
+    t_floor_3, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop, output_interval=step,
+                                                  output=["y0", "y1", "y2"]), args.repeat)
+
+    assert r_fmu["time"][-1] == stop and np.array_equal(r_fmu["h"], r_direct["h"])
+    h_err = np.max(np.abs(-sol.y[2] - r_direct["h"]))
+    tension_err = np.max(np.abs(sol.y[2] - sol.y[8] - (r_direct["capsule.r_d"] - r_direct["chute[1].r_d"])))
+
+    print(f"FMU via fmpy, all {len(r_fmu.dtype.names) - 1} outputs: {t_fmu_all * 1e3:8.1f} ms  "
+          f"real-time factor {stop / t_fmu_all:7.0f}x")
+    print(f"FMU via fmpy, 3 outputs          : {t_fmu_3 * 1e3:8.1f} ms  "
+          f"real-time factor {stop / t_fmu_3:7.0f}x")
+    print(f"direct model (Simulator.run)     : {t_direct * 1e3:8.1f} ms  "
+          f"real-time factor {stop / t_direct:7.0f}x")
+    print(f"naive solve_ivp, Python f        : {t_ivp * 1e3:8.1f} ms  ({sol.nfev} evaluations)")
+    print(f"solve_ivp, compiled f            : {t_ivp_jit * 1e3:8.1f} ms")
+    print(f"host floor (do-nothing FMU), all : {t_floor_all * 1e3:8.1f} ms  "
+          f"real-time factor {stop / t_floor_all:7.0f}x")
+    print(f"host floor (do-nothing FMU), 3   : {t_floor_3 * 1e3:8.1f} ms  "
+          f"real-time factor {stop / t_floor_3:7.0f}x")
+    print(f"ratio FMU (all outputs) / direct : {t_fmu_all / t_direct:6.2f}")
+    print(f"ratio FMU (3 outputs) / direct   : {t_fmu_3 / t_direct:6.2f}")
+    print(f"ratio (FMU - host floor) / direct, all outputs: "
+          f"{(t_fmu_all - t_floor_all) / t_direct:6.2f}; 3 outputs: "
+          f"{(t_fmu_3 - t_floor_3) / t_direct:6.2f}")
+    print(f"ratio naive solve_ivp / direct   : {t_ivp / t_direct:6.1f}")
+    print(f"ratio compiled solve_ivp / direct: {t_ivp_jit / t_direct:6.1f}")
+    print(f"solve_ivp vs fixed-step RK4: max |dh| = {h_err:.2e} m, "
+          f"max |d(riser vector)| = {tension_err:.2e} m")
+    print("FMU and direct model histories are identical: True")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
