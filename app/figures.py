@@ -47,11 +47,38 @@ def figure(name: str, result) -> tuple[float, str]:
     return float(fn(result)), unit
 
 
-def relative_errors(result, reference: dict, names) -> dict[str, float]:
-    """max_t |FMU − reference| / max_t |reference| for each compared output."""
+def history(result, name: str) -> np.ndarray:
+    """An output of ``result`` or a quantity derived from the outputs:
+
+    ``swing_e`` / ``swing_n``: signed angle of canopy 1's riser from the vertical in the
+    East–Down / North–Down plane (positive: canopy East / North of the capsule);
+    ``chute[i].azimuth_unwrapped``: the azimuth made continuous.
+    """
+    if name in result.dtype.names:
+        return np.asarray(result[name])
+    if name in ("swing_e", "swing_n"):
+        axis = name[-1]
+        return np.arctan2(result[f"chute[1].r_{axis}"] - result[f"capsule.r_{axis}"],
+                          result["capsule.r_d"] - result["chute[1].r_d"])
+    if name.endswith(".azimuth_unwrapped"):
+        return np.unwrap(result[name.replace("_unwrapped", "")])
+    raise KeyError(f"no output or derived quantity {name!r}")
+
+
+def relative_errors(result, reference: dict, names, metric: str = "magnitude") -> dict[str, float]:
+    """max_t |FMU − reference| over a scale, for each compared output.
+
+    The scale is the reference history's largest magnitude (``magnitude``), or its
+    half peak-to-peak amplitude (``amplitude``: the size of the motion), falling back
+    to the magnitude for a history that does not move (amplitude below 1e-9 of it).
+    """
     out = {}
     for name in names:
         ref = np.asarray(reference[name])
         scale = np.max(np.abs(ref))
-        out[name] = float(np.max(np.abs(np.asarray(result[name]) - ref)) / scale)
+        if metric == "amplitude":
+            amplitude = 0.5 * (np.max(ref) - np.min(ref))
+            if amplitude > 1e-9 * scale:
+                scale = amplitude
+        out[name] = float(np.max(np.abs(history(result, name) - ref)) / scale)
     return out

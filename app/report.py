@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.units import convert
+from .figures import history
 
 #: SI unit → the report's display unit
 DISPLAY = {"m": "ft", "m/s": "ft/s", "m/s2": "ft/s**2", "Pa": "psf", "rad": "deg",
@@ -34,8 +35,8 @@ def case_figure(case, result, reference: dict, errors: dict, units: dict, path: 
     fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 3.2 * rows), squeeze=False)
     t = result["time"]
     for ax, name in zip(axes.flat, names):
-        fmu, unit = to_report(result[name], units[name])
-        ref, _ = to_report(reference[name], units[name])
+        fmu, unit = to_report(history(result, name), units.get(name, "rad"))
+        ref, _ = to_report(reference[name], units.get(name, "rad"))
         ax.plot(t, fmu, "-", lw=2.2, color="tab:blue", label="parafmu FMU")
         ax.plot(t, ref, "--", lw=1.4, color="tab:red", label="analytic reference")
         if name == "h" and "h_stepped" in reference:

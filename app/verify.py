@@ -27,7 +27,7 @@ def verify_case(case, fmu) -> dict:
     result = run_case_fmu(case, fmu)
     reference = references.histories(case, result["time"])
     names = list(case.reference["compare"])
-    errors = relative_errors(result, reference, names)
+    errors = relative_errors(result, reference, names, case.reference.get("metric", "magnitude"))
     tolerance = float(case.reference.get("tolerance", 1e-4))
     figures = []
     for e in case.expected:

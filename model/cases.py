@@ -19,7 +19,10 @@ A case file has these tables (every key optional unless said):
     ``stop_time``, ``step`` (the communication step).
 ``[reference]``
     ``kind`` (a function of :mod:`.references`), ``compare`` (output names compared
-    with it), ``tolerance`` (relative to the compared history's largest magnitude).
+    with it), ``tolerance``, and ``metric``: ``magnitude`` (default: the error
+    relative to the history's largest magnitude) or ``amplitude`` (relative to the
+    half peak-to-peak amplitude of the motion; constant histories fall back to
+    magnitude).
 ``[expected.<name>]``
     A stated figure: ``figure`` (what is computed, see ``app/figures``), ``value``
     (with unit, as the report states it), ``description``; optional ``tolerance``
@@ -42,7 +45,7 @@ from .units import decimals_tolerance, parse
 
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
 _RUN_KEYS = {"stop_time", "step"}
-_REFERENCE_KEYS = {"kind", "compare", "tolerance"}
+_REFERENCE_KEYS = {"kind", "compare", "tolerance", "metric"}
 _EXPECTED_KEYS = {"figure", "value", "description", "tolerance"}
 _TOP_KEYS = {"meta", "system", "chute", "run", "reference", "expected"} | set(GROUPS)
 

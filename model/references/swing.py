@@ -484,7 +484,7 @@ def flyout_equilibrium(*, mass_load, mass_canopy, riser_length, q_inf, area, CA,
         phi_eq = float(alpha_trim)
     else:
         idx = int(np.flatnonzero(np.sign(hv[1:]) != np.sign(hv[0]))[0])
-        phi_eq = float(brentq(h, grid[idx], grid[idx + 1], xtol=1e-15, rtol=4e-16))
+        phi_eq = float(brentq(h, grid[idx], grid[idx + 1], xtol=1e-16, rtol=1e-15))
 
     c, s = np.cos(phi_eq), np.sin(phi_eq)
     den = m_l + 2.0 * m_p * c * c
