@@ -6,6 +6,9 @@ to the capsule at ℓ_i·(φ̇·∂e/∂φ + χ̇·∂e/∂χ); at φ = 0, ∂e/
 gives the direction in which the flyout rate moves the canopy. The velocities are
 then shifted so that the centre of mass moves at ``init.v_n|v_e|v_d``.
 
+Elastic risers start stretched to carry the tension rigid risers would carry in the
+initial state (ℓ = ℓ0 + T/k), so that a start has no snatch transient.
+
 With ``init.equilibrium`` the canopy directions (and, for elastic risers, the riser
 stretches) are solved so that every canopy starts with the capsule's acceleration
 and no relative velocity: a terminal-descent or glide start has no transient, and any
@@ -73,9 +76,31 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
         lengths.append(c.riser_length)
         rates.append(c.riser_length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
     model = params.riser.model
-    if not params.init.equilibrium or model == LOCKED:
-        return _assemble(params, axes, lengths, rates)
-    return _equilibrium(params, np.asarray(u, dtype=float), t, axes, lengths)
+    u = np.asarray(u, dtype=float)
+    if params.init.equilibrium and model != LOCKED:
+        return _equilibrium(params, u, t, axes, lengths)
+    x = _assemble(params, axes, lengths, rates)
+    if model == ELASTIC:
+        x = _assemble(params, axes, _carrying_lengths(params, x, u, t), rates)
+    return x
+
+
+def _rigid_tensions(params, x, u, t) -> np.ndarray:
+    """Riser tensions rigid risers would carry in state x."""
+    glob, chutes, profile = params.packed
+    rigid = glob.copy()
+    rigid[G.riser_model] = RIGID
+    work, acc, matrix = workspace(params.n_chutes)
+    evaluate_kernel(t, x, u, rigid, chutes, profile, work, acc, matrix)
+    return work[:, W.tension].copy()
+
+
+def _carrying_lengths(params, x, u, t) -> list:
+    """Elastic riser lengths stretched to carry the rigid-riser tension of state x, so
+    that the start has no snatch transient (a slack riser would carry nothing)."""
+    tension = _rigid_tensions(params, x, u, t)
+    return [c.riser_length + max(tension[i], 0.0) / c.riser_stiffness
+            for i, c in enumerate(params.chutes)]
 
 
 def _equilibrium(params, u, t, axes, lengths):
@@ -117,12 +142,9 @@ def _equilibrium(params, u, t, axes, lengths):
         if elastic:
             z0.append(0.0)
     if elastic:  # start the stretches at the tensions rigid risers would carry
-        rigid = glob.copy()
-        rigid[G.riser_model] = RIGID
-        evaluate_kernel(t, _assemble(params, axes, lengths, zero), u, rigid, chutes, profile,
-                        work, acc, matrix)
+        tension = _rigid_tensions(params, _assemble(params, axes, lengths, zero), u, t)
         for i in range(n):
-            z0[per * i + 2] = max(work[i, W.tension], 0.0)
+            z0[per * i + 2] = max(tension[i], 0.0)
     sol = root(residual, np.array(z0), method="hybr", options={"xtol": 1e-14})
     res = residual(sol.x)
     if not np.all(np.isfinite(res)) or np.max(np.abs(res)) > 1e-8:

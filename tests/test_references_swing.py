@@ -86,7 +86,7 @@ def _cartesian_rigid(t, *, m_load, canopies, q, rho, CA, CN_alpha, CN_alphadot, 
             ell = np.linalg.norm(rho_i)
             u[i] = rho_i / ell
             th = np.arctan2(rho_i[0], -rho_i[2])
-            thd = (rho_i[2] * rhod_i[0] - rho_i[0] * rhod_i[2]) / (rho_i[0]**2 + rho_i[2]**2)
+            thd = (rho_i[0] * rhod_i[2] - rho_i[2] * rhod_i[0]) / (rho_i[0]**2 + rho_i[2]**2)
             side = c["side"]
             cn = CN_alpha * (side * th - alpha_trim) + CN_alphadot * side * thd * D0 / (2 * v_inf)
             e_th = np.array([np.cos(th), 0.0, np.sin(th)])
