@@ -1,7 +1,10 @@
 """Stated figures computed from a run: what a case's ``[expected]`` entries name.
 
-Each function takes the FMU's result history (fmpy structured array) and returns the
-figure in SI together with its SI unit; the report converts to the stated unit.
+Each function takes the FMU's result history (fmpy structured array) and the case's
+parameters, and returns the figure in SI together with its SI unit; the report
+converts to the stated unit. Oscillation figures come from the extrema of the
+history (parabolic refinement): successive extrema of e^(−ζω t)·sin(ω_d t) are π/ω_d
+apart and shrink by e^(−ζπ/√(1−ζ²)), which gives ω_d, ζ and ω_n = ω_d/√(1−ζ²).
 """
 
 from __future__ import annotations
@@ -15,36 +18,88 @@ def _speed(r, k):
     return math.sqrt(r["capsule.v_n"][k] ** 2 + r["capsule.v_e"][k] ** 2 + r["capsule.v_d"][k] ** 2)
 
 
-#: name → (function(result) → SI value, SI unit, meaning)
+def _extrema(t, y):
+    """Times and values of the local extrema of y (parabolic refinement)."""
+    d = np.diff(y)
+    k = np.where(np.sign(d[1:]) * np.sign(d[:-1]) < 0)[0] + 1
+    a, b, c = y[k - 1], y[k], y[k + 1]
+    shift = 0.5 * (a - c) / (a - 2 * b + c)
+    return t[k] + shift * (t[1] - t[0]), b - 0.25 * (a - c) * shift
+
+
+def oscillation(t, y, centre=0.0):
+    """(ω_n [rad/s], ζ) of y − centre from its first extrema."""
+    times, values = _extrema(t, np.asarray(y) - centre)
+    if len(times) < 3:
+        raise ValueError("fewer than three extrema: cannot measure the oscillation")
+    times, values = times[:6], np.abs(values[:6])
+    omega_d = np.pi / np.mean(np.diff(times))
+    delta = 2.0 * np.mean(np.log(values[:-1] / values[1:]))   # per full period
+    zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
+    return omega_d / math.sqrt(1 - zeta**2), zeta
+
+
+def _flyout_centre(r):
+    phi = r["chute[1].flyout"]
+    return 0.5 * (phi.max() + phi.min())
+
+
+def _maypole_cn(r, p):
+    """C_N the orbit flown needs: m_p (g sin φ + R Ω² cos φ) / (q S)."""
+    from ..model.parameters import G0
+    chute = p.chutes[0]
+    phi = float(np.mean(r["chute[1].flyout"]))
+    rate = np.polyfit(r["time"], np.unwrap(r["chute[1].azimuth"]), 1)[0]
+    radius = chute.riser_length * math.sin(phi)
+    q = float(np.mean(r["chute[1].q"]))
+    return chute.mass * (G0 * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.area)
+
+
+#: name → (function(result, params) → SI value, SI unit, meaning)
 FIGURES = {
-    "q_start": (lambda r: r["q"][0], "Pa", "mean canopy dynamic pressure at t = 0"),
-    "q_end": (lambda r: r["q"][-1], "Pa", "mean canopy dynamic pressure at the end"),
-    "v_down_start": (lambda r: r["capsule.v_d"][0], "m/s", "capsule Down velocity at t = 0"),
-    "v_down_end": (lambda r: r["capsule.v_d"][-1], "m/s", "capsule Down velocity at the end"),
-    "v_north_end": (lambda r: r["capsule.v_n"][-1], "m/s", "capsule North velocity at the end"),
-    "v_air_start": (lambda r: r["capsule.vrel_d"][0], "m/s",
+    "q_start": (lambda r, p: r["q"][0], "Pa", "mean canopy dynamic pressure at t = 0"),
+    "q_end": (lambda r, p: r["q"][-1], "Pa", "mean canopy dynamic pressure at the end"),
+    "v_down_start": (lambda r, p: r["capsule.v_d"][0], "m/s", "capsule Down velocity at t = 0"),
+    "v_down_end": (lambda r, p: r["capsule.v_d"][-1], "m/s", "capsule Down velocity at the end"),
+    "v_north_end": (lambda r, p: r["capsule.v_n"][-1], "m/s", "capsule North velocity at the end"),
+    "v_air_start": (lambda r, p: r["capsule.vrel_d"][0], "m/s",
                     "capsule air-relative Down velocity at t = 0"),
-    "v_air_end": (lambda r: r["capsule.vrel_d"][-1], "m/s",
+    "v_air_end": (lambda r, p: r["capsule.vrel_d"][-1], "m/s",
                   "capsule air-relative Down velocity at the end"),
-    "decel_start": (lambda r: -r["capsule.a_d"][0], "m/s2", "capsule deceleration at t = 0"),
-    "speed_start": (lambda r: _speed(r, 0), "m/s", "capsule speed at t = 0"),
-    "glide_angle": (lambda r: math.atan2(math.hypot(r["capsule.v_n"][-1], r["capsule.v_e"][-1]),
+    "decel_start": (lambda r, p: -r["capsule.a_d"][0], "m/s2", "capsule deceleration at t = 0"),
+    "speed_start": (lambda r, p: _speed(r, 0), "m/s", "capsule speed at t = 0"),
+    "glide_angle": (lambda r, p: math.atan2(math.hypot(r["capsule.v_n"][-1], r["capsule.v_e"][-1]),
                                          r["capsule.v_d"][-1]), "rad",
                     "flight-path angle from the vertical at the end"),
-    "lift_to_drag": (lambda r: math.hypot(r["capsule.v_n"][-1], r["capsule.v_e"][-1])
+    "lift_to_drag": (lambda r, p: math.hypot(r["capsule.v_n"][-1], r["capsule.v_e"][-1])
                      / r["capsule.v_d"][-1], "1", "horizontal over vertical speed (L/D)"),
-    "shear_rate": (lambda r: -r["capsule.a_n"][0] / r["capsule.vrel_n"][0], "1/s",
+    "shear_rate": (lambda r, p: -r["capsule.a_n"][0] / r["capsule.vrel_n"][0], "1/s",
                    "k = -a_n/v_rel,n at t = 0"),
+    "omega_swing_e": (lambda r, p: oscillation(r["time"], history(r, "swing_e"))[0], "rad/s",
+                      "natural frequency of the East-Down swing"),
+    "omega_swing_n": (lambda r, p: oscillation(r["time"], history(r, "swing_n"))[0], "rad/s",
+                      "natural frequency of the North-Down swing"),
+    "zeta_swing_e": (lambda r, p: oscillation(r["time"], history(r, "swing_e"))[1], "1",
+                     "damping ratio of the East-Down swing"),
+    "period_swing_e": (lambda r, p: 2 * math.pi / oscillation(r["time"], history(r, "swing_e"))[0],
+                       "s", "undamped period of the East-Down swing"),
+    "flyout_equilibrium": (lambda r, p: _flyout_centre(r), "rad",
+                           "centre of the flyout oscillation of canopy 1"),
+    "omega_flyout": (lambda r, p: oscillation(r["time"], r["chute[1].flyout"], _flyout_centre(r))[0],
+                     "rad/s", "natural frequency of the scissors (flyout) motion"),
+    "azimuth_rate": (lambda r, p: np.polyfit(r["time"], np.unwrap(r["chute[1].azimuth"]), 1)[0],
+                     "rad/s", "orbit rate of canopy 1"),
+    "maypole_cn": (_maypole_cn, "1", "normal-force coefficient the orbit needs"),
 }
 
 
-def figure(name: str, result) -> tuple[float, str]:
-    """The figure ``name`` of ``result`` in SI, and its SI unit."""
+def figure(name: str, result, params) -> tuple[float, str]:
+    """The figure ``name`` of ``result`` (a run of ``params``) in SI, and its SI unit."""
     try:
         fn, unit, _ = FIGURES[name]
     except KeyError:
         raise KeyError(f"unknown figure {name!r} (known: {', '.join(sorted(FIGURES))})") from None
-    return float(fn(result)), unit
+    return float(fn(result, params)), unit
 
 
 def history(result, name: str) -> np.ndarray:

@@ -31,9 +31,10 @@ def verify_case(case, fmu) -> dict:
     tolerance = float(case.reference.get("tolerance", 1e-4))
     figures = []
     for e in case.expected:
-        value_si, unit_si = figure(e.figure, result)
+        value_si, unit_si = figure(e.figure, result, case.params)
         value = convert(value_si, unit_si, e.unit)
         figures.append({"name": e.name, "description": e.description, "stated": e.stated,
+                        "appendix": e.appendix, "note": e.note,
                         "computed": value, "unit": e.unit, "tolerance": e.tolerance,
                         "ok": abs(value - e.value) <= e.tolerance})
     ok = all(err <= tolerance for err in errors.values()) and all(f["ok"] for f in figures)
@@ -90,12 +91,20 @@ def _write_summary(rows, report: Path) -> None:
             lines.append(f"| {c.id} | {c.meta.get('appendix', '')} | `{name}` | {err:.2e} | "
                          f"{r['tolerance']:.0e} | {mark} |")
     lines += ["", "## Stated figures", "",
-              "| case | figure | stated | computed | tolerance | |", "|---|---|---|---|---|---|"]
+              "| case | figure | expected | computed | tolerance | | appendix states |",
+              "|---|---|---|---|---|---|---|"]
+    notes = []
     for r in rows:
         for f in r["figures"]:
+            appendix = f["appendix"] or "(same)"
+            if f["note"]:
+                notes.append(f"- {r['case'].id}, {f['description']}: {f['note']}")
+                appendix += f" [{len(notes)}]"
             lines.append(f"| {r['case'].id} | {f['description']} | {f['stated']} | "
-                         f"{f['computed']:.6g} {f['unit']} | ±{f['tolerance']:g} | "
-                         f"{'ok' if f['ok'] else '**FAIL**'} |")
+                         f"{f['computed']:.6g}{'' if f['unit'] == '1' else ' ' + f['unit']} | ±{f['tolerance']:g} | "
+                         f"{'ok' if f['ok'] else '**FAIL**'} | {appendix} |")
+    if notes:
+        lines += [""] + [f"[{k}] {n[2:]}" for k, n in enumerate(notes, 1)]
     lines += ["", "## Figures", ""]
     for r in rows:
         c = r["case"]

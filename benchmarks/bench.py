@@ -90,10 +90,16 @@ def pure_python_rhs():
     return dynamics.f, parameters
 
 
-def scenario():
+def scenarios():
+    """(name, parameters) of the benchmarked runs."""
+    from parafmu.model.cases import load_case
     from parafmu.model.parameters import Parameters
-    return Parameters().with_values({"init.h": 30000.0, "init.v_d": 10.42, "riser.model": 1,
-                                     "init.equilibrium": True})
+    descent = Parameters().with_values({"init.h": 30000.0, "init.v_d": 10.42,
+                                        "riser.model": 1, "init.equilibrium": True})
+    flyout = load_case(Path(__file__).resolve().parents[1] / "cases" / "case07_flyout.toml")
+    flyout = flyout.params.with_values({"riser.model": 1, "init.h": 30000.0})
+    return [("descent (equilibrium start)", descent),
+            ("flyout, case 7 with elastic risers", flyout)]
 
 
 def main(argv=None) -> int:
@@ -101,23 +107,29 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--fmu", help="FMU to use (default: build one)")
     args = parser.parse_args(argv)
+    from parafmu.fmu_src.build import build_fmu
 
+    tmp = tempfile.mkdtemp(prefix="parafmu-bench-")
+    fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
+    floor = null_fmu(Path(tmp), 42)
+    for name, params in scenarios():
+        run_scenario(name, params, fmu, floor, args.repeat)
+    return 0
+
+
+def run_scenario(name, params, fmu, floor, repeat):
     import fmpy
     from scipy.integrate import solve_ivp
 
     from parafmu.app.runner import start_values
-    from parafmu.fmu_src.build import build_fmu
     from parafmu.model.dynamics import f
     from parafmu.model.simulation import Simulator
 
     stop, step = 100.0, 0.01
-    params = scenario()
-    tmp = tempfile.mkdtemp(prefix="parafmu-bench-")
-    fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
     values = start_values(params)
-    print(f"scenario: 2 canopies, elastic risers, {stop:g} s at {step:g} s steps "
+    print(f"\n== {name}: 2 canopies, elastic risers, {stop:g} s at {step:g} s steps "
           f"({int(stop / step)} steps), RK4 max_step {params.solver.max_step:g} s; "
-          f"best of {args.repeat}")
+          f"best of {repeat}")
 
     # warm up: compile / load the cached kernels in this process
     Simulator(params).run(1.0, step)
@@ -130,9 +142,9 @@ def main(argv=None) -> int:
         return fmpy.simulate_fmu(unzipdir, stop_time=stop, output_interval=step,
                                  start_values=values, output=output)
 
-    t_fmu_all, r_fmu = best(fmu_run, args.repeat)
-    t_fmu_3, _ = best(lambda: fmu_run(["h", "capsule.v_d", "chute[1].tension"]), args.repeat)
-    t_direct, r_direct = best(lambda: Simulator(params).run(stop, step), args.repeat)
+    t_fmu_all, r_fmu = best(fmu_run, repeat)
+    t_fmu_3, _ = best(lambda: fmu_run(["h", "capsule.v_d", "chute[1].tension"]), repeat)
+    t_direct, r_direct = best(lambda: Simulator(params).run(stop, step), repeat)
 
     sim = Simulator(params)
     x0, u = sim.x.copy(), np.zeros(3)
@@ -146,16 +158,16 @@ def main(argv=None) -> int:
     params_python = parameters_python.Parameters().with_values(
         {name: value for name, _, value in params.named_values()})
     t_ivp, sol = best(lambda: ivp(f_python, params_python), 1)
-    t_ivp_jit, sol_jit = best(lambda: ivp(f, params), max(1, args.repeat // 2))
+    t_ivp_jit, sol_jit = best(lambda: ivp(f, params), max(1, repeat // 2))
     assert sol.nfev == sol_jit.nfev
 
-    floor = null_fmu(Path(tmp), len(r_fmu.dtype.names) - 1)
+    assert len(r_fmu.dtype.names) - 1 == 42
     fmpy.simulate_fmu(str(floor), stop_time=1.0, output_interval=step)
     floor_dir = fmpy.extract(str(floor))
     t_floor_all, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop,
-                                                    output_interval=step), args.repeat)
+                                                    output_interval=step), repeat)
     t_floor_3, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop, output_interval=step,
-                                                  output=["y0", "y1", "y2"]), args.repeat)
+                                                  output=["y0", "y1", "y2"]), repeat)
 
     assert r_fmu["time"][-1] == stop and np.array_equal(r_fmu["h"], r_direct["h"])
     h_err = np.max(np.abs(-sol.y[2] - r_direct["h"]))
@@ -183,7 +195,6 @@ def main(argv=None) -> int:
     print(f"solve_ivp vs fixed-step RK4: max |dh| = {h_err:.2e} m, "
           f"max |d(riser vector)| = {tension_err:.2e} m")
     print("FMU and direct model histories are identical: True")
-    return 0
 
 
 if __name__ == "__main__":

@@ -26,7 +26,9 @@ A case file has these tables (every key optional unless said):
 ``[expected.<name>]``
     A stated figure: ``figure`` (what is computed, see ``app/figures``), ``value``
     (with unit, as the report states it), ``description``; optional ``tolerance``
-    (with unit) — by default half a unit of the last digit stated.
+    (with unit) — by default half a unit of the last digit stated — and, where the
+    physics gives another number than the appendix states, ``appendix`` (its figure)
+    and ``note`` (why).
 
 Unknown tables and keys, and values out of range, raise :class:`CaseError` naming the
 key (``cases/case01.toml: [chute] aera: unknown key``).
@@ -46,7 +48,7 @@ from .units import decimals_tolerance, parse
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
 _RUN_KEYS = {"stop_time", "step"}
 _REFERENCE_KEYS = {"kind", "compare", "tolerance", "metric"}
-_EXPECTED_KEYS = {"figure", "value", "description", "tolerance"}
+_EXPECTED_KEYS = {"figure", "value", "description", "tolerance", "appendix", "note"}
 _TOP_KEYS = {"meta", "system", "chute", "run", "reference", "expected"} | set(GROUPS)
 
 
@@ -65,6 +67,8 @@ class Expected:
     unit: str
     tolerance: float      # in the stated unit
     description: str = ""
+    appendix: str = ""    # the appendix's own figure, where the physics gives another
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -199,7 +203,8 @@ def _build(path: Path, data: dict) -> Case:
         tolerance = (parse(entry["tolerance"], unit, f"{where} tolerance")
                      if "tolerance" in entry else decimals_tolerance(stated))
         expected.append(Expected(name, entry["figure"], stated, value, unit, tolerance,
-                                 entry.get("description", "")))
+                                 entry.get("description", ""), str(entry.get("appendix", "")),
+                                 entry.get("note", "")))
     return Case(path, meta, params, stop_time, step, reference, tuple(expected))
 
 

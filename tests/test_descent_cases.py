@@ -54,7 +54,7 @@ STATED = [
 
 @pytest.mark.parametrize("name, fig, stated, unit, tol", STATED)
 def test_stated_figures(runs, name, fig, stated, unit, tol):
-    value, si_unit = figure(fig, runs[name][1])
+    value, si_unit = figure(fig, runs[name][1], runs[name][0].params)
     assert convert(value, si_unit, unit) == pytest.approx(stated, abs=tol)
 
 
