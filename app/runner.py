@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.parameters import PROFILE_CAPACITY, replace_windfield
+from ..model.parameters import replace_windfield
 
 
 class IncompleteRun(RuntimeError):
@@ -18,11 +18,12 @@ class IncompleteRun(RuntimeError):
 def start_values(params) -> dict:
     """FMU start values of every parameter of ``params``."""
     values = {name: value for name, meta, value in params.named_values()}
-    profile = params.windfield.profile
-    values["windfield.profile_points"] = len(profile)
-    for k, row in enumerate(profile[:PROFILE_CAPACITY]):
-        for field, value in zip("hned", row):
-            values[f"windfield.profile[{k + 1}].{field}"] = value
+    for prefix, rows, columns in (("windfield.profile", params.windfield.profile, "hned"),
+                                  ("aero.table", params.aero.table, ("alpha", "CA", "CN"))):
+        values[f"{prefix}_points"] = len(rows)
+        for k, row in enumerate(rows):
+            for column, value in zip(columns, row):
+                values[f"{prefix}[{k + 1}].{column}"] = value
     return values
 
 

@@ -79,6 +79,18 @@ def load_core(resources: str, digest: str):
     return package
 
 
+def table_layout(pm) -> dict:
+    """The FMU's table parameters: prefix → (capacity, [(column, unit, meaning)])."""
+    return {
+        "windfield.profile": (pm.PROFILE_CAPACITY, [
+            ("h", "m", "altitude"), ("n", "m/s", "wind North"), ("e", "m/s", "wind East"),
+            ("d", "m/s", "wind Down")]),
+        "aero.table": (pm.TABLE_CAPACITY, [
+            ("alpha", "rad", "angle of attack"), ("CA", "1", "axial force coefficient"),
+            ("CN", "1", "normal force coefficient")]),
+    }
+
+
 class CapsuleParachutes(Fmi2Slave):
     """Capsule under N main parachutes: descent, swing and flyout dynamics."""
 
@@ -103,7 +115,9 @@ class CapsuleParachutes(Fmi2Slave):
         self._meta: dict = {}
         for name, meta, value in defaults.named_values():
             self._register_parameter(name, meta, value)
-        self._register_profile()
+        self._tables, self._table_points = {}, {}
+        for prefix, (capacity, columns) in table_layout(pm).items():
+            self._register_table(prefix, capacity, columns)
         self._wind = [0.0, 0.0, 0.0]
         for k, axis in enumerate("ned"):
             self.register_variable(Real(
@@ -142,26 +156,25 @@ class CapsuleParachutes(Fmi2Slave):
             getter=lambda name=name: self._values[name],
             setter=lambda v, name=name: self._set_parameter(name, v)))
 
-    def _register_profile(self):
-        pm = self._params_mod
-        self._profile = [[0.0, 0.0, 0.0, 0.0] for _ in range(pm.PROFILE_CAPACITY)]
-        self._profile_points = 0
+    def _register_table(self, prefix, capacity, columns):
+        """Parameters ``<prefix>_points`` and ``<prefix>[k].<column>`` for a table."""
+        rows = [[0.0] * len(columns) for _ in range(capacity)]
+        self._tables[prefix] = rows
+        self._table_points[prefix] = 0
         self.register_variable(Integer(
-            "windfield.profile_points", causality=Fmi2Causality.parameter,
+            f"{prefix}_points", causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.fixed, start=0,
-            description=f"number of rows of the wind profile used (0..{pm.PROFILE_CAPACITY})",
-            getter=lambda: self._profile_points,
-            setter=lambda v: setattr(self, "_profile_points", int(v))))
-        names = (("h", "m", "altitude"), ("n", "m/s", "wind North"), ("e", "m/s", "wind East"),
-                 ("d", "m/s", "wind Down"))
-        for k in range(pm.PROFILE_CAPACITY):
-            for j, (field, unit, text) in enumerate(names):
+            description=f"number of rows of {prefix} in use (0..{capacity})",
+            getter=lambda: self._table_points[prefix],
+            setter=lambda v: self._table_points.__setitem__(prefix, int(v))))
+        for k in range(capacity):
+            for j, (field, unit, text) in enumerate(columns):
                 self.register_variable(Real(
-                    f"windfield.profile[{k + 1}].{field}", causality=Fmi2Causality.parameter,
+                    f"{prefix}[{k + 1}].{field}", causality=Fmi2Causality.parameter,
                     variability=Fmi2Variability.fixed, start=0.0,
-                    description=f"wind profile row {k + 1}: {text} [{unit}]",
-                    getter=lambda k=k, j=j: self._profile[k][j],
-                    setter=lambda v, k=k, j=j: self._profile[k].__setitem__(j, float(v))))
+                    description=f"{prefix} row {k + 1}: {text} [{unit}]",
+                    getter=lambda k=k, j=j: rows[k][j],
+                    setter=lambda v, k=k, j=j: rows[k].__setitem__(j, float(v))))
 
     def _set_parameter(self, name, value):
         self._values[name] = value
@@ -177,14 +190,13 @@ class CapsuleParachutes(Fmi2Slave):
         pm = self._params_mod
         try:
             values = dict(self._values)
-            points = self._profile_points
-            if not 0 <= points <= pm.PROFILE_CAPACITY:
-                raise pm.ParameterError("windfield.profile_points", points,
-                                        f"an integer 0..{pm.PROFILE_CAPACITY}")
+            for prefix, (capacity, _) in table_layout(pm).items():
+                points = self._table_points[prefix]
+                if not 0 <= points <= capacity:
+                    raise pm.ParameterError(f"{prefix}_points", points,
+                                            f"an integer 0..{capacity}")
+                values[prefix] = tuple(tuple(row) for row in self._tables[prefix][:points])
             params = self._defaults.with_values(values)
-            if points:
-                params = params.with_values({"windfield.profile": tuple(
-                    tuple(row) for row in self._profile[:points])})
             wind = self._wind
             if not all(math.isfinite(w) for w in wind):
                 raise pm.ParameterError("wind.n|e|d", wind, "finite numbers [m/s]")

@@ -3,7 +3,9 @@
 Axial force along the canopy axis e (unit vector from the load's attach point to the
 canopy), away from the load, and a normal force along n ⟂ e::
 
-    F = q·S·(C_A·e + C_N·n),   C_N = C_Nα·(α − α_trim) + C_Nα̇·α̇·ℓ_ref/(2V)
+    F = q·S·(C_A·e + C_N·n),   C_N = C_N0 + C_Nα·(α − α_trim) + C_Nα̇·α̇·ℓ_ref/(2V)
+
+or, with ``aero.table``, C_A(α) and the static C_N(α) interpolated from the table
 
 A positive C_N turns the axis toward the direction it is restored to (the relative
 wind, or the vertical), so C_Nα > 0 is statically stable and C_Nα̇ > 0 damps.
@@ -34,6 +36,7 @@ import math
 
 from .jit import inline
 from .parameters import C, G
+from .tables import AERO, lookup, rows
 from .workspace import W
 
 WIND, GEOMETRIC, SMALL_ANGLE = 0, 1, 2
@@ -41,7 +44,7 @@ _TINY = 1e-12
 
 
 @inline
-def canopy_force(i, work, vn, ve, vd, rho, glob, chutes):
+def canopy_force(i, work, vn, ve, vd, rho, glob, chutes, tables):
     """Aerodynamic force on canopy i, written into its row of ``work``.
 
     Reads the axis e (``W.axis_*``, unit, load → canopy) and its rate ė
@@ -82,8 +85,15 @@ def canopy_force(i, work, vn, ve, vd, rho, glob, chutes):
     v_ref = math.sqrt(2.0 * q / rho) if q > 0.0 else 0.0
     damping = chutes[i, C.CN_alphadot] * chutes[i, C.ref_length] / (2.0 * v_ref) \
         if v_ref > 0.0 else 0.0
-    c_normal = chutes[i, C.CN_alpha] * (alpha - chutes[i, C.alpha_trim])
-    f0, f1, f2 = qs * chutes[i, C.CA] * e0, qs * chutes[i, C.CA] * e1, qs * chutes[i, C.CA] * e2
+    table = tables[AERO]
+    count = rows(table)
+    if count > 0:
+        c_axial = lookup(table, count, alpha, 1)
+        c_normal = lookup(table, count, alpha, 2)
+    else:
+        c_axial = chutes[i, C.CA]
+        c_normal = chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (alpha - chutes[i, C.alpha_trim])
+    f0, f1, f2 = qs * c_axial * e0, qs * c_axial * e1, qs * c_axial * e2
     vector_damping = True
     if sin_a > _TINY:
         n0, n1, n2 = p0 / sin_a, p1 / sin_a, p2 / sin_a

@@ -12,7 +12,8 @@ A case file has these tables (every key optional unless said):
     Parameters by their field names (see :mod:`.parameters`), e.g.
     ``mass = "20862.9 lb"``; quantities as strings with units, dimensionless numbers
     plain, enumerations by name (``model = "exponential"``). ``windfield.profile`` is
-    a list of rows ``["h", "n", "e", "d"]`` with units.
+    a list of rows ``["h", "n", "e", "d"]`` with units, ``aero.table`` a list of rows
+    ``["alpha", C_A, C_N]``.
 ``[chute]``, ``[chute.1]``, ``[chute.2]`` …
     Per-parachute parameters: ``[chute]`` applies to all, ``[chute.<i>]`` to one.
 ``[run]`` (required)
@@ -41,8 +42,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from .parameters import (GROUPS, ChuteParameters, ParameterError, Parameters,
-                         WindFieldParameters)
+from .parameters import (GROUPS, AeroParameters, ChuteParameters, ParameterError,
+                         Parameters, WindFieldParameters)
 from .units import decimals_tolerance, parse
 
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
@@ -124,13 +125,16 @@ def _unknown(where: str, keys, allowed) -> None:
 def _group_values(where: str, table: dict, cls) -> dict:
     """Convert a table of one parameter group to SI field values."""
     declared = {name: meta for name, meta, _ in cls.declared()}
-    allowed = set(declared) | ({"profile"} if cls is WindFieldParameters else set())
-    _unknown(where, table, allowed)
+    tables = _TABLES.get(cls, {})
+    _unknown(where, table, set(declared) | set(tables))
     values = {}
     for key, raw in table.items():
         name = f"{where} {key}"
-        if key == "profile":
-            values[key] = tuple(_profile_row(f"{name}[{k + 1}]", row) for k, row in enumerate(raw))
+        if key in tables:
+            if not isinstance(raw, list):
+                raise CaseError(f"{name}: expected a list of rows")
+            values[key] = tuple(_table_row(f"{name}[{k + 1}]", row, tables[key])
+                                for k, row in enumerate(raw))
             continue
         meta = declared[key]
         if meta["kind"] == "real":
@@ -140,10 +144,14 @@ def _group_values(where: str, table: dict, cls) -> dict:
     return values
 
 
-def _profile_row(name: str, row) -> tuple:
-    if not isinstance(row, list) or len(row) != 4:
-        raise CaseError(f"{name}: expected [h, n, e, d] with units")
-    units = ("m", "m/s", "m/s", "m/s")
+#: Table-valued keys: group → key → units of the columns.
+_TABLES = {WindFieldParameters: {"profile": ("m", "m/s", "m/s", "m/s")},
+           AeroParameters: {"table": ("rad", "1", "1")}}
+
+
+def _table_row(name: str, row, units) -> tuple:
+    if not isinstance(row, list) or len(row) != len(units):
+        raise CaseError(f"{name}: expected a row of {len(units)} values ({', '.join(units)})")
     return tuple(parse(v, u, name) for v, u in zip(row, units))
 
 

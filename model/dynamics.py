@@ -44,7 +44,7 @@ CONSTRAINT_RATE = 5.0
 
 
 @inline
-def canopy_loads(t, x, u, glob, chutes, profile, work):
+def canopy_loads(t, x, u, glob, chutes, tables, work):
     """External force on each canopy (aerodynamics + weight) and the riser geometry.
 
     Fills, per canopy i, the row work[i]: force [N], axis e_i, axis rate ė_i [1/s],
@@ -67,8 +67,9 @@ def canopy_loads(t, x, u, glob, chutes, profile, work):
         rho = density(model, altitude, glob[G.atmosphere_rho0],
                       glob[G.atmosphere_A], glob[G.atmosphere_B])
         work[i, W.rho] = rho
-        an, ae, ad = wind_at(t, altitude, u, glob, profile)
-        canopy_force(i, work, x[b + 3] - an, x[b + 4] - ae, x[b + 5] - ad, rho, glob, chutes)
+        an, ae, ad = wind_at(t, altitude, u, glob, tables)
+        canopy_force(i, work, x[b + 3] - an, x[b + 4] - ae, x[b + 5] - ad, rho, glob, chutes,
+                     tables)
         work[i, W.force_d] += chutes[i, C.mass] * G0
 
 
@@ -182,18 +183,18 @@ def accelerations(glob, chutes, work, acc):
 
 
 @inline
-def evaluate(t, x, u, glob, chutes, profile, work, acc, matrix):
+def evaluate(t, x, u, glob, chutes, tables, work, acc, matrix):
     """Loads, tensions and accelerations at (t, x, u), into the scratch arrays."""
-    canopy_loads(t, x, u, glob, chutes, profile, work)
+    canopy_loads(t, x, u, glob, chutes, tables, work)
     riser_tensions(x, glob, chutes, work, acc, matrix)
     accelerations(glob, chutes, work, acc)
 
 
 @inline
-def rhs(t, x, u, glob, chutes, profile, xdot, work, acc, matrix):
+def rhs(t, x, u, glob, chutes, tables, xdot, work, acc, matrix):
     """The right-hand side ẋ = f(t, x, u), written into ``xdot`` (work, acc, matrix:
     scratch from :func:`.workspace.workspace`)."""
-    evaluate(t, x, u, glob, chutes, profile, work, acc, matrix)
+    evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
     for b in range(chutes.shape[0] + 1):
         for j in range(3):
             xdot[6 * b + j] = x[6 * b + 3 + j]
@@ -201,9 +202,9 @@ def rhs(t, x, u, glob, chutes, profile, xdot, work, acc, matrix):
 
 
 @kernel
-def rhs_kernel(t, x, u, glob, chutes, profile, xdot, work, acc, matrix):
+def rhs_kernel(t, x, u, glob, chutes, tables, xdot, work, acc, matrix):
     """:func:`rhs` compiled on its own, to be called from Python."""
-    rhs(t, x, u, glob, chutes, profile, xdot, work, acc, matrix)
+    rhs(t, x, u, glob, chutes, tables, xdot, work, acc, matrix)
 
 
 def f(t, x, u, params):
@@ -225,9 +226,9 @@ def f(t, x, u, params):
     ndarray
         ẋ, a new array.
     """
-    glob, chutes, profile = params.packed
+    glob, chutes, tables = params.packed
     n = chutes.shape[0]
     xdot = np.empty(6 * (n + 1))
     rhs_kernel(float(t), np.ascontiguousarray(x, dtype=float),
-               np.ascontiguousarray(u, dtype=float), glob, chutes, profile, xdot, *workspace(n))
+               np.ascontiguousarray(u, dtype=float), glob, chutes, tables, xdot, *workspace(n))
     return xdot

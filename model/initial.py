@@ -87,11 +87,11 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
 
 def _rigid_tensions(params, x, u, t) -> np.ndarray:
     """Riser tensions rigid risers would carry in state x."""
-    glob, chutes, profile = params.packed
+    glob, chutes, tables = params.packed
     rigid = glob.copy()
     rigid[G.riser_model] = RIGID
     work, acc, matrix = workspace(params.n_chutes)
-    evaluate_kernel(t, x, u, rigid, chutes, profile, work, acc, matrix)
+    evaluate_kernel(t, x, u, rigid, chutes, tables, work, acc, matrix)
     return work[:, W.tension].copy()
 
 
@@ -105,7 +105,7 @@ def _carrying_lengths(params, x, u, t) -> list:
 
 def _equilibrium(params, u, t, axes, lengths):
     n = params.n_chutes
-    glob, chutes, profile = params.packed
+    glob, chutes, tables = params.packed
     elastic = params.riser.model == ELASTIC
     per = 3 if elastic else 2
     zero = [np.zeros(3)] * n
@@ -124,7 +124,7 @@ def _equilibrium(params, u, t, axes, lengths):
     def residual(z):
         dirs, lens = unpack(z)
         x = _assemble(params, dirs, lens, zero)
-        evaluate_kernel(t, x, u, glob, chutes, profile, work, acc, matrix)
+        evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix)
         out = []
         for i in range(n):
             rel = acc[i + 1] - acc[0]

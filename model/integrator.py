@@ -34,7 +34,7 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
 
 
 @kernel
-def _rk4(t, x, h, steps, u, glob, chutes, profile, stages, work, acc, matrix):
+def _rk4(t, x, h, steps, u, glob, chutes, tables, stages, work, acc, matrix):
     n = x.shape[0]
     k, tmp, inc = stages[0], stages[1], stages[2]
     t0 = t
@@ -47,7 +47,7 @@ def _rk4(t, x, h, steps, u, glob, chutes, profile, stages, work, acc, matrix):
             if stage > 0:
                 for j in range(n):
                     tmp[j] = x[j] + _A[stage] * h * k[j]
-            rhs(ts + _A[stage] * h, tmp, u, glob, chutes, profile, k, work, acc, matrix)
+            rhs(ts + _A[stage] * h, tmp, u, glob, chutes, tables, k, work, acc, matrix)
             for j in range(n):
                 inc[j] += _B[stage] * k[j]
         for j in range(n):
@@ -55,7 +55,7 @@ def _rk4(t, x, h, steps, u, glob, chutes, profile, stages, work, acc, matrix):
 
 
 @kernel
-def advance(t, x, dt, max_step, u, glob, chutes, profile, stages, work, acc, matrix, y):
+def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, y):
     """Advance the state ``x`` in place from time t over dt [s]; outputs into ``y``.
 
     Returns
@@ -72,11 +72,11 @@ def advance(t, x, dt, max_step, u, glob, chutes, profile, stages, work, acc, mat
     if t < t_shear < t_end:
         first = t_shear - t
         steps = max(1, int(math.ceil(first / max_step * (1.0 - 1e-12))))
-        _rk4(t, x, first / steps, steps, u, glob, chutes, profile, stages, work, acc, matrix)
+        _rk4(t, x, first / steps, steps, u, glob, chutes, tables, stages, work, acc, matrix)
         t = t_shear
     span = t_end - t
     steps = max(1, int(math.ceil(span / max_step * (1.0 - 1e-12))))
-    _rk4(t, x, span / steps, steps, u, glob, chutes, profile, stages, work, acc, matrix)
+    _rk4(t, x, span / steps, steps, u, glob, chutes, tables, stages, work, acc, matrix)
     status = OK
     for j in range(n):
         if not math.isfinite(x[j]):
@@ -87,5 +87,5 @@ def advance(t, x, dt, max_step, u, glob, chutes, profile, stages, work, acc, mat
         for j in range(n):
             x[j] = backup[j]
         return status
-    outputs_at(t_end, x, u, glob, chutes, profile, work, acc, matrix, y)
+    outputs_at(t_end, x, u, glob, chutes, tables, work, acc, matrix, y)
     return OK

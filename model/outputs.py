@@ -77,15 +77,15 @@ def _angle_from_vertical(dn, de, dd):
 
 
 @inline
-def outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y):
+def outputs_at(t, x, u, glob, chutes, tables, work, acc, matrix, y):
     """Write every output at (t, x, u) into y (length N_GLOBAL + N·N_CHUTE).
 
     work, acc, matrix: scratch from :func:`.workspace.workspace`.
     """
     n = chutes.shape[0]
-    evaluate(t, x, u, glob, chutes, profile, work, acc, matrix)
+    evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
     h = -x[2]
-    air = wind_at(t, h, u, glob, profile)
+    air = wind_at(t, h, u, glob, tables)
     y[0] = h
     y[1] = work[:, W.q].mean()
     y[2] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
@@ -126,7 +126,7 @@ def outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y):
             y[k + 12] = 0.0
             continue
         y[k + 11] = math.sqrt(best)
-        air = wind_at(t, -x[b + 2], u, glob, profile)
+        air = wind_at(t, -x[b + 2], u, glob, tables)
         i0, i1, i2 = -work[i, W.axis_n], -work[i, W.axis_e], -work[i, W.axis_d]
         v0, v1, v2 = x[b + 3] - air[0], x[b + 4] - air[1], x[b + 5] - air[2]
         # j-hat = -(i-hat x v_rel) / |.|
@@ -147,12 +147,12 @@ def outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y):
 
 
 @kernel
-def compute_outputs(t, x, u, glob, chutes, profile, work, acc, matrix, y):
+def compute_outputs(t, x, u, glob, chutes, tables, work, acc, matrix, y):
     """:func:`outputs_at` compiled on its own, to be called from Python."""
-    outputs_at(t, x, u, glob, chutes, profile, work, acc, matrix, y)
+    outputs_at(t, x, u, glob, chutes, tables, work, acc, matrix, y)
 
 
 @kernel
-def evaluate_kernel(t, x, u, glob, chutes, profile, work, acc, matrix):
+def evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix):
     """:func:`..dynamics.evaluate` compiled on its own, to be called from Python."""
-    evaluate(t, x, u, glob, chutes, profile, work, acc, matrix)
+    evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)

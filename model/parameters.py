@@ -33,8 +33,9 @@ LBM = LBF / G0
 SLUG = LBF / FT  # 1 slug = 1 lbf s2/ft, in kg
 SLUG_PER_FT3 = SLUG / FT**3
 
-#: Number of points of the wind-profile table the FMU exposes.
+#: Number of rows of the wind-profile and aerodynamic tables the FMU exposes.
 PROFILE_CAPACITY = 8
+TABLE_CAPACITY = 16
 
 
 class ParameterError(ValueError):
@@ -166,6 +167,7 @@ class ChuteParameters(_Group):
     D0: float = real(math.sqrt(4 * 10562.9 / math.pi) * FT, "m",
                      "nominal diameter D0 = sqrt(4 S / pi)", low=0.0, low_open=True)
     CA: float = real(0.85, "1", "axial force coefficient C_A (along the canopy axis, away from the load)")
+    CN0: float = real(0.0, "1", "constant term of the normal force law C_N")
     CN_alpha: float = real(0.85, "1/rad", "normal force slope C_N_alpha (positive: restoring)")
     CN_alphadot: float = real(0.0, "1",
                               "normal force damping C_N_alphadot, on alphadot * ref_length / (2 V)")
@@ -211,6 +213,10 @@ class AeroParameters(_Group):
                         ("wind", "geometric", "small_angle"))
     q_fixed: float = real(0.0, "Pa", "fixed dynamic pressure q_inf (0: computed from the air speed)",
                           low=0.0)
+    table: tuple = field(default=(), metadata=dict(
+        description="canopy aerodynamics for all canopies: (alpha [rad], C_A, C_N) rows, "
+                    "alpha increasing; when given it replaces C_A and the static part of "
+                    "the C_N law (the C_N_alphadot term stays)"))
 
 
 @dataclass(frozen=True)
@@ -303,8 +309,11 @@ class Parameters:
         set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
         for prefix in GROUPS:
             set_(self, prefix, getattr(self, prefix)._validated(prefix))
-        set_(self, "windfield", replace(self.windfield,
-                                        profile=_check_profile(self.windfield.profile)))
+        set_(self, "windfield", replace(self.windfield, profile=_check_table(
+            "windfield.profile", self.windfield.profile, 4, PROFILE_CAPACITY,
+            "(h [m], n, e, d [m/s])")))
+        set_(self, "aero", replace(self.aero, table=_check_table(
+            "aero.table", self.aero.table, 3, TABLE_CAPACITY, "(alpha [rad], C_A, C_N)")))
 
     @property
     def n_chutes(self) -> int:
@@ -369,21 +378,22 @@ def _named(prefix: str, group) -> Iterator[tuple[str, dict, Any]]:
         yield f"{prefix}.{name}", meta, getattr(group, name)
 
 
-def _check_profile(rows) -> tuple:
+def _check_table(name: str, rows, width: int, capacity: int, columns: str) -> tuple:
     out = []
+    what = f"{width} finite numbers {columns}"
     for k, row in enumerate(rows):
-        name = f"windfield.profile[{k + 1}]"
+        where = f"{name}[{k + 1}]"
         try:
             values = tuple(float(v) for v in row)
         except (TypeError, ValueError):
-            raise ParameterError(name, row, "four finite numbers (h [m], n, e, d [m/s])") from None
-        if len(values) != 4 or not all(math.isfinite(v) for v in values):
-            raise ParameterError(name, row, "four finite numbers (h [m], n, e, d [m/s])")
+            raise ParameterError(where, row, what) from None
+        if len(values) != width or not all(math.isfinite(v) for v in values):
+            raise ParameterError(where, row, what)
         if out and values[0] <= out[-1][0]:
-            raise ParameterError(name, row, "altitudes strictly increasing down the table")
+            raise ParameterError(where, row, "first column strictly increasing down the table")
         out.append(values)
-    if len(out) > PROFILE_CAPACITY:
-        raise ParameterError("windfield.profile", len(out), f"at most {PROFILE_CAPACITY} rows")
+    if len(out) > capacity:
+        raise ParameterError(name, len(out), f"at most {capacity} rows")
     return tuple(out)
 
 
@@ -403,6 +413,8 @@ C = IntEnum("C", {n: k for k, (n, _, _) in enumerate(ChuteParameters.declared())
 
 
 def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from .tables import pack_tables
+
     """Flatten the parameters into the arrays of the numerical core.
 
     Returns
@@ -411,8 +423,8 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Global scalars, indexed by :data:`G` (enumerations and flags as floats).
     chutes : ndarray, shape (N, len(C))
         Per-chute scalars, indexed by :data:`C`; ``ref_length`` is resolved (0 → D0).
-    profile : ndarray, shape (M, 4)
-        Wind-profile rows (h, n, e, d); M may be 0.
+    tables : ndarray, shape (2, K, 4)
+        The wind profile and the aerodynamic table, NaN-padded (see :mod:`.tables`).
     """
     glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
     chutes = np.array([[float(getattr(c, n)) for n, _, _ in ChuteParameters.declared()]
@@ -420,5 +432,4 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for row in chutes:
         if row[C.ref_length] == 0.0:
             row[C.ref_length] = row[C.D0]
-    profile = np.array(params.windfield.profile, dtype=float).reshape(-1, 4)
-    return glob, chutes, profile
+    return glob, chutes, pack_tables(params.windfield.profile, params.aero.table)

@@ -36,7 +36,7 @@ class Simulator:
 
     def __init__(self, params: Parameters, start_time: float = 0.0, wind=(0.0, 0.0, 0.0)):
         self.params = params
-        self.glob, self.chutes, self.profile = params.packed
+        self.glob, self.chutes, self.tables = params.packed
         self.names = [name for name, _, _ in output_names(params.n_chutes)]
         self.u = np.array(wind, dtype=float)
         self.time = float(start_time)
@@ -50,7 +50,7 @@ class Simulator:
 
     def update_outputs(self) -> np.ndarray:
         """Recompute the output vector ``y`` at the current state and input."""
-        compute_outputs(self.time, self.x, self.u, self.glob, self.chutes, self.profile,
+        compute_outputs(self.time, self.x, self.u, self.glob, self.chutes, self.tables,
                         *self.workspace[1:], self.y)
         return self.y
 
@@ -68,7 +68,7 @@ class Simulator:
             The step would leave the domain; the state and time are left unchanged.
         """
         status = advance(self.time, self.x, dt, self.params.solver.max_step, self.u,
-                         self.glob, self.chutes, self.profile, *self.workspace, self.y)
+                         self.glob, self.chutes, self.tables, *self.workspace, self.y)
         if status != OK:
             reason = ("the capsule would reach the ground" if status == GROUND
                       else "a state would become non-finite")

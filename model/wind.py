@@ -8,10 +8,11 @@ u is the external wind (the FMU's ``wind.n|e|d`` inputs), held over a step.
 
 from .jit import inline, kernel
 from .parameters import G
+from .tables import PROFILE, lookup, rows
 
 
 @inline
-def wind_at(t, h, u, glob, profile):
+def wind_at(t, h, u, glob, tables):
     """Air velocity (N, E, D) [m/s] at time t [s] and altitude h [m], as a tuple."""
     wn = glob[G.windfield_n] + u[0]
     we = glob[G.windfield_e] + u[1]
@@ -20,24 +21,10 @@ def wind_at(t, h, u, glob, profile):
         wn += glob[G.windfield_shear_n]
         we += glob[G.windfield_shear_e]
         wd += glob[G.windfield_shear_d]
-    rows = profile.shape[0]
-    if rows == 0:
-        return wn, we, wd
-    if h <= profile[0, 0]:
-        k, w = 0, 0.0
-    elif h >= profile[rows - 1, 0]:
-        k, w = rows - 1, 0.0
-    else:
-        k = 0
-        while profile[k + 1, 0] <= h:
-            k += 1
-        w = (h - profile[k, 0]) / (profile[k + 1, 0] - profile[k, 0])
-    if w > 0.0:
-        wn += profile[k, 1] + w * (profile[k + 1, 1] - profile[k, 1])
-        we += profile[k, 2] + w * (profile[k + 1, 2] - profile[k, 2])
-        wd += profile[k, 3] + w * (profile[k + 1, 3] - profile[k, 3])
-    else:
-        wn += profile[k, 1]
-        we += profile[k, 2]
-        wd += profile[k, 3]
+    profile = tables[PROFILE]
+    count = rows(profile)
+    if count > 0:
+        wn += lookup(profile, count, h, 1)
+        we += lookup(profile, count, h, 2)
+        wd += lookup(profile, count, h, 3)
     return wn, we, wd

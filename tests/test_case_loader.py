@@ -87,3 +87,17 @@ def test_expected_tolerance_defaults_to_the_stated_digits(tmp_path):
     c = load_case(write(tmp_path, '[expected.q]\nfigure = "q_start"\nvalue = "1.198 psf"\n'))
     (e,) = c.expected
     assert (e.value, e.unit, e.tolerance) == (1.198, "psf", pytest.approx(5e-4))
+
+
+def test_tables_with_units(tmp_path):
+    c = load_case(write(tmp_path, """
+[aero]
+table = [["0 deg", 0.85, 0.0], ["10 deg", 0.84, 0.15]]
+[windfield]
+profile = [["0 ft", "0 ft/s", "0 ft/s", "0 ft/s"], ["1000 ft", "10 ft/s", "0 ft/s", "0 ft/s"]]
+"""))
+    assert c.params.aero.table == ((0.0, 0.85, 0.0), (pytest.approx(math.radians(10)), 0.84, 0.15))
+    assert c.params.windfield.profile[1] == (pytest.approx(304.8), pytest.approx(3.048), 0.0, 0.0)
+    with pytest.raises(CaseError) as info:
+        load_case(write(tmp_path, '[aero]\ntable = [["0 deg", 0.85]]'))
+    assert "[aero] table[1]: expected a row of 3 values" in str(info.value)

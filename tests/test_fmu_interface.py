@@ -60,8 +60,8 @@ def test_variables_are_generated_from_the_parameter_object(description):
         assert v.causality == "output" and v.initial == "calculated" and v.unit == unit
     for axis in "ned":
         assert names.pop(f"wind.{axis}").causality == "input"
-    # what is left is the wind-profile table
-    assert all(n.startswith("windfield.profile") for n in names)
+    # what is left are the table parameters
+    assert names and all(n.startswith(("windfield.profile", "aero.table")) for n in names)
 
 
 def test_every_variable_is_described_and_every_real_has_a_unit(description):

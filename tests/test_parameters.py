@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from parafmu.model.parameters import (C, G, AtmosphereParameters, CapsuleParameters,
@@ -59,11 +60,11 @@ def test_enum_names_and_codes_are_equivalent():
 def test_packed_arrays_follow_the_declarations():
     p = Parameters(chutes=(ChuteParameters(area=10.0), ChuteParameters(area=20.0, ref_length=3.0)),
                    capsule=CapsuleParameters(mass=123.0))
-    glob, chutes, profile = pack(p)
+    glob, chutes, tables = pack(p)
     assert glob[G.capsule_mass] == 123.0
     assert chutes[:, C.area].tolist() == [10.0, 20.0]
     assert chutes[0, C.ref_length] == p.chutes[0].D0 and chutes[1, C.ref_length] == 3.0
-    assert profile.shape == (0, 4)
+    assert tables.shape == (2, 1, 4) and np.isnan(tables).all()   # no rows in use
 
 
 def test_profile_rows_must_increase_in_altitude():

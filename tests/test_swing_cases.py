@@ -169,3 +169,39 @@ def test_light_canopy_wind_pendulum_tends_to_the_simple_pendulum():
     (w2, z2), (w3, z3) = errors
     assert w3 < 0.002 and z3 < 0.002
     assert w3 < w2 and z3 < z2
+
+
+def test_aerodynamic_table_reproduces_the_linear_law_through_the_fmu(fmu, runs):
+    """C_A(alpha), C_N(alpha) from aero.table: a table of the linear law flies case 6a."""
+    c, linear = runs["case06a"]
+    alphas = np.linspace(0.0, math.pi / 2, 9)
+    table = tuple((a, 0.85, 0.85 * a) for a in alphas)
+    tabled = dataclasses.replace(c, params=c.params.with_values({"aero.table": table,
+                                                                 "chute[1].CA": 0.1,
+                                                                 "chute[2].CN_alpha": 5.0}))
+    result = run_case_fmu(tabled, fmu)
+    for output in c.reference["compare"]:
+        np.testing.assert_allclose(history(result, output), history(linear, output),
+                                   rtol=1e-9, atol=1e-12)
+
+
+def test_constant_normal_force_term_is_a_trim_offset(runs):
+    """C_N0 + C_N_alpha·alpha with C_N0 = -C_N_alpha·alpha_trim is case 7's law."""
+    from parafmu.model.simulation import Simulator
+    c, result = runs["case07"]
+    chute = c.params.chutes[0]
+    shifted = c.params.with_values({
+        **{f"chute[{i}].alpha_trim": 0.0 for i in (1, 2)},
+        **{f"chute[{i}].CN0": -chute.CN_alpha * chute.alpha_trim for i in (1, 2)}})
+    direct = Simulator(shifted).run(c.stop_time, c.step)
+    np.testing.assert_allclose(direct["chute[1].flyout"], result["chute[1].flyout"], rtol=1e-9)
+
+
+def test_aerodynamic_table_rows_are_checked():
+    from parafmu.model.parameters import ParameterError, Parameters
+    with pytest.raises(ParameterError) as info:
+        Parameters().with_values({"aero.table": ((0.0, 0.85, 0.0), (0.0, 0.85, 0.1))})
+    assert info.value.name == "aero.table[2]" and "increasing" in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        Parameters().with_values({"aero.table": ((0.0, 0.85),)})
+    assert info.value.name == "aero.table[1]"

@@ -1,0 +1,53 @@
+"""Tables of the numerical core: the wind profile and the canopy aerodynamics.
+
+Both live in one array ``tables`` of shape (2, K, 4), rows padded with NaN:
+
+``tables[PROFILE]``
+    rows (h [m], wind n, e, d [m/s]), h increasing;
+``tables[AERO]``
+    rows (alpha [rad], C_A, C_N, unused), alpha increasing.
+
+Lookups are linear between rows and held at the end rows outside the table.
+"""
+
+import math
+
+import numpy as np
+
+from .jit import inline
+
+PROFILE, AERO = 0, 1
+
+
+def pack_tables(profile, aero) -> np.ndarray:
+    """The NaN-padded (2, K, 4) array of the two tables (K ≥ 1)."""
+    size = max(1, len(profile), len(aero))
+    tables = np.full((2, size, 4), np.nan)
+    for k, row in enumerate(profile):
+        tables[PROFILE, k, :4] = row
+    for k, row in enumerate(aero):
+        tables[AERO, k, :3] = row
+    return tables
+
+
+@inline
+def rows(table):
+    """Number of rows in use (the table is NaN-padded)."""
+    n = 0
+    while n < table.shape[0] and not math.isnan(table[n, 0]):
+        n += 1
+    return n
+
+
+@inline
+def lookup(table, count, x, column):
+    """Column ``column`` of ``table`` (``count`` rows) at abscissa x, linear."""
+    if x <= table[0, 0]:
+        return table[0, column]
+    if x >= table[count - 1, 0]:
+        return table[count - 1, column]
+    k = 0
+    while table[k + 1, 0] <= x:
+        k += 1
+    w = (x - table[k, 0]) / (table[k + 1, 0] - table[k, 0])
+    return table[k, column] + w * (table[k + 1, column] - table[k, column])
