@@ -1,0 +1,125 @@
+"""Trim, linearisation and modes against closed forms and independent references."""
+
+import math
+
+import numpy as np
+import pytest
+
+from parafmu.linearize.modes import linearize, modes
+from parafmu.linearize.trim import TrimError, trim
+from parafmu.model.parameters import G0
+from parafmu.model.references import swing
+
+from conftest import case
+
+
+def named(found, prefix):
+    return [m for m in found if m.name.startswith(prefix)]
+
+
+@pytest.mark.parametrize("name, zeta", [("case06a", 0.0), ("case06b", 0.8043), ("case06c", -0.4233)])
+def test_pendulum_mode_matches_the_closed_form(name, zeta):
+    p = case(name).params
+    chute = p.chutes[0]
+    q, area, m_b = p.aero.q_fixed, 2 * chute.area, 2 * chute.mass
+    omega = math.sqrt(q * area * chute.CN_alpha / (m_b * chute.riser_length))
+    v_inf = math.sqrt(2 * q / p.atmosphere.rho0)
+    two_zeta_omega = q * area * chute.CN_alphadot * chute.D0 / (2 * v_inf * m_b * chute.riser_length)
+    pendulum = named(modes(trim(p, "descent")), "pendulum")
+    assert len(pendulum) == 2   # North-Down and East-Down, the canopies swinging together
+    for m in pendulum:
+        assert m.omega_n == pytest.approx(omega, rel=1e-6)
+        assert m.zeta == pytest.approx(two_zeta_omega / (2 * omega), abs=1e-6)
+        assert m.zeta == pytest.approx(zeta, abs=5e-5)
+    assert omega == pytest.approx(2.654, abs=5e-4)
+
+
+def test_flyout_trim_and_scissors_mode_match_the_reduced_equations():
+    p = case("case07").params
+    chute = p.chutes[0]
+    eq = swing.flyout_equilibrium(mass_load=p.capsule.mass, mass_canopy=chute.mass,
+                                  riser_length=chute.riser_length, q_inf=p.aero.q_fixed,
+                                  area=chute.area, CA=chute.CA, CN_alpha=chute.CN_alpha,
+                                  alpha_trim=chute.alpha_trim)
+    t = trim(p, "flyout")
+    y = t.outputs()
+    assert y["chute[1].flyout"] == pytest.approx(eq["phi_eq"], abs=1e-9)
+    assert y["chute[2].flyout"] == pytest.approx(eq["phi_eq"], abs=1e-9)
+    (scissors,) = named(modes(t), "scissors")
+    assert scissors.omega_n == pytest.approx(eq["omega_n"], rel=1e-4)
+    assert scissors.omega_n == pytest.approx(1.3163, rel=0.01)   # SPEC §6, within 1 %
+    assert abs(scissors.zeta) < 1e-6
+
+
+def test_maypole_trim_recovers_the_orbit():
+    c = case("case08")
+    t = trim(c.params, "maypole")
+    y = t.outputs()
+    assert math.degrees(t.rate) == pytest.approx(5.0)
+    assert y["chute[1].flyout"] == pytest.approx(math.asin(40 / 150), abs=1e-6)
+    names = {m.name for m in modes(t)}
+    assert "scissors" in names and any(n.startswith("pendulum") for n in names)
+
+
+@pytest.mark.parametrize("chutes", [1, 2, 3])
+def test_vertical_descent_trim_for_any_number_of_parachutes(chutes):
+    from parafmu.model.parameters import ChuteParameters, Parameters
+    p = Parameters(chutes=(ChuteParameters(),) * chutes).with_values(
+        {"init.v_d": 9.0, "riser.model": "elastic"})
+    t = trim(p, "descent")
+    weight = p.total_mass * G0
+    area = sum(c.area for c in p.chutes)
+    speed = math.sqrt(2 * weight / (p.atmosphere.rho0 * area * 0.85))
+    assert t.state[5] == pytest.approx(speed, rel=1e-9)
+    stretch = (weight * p.chutes[0].area / area - p.chutes[0].mass * G0) / p.chutes[0].riser_stiffness
+    rise = t.state[0 + 2] - t.state[6 + 2]
+    assert rise == pytest.approx(p.chutes[0].riser_length + stretch, rel=1e-9)
+    found = modes(t)
+    assert named(found, "riser stretch") and named(found, "heave")
+    swings = [m for m in named(found, "pendulum") if math.isfinite(m.damped_period)]
+    assert len(swings) == 2 and {m.name for m in swings} == {"pendulum (North-Down)",
+                                                             "pendulum (East-Down)"}
+    table = t.table()
+    assert table.loc[0, "report unit"] == "ft/s"
+
+
+def test_glide_trim_flies_the_trim_angle_and_shows_the_coning_divergence():
+    p = case("case04").params.with_values({"riser.model": "rigid"})
+    t = trim(p, "glide")
+    assert math.atan2(t.state[4], t.state[5]) == pytest.approx(math.radians(5.0), abs=1e-9)
+    unstable = [m for m in modes(t) if m.eigenvalue.real > 1e-6]
+    # the out-of-plane divergence noted in case 4, at about sqrt(g/L)
+    assert len(unstable) == 1
+    assert unstable[0].eigenvalue.real == pytest.approx(math.sqrt(G0 / 45.72), rel=0.01)
+
+
+def test_light_canopy_physical_pendulum_limit():
+    from parafmu.model.parameters import Parameters
+    base = Parameters()
+    canopy = 1e-3 * base.capsule.mass / 2
+    chute = dict(mass=canopy, CA=0.85, CN_alpha=0.85, CN_alphadot=0.0, riser_length=45.72)
+    p = base.with_values({"riser.model": "rigid", "aero.angle": "wind", "init.v_d": 10.0,
+                          **{f"chute[{i}].{k}": v for i in (1, 2) for k, v in chute.items()}})
+    t = trim(p, "descent")
+    speed = t.state[5]
+    pendulum = [m for m in named(modes(t), "pendulum") if math.isfinite(m.damped_period)]
+    assert len(pendulum) == 2
+    for m in pendulum:
+        assert m.omega_n == pytest.approx(math.sqrt(G0 / 45.72), rel=2e-3)
+        assert m.zeta == pytest.approx(speed / (2 * math.sqrt(G0 * 45.72)), rel=2e-3)
+
+
+def test_linear_model_has_named_signals():
+    t = trim(case("case07").params, "flyout")
+    sys = linearize(t)
+    assert sys.nstates == 18 and sys.ninputs == 3
+    assert sys.state_labels[0] == "capsule_r_n" and sys.input_labels == ["wind_n", "wind_e", "wind_d"]
+    assert "chute[1]_flyout" in sys.output_labels
+
+
+def test_trim_failure_is_reported():
+    p = case("case01").params.with_values({"chute[1].CA": 0.0, "chute[2].CA": 0.0})
+    with pytest.raises(TrimError, match="descent trim not found: residual"):
+        trim(p, "descent")    # no drag: no terminal descent
+    with pytest.raises(ValueError, match="kind = 'spin'"):
+        trim(p, "spin")
