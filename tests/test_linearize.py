@@ -123,3 +123,32 @@ def test_trim_failure_is_reported():
         trim(p, "descent")    # no drag: no terminal descent
     with pytest.raises(ValueError, match="kind = 'spin'"):
         trim(p, "spin")
+
+
+def test_neutral_cn_alphadot_is_zero_for_the_geometric_model():
+    from parafmu.linearize.sweep import neutral_cn_alphadot
+    assert abs(neutral_cn_alphadot(case("case06a").params)) < 1e-9
+
+
+def test_neutral_cn_alphadot_of_the_physical_model():
+    """Negative, near -2 C_N_alpha L / D0, where the canopy weathercock mode is neutral."""
+    from parafmu.linearize.sweep import _with_cn_alphadot, least_damped_swing, neutral_cn_alphadot
+    p = case("case01").params.with_values({"riser.model": "rigid"})
+    value = neutral_cn_alphadot(p)
+    chute = p.chutes[0]
+    estimate = -2 * chute.CN_alpha * chute.riser_length / chute.D0
+    assert value == pytest.approx(estimate, rel=0.05) and value < 0
+    at = least_damped_swing(_with_cn_alphadot(p, value))
+    assert abs(at.zeta) < 1e-8
+    assert least_damped_swing(_with_cn_alphadot(p, value + 0.05)).zeta > 0
+    assert least_damped_swing(_with_cn_alphadot(p, value - 0.05)).zeta < 0
+
+
+def test_sweep_table_and_figure(tmp_path):
+    from parafmu.linearize.sweep import sweep, sweep_figure
+    p = case("case06a").params
+    table = sweep(p, [-0.16, 0.0, 0.304])
+    pendulum = table[table["mode"] == "pendulum (East-Down)"]
+    assert pendulum["zeta"].round(3).tolist() == [-0.423, 0.0, 0.804]
+    path = sweep_figure(table, tmp_path / "sweep.png")
+    assert path.stat().st_size > 10_000
