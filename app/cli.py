@@ -3,6 +3,7 @@
     parafmu build [--chutes N] [--out DIR]
     parafmu run CASE [--fmu FILE] [--csv FILE]
     parafmu verify [--fmu FILE] [--report DIR] [CASE ...]
+    parafmu trim | linearize | modes | sweep CASE [--kind K] [--json]
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ def main(argv=None) -> int:
     p.add_argument("--fmu", help="FMU to verify (default: build one per parachute count)")
     p.add_argument("--report", default="report", help="report folder (default report/)")
     p.set_defaults(func=_verify)
+    from ..linearize.cli import add_parsers
+    add_parsers(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -114,7 +114,24 @@ def main(argv=None) -> int:
     floor = null_fmu(Path(tmp), 42)
     for name, params in scenarios():
         run_scenario(name, params, fmu, floor, args.repeat)
+    linearisation(args.repeat)
     return 0
+
+
+def linearisation(repeat):
+    """Trim + linearise + modes for N = 2 (target: under 1 s)."""
+    from parafmu.linearize.modes import linearize, modes
+    from parafmu.linearize.trim import trim
+    from parafmu.model.cases import load_case
+
+    folder = Path(__file__).resolve().parents[1] / "cases"
+    print("\n== trim + linearise + modes, N = 2 (best of %d)" % repeat)
+    for name, kind in (("case01_constant_density", "descent"), ("case07_flyout", "flyout"),
+                       ("case08_maypole", "maypole")):
+        params = load_case(folder / f"{name}.toml").params
+        trim(params, kind)   # warm up
+        elapsed, found = best(lambda: modes(trim(params, kind)), repeat)
+        print(f"{name:26s} {kind:8s}: {elapsed * 1e3:7.1f} ms  ({len(found)} modes)")
 
 
 def run_scenario(name, params, fmu, floor, repeat):
