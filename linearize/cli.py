@@ -27,7 +27,8 @@ def add_parsers(sub) -> None:
     for name, text in (("trim", "find the trim of a case (position left free)"),
                        ("linearize", "linear state-space model at the trim"),
                        ("modes", "modes at the trim, named by shape"),
-                       ("sweep", "modes against C_N_alphadot, and its neutral value")):
+                       ("sweep", "modes against C_N_alphadot, and its neutral value"),
+                       ("margins", "stability margins of the aerodynamic loop")):
         p = sub.add_parser(name, help=text)
         p.add_argument("case", help="case file (TOML)")
         p.add_argument("--kind", choices=("descent", "glide", "flyout", "maypole"),
@@ -81,6 +82,20 @@ def _run(args) -> int:
         if args.figure:
             sweep_figure(table, args.figure)
         _print(table, args.json, {"neutral_CN_alphadot": neutral})
+        return 0
+    if args.command == "margins":
+        import pandas as pd
+        from .margins import margins
+        m = margins(case.params, kind)
+        frame = pd.DataFrame([
+            ("gain margin on aerodynamic stiffness", m.gain_margin, "factor"),
+            ("phase margin", m.phase_margin, "deg"),
+            ("crossover frequency", m.crossover, "rad/s"),
+            ("delay margin (tolerable aerodynamic lag)", m.delay_margin, "s"),
+            ("C_N_alpha limit (swing unstable below)", m.cn_alpha_limit, "1/rad"),
+            ("C_N_alphadot limit (swing unstable below)", m.cn_alphadot_limit, "1")],
+            columns=["margin", "value", "unit"])
+        _print(frame, args.json, {"case": case.id, "kind": kind})
         return 0
     point = trim(case.params, kind)
     if args.command == "trim":

@@ -50,3 +50,11 @@ def test_bad_case_file_is_a_clear_error(capsys, tmp_path):
     bad.write_text('[meta]\nid = "x"\n[run]\nstop_time = "1 s"\nstep = "0.1 s"\n[chute]\narea = "-1 m**2"\n')
     code, out, err = run(capsys, "run", str(bad))
     assert code == 2 and "chute[1].area = -1.0 is not accepted: a finite number > 0 [m2]" in err
+
+
+def test_margins_json(capsys):
+    code, out, _ = run(capsys, "margins", str(CASES / "case06b_pendulum_damped.toml"), "--json")
+    rows = {r["margin"]: r["value"] for r in json.loads(out)["table"]}
+    assert code == 0
+    assert rows["phase margin"] == pytest.approx(70.04, abs=0.01)
+    assert rows["delay margin (tolerable aerodynamic lag)"] == pytest.approx(0.2691, abs=1e-4)

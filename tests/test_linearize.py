@@ -152,3 +152,39 @@ def test_sweep_table_and_figure(tmp_path):
     assert pendulum["zeta"].round(3).tolist() == [-0.423, 0.0, 0.804]
     path = sweep_figure(table, tmp_path / "sweep.png")
     assert path.stat().st_size > 10_000
+
+
+def test_margins_of_the_damped_geometric_pendulum_match_the_closed_form():
+    """L(s) = b (C_Na + C_Nad c s)/s^2 with b C_Na = w^2 and b C_Nad c = 2 zeta w:
+    |L(j wc)| = 1 at wc^4 = w^4 + (2 zeta w wc)^2, PM = atan(2 zeta w wc / w^2)."""
+    from parafmu.linearize.margins import delayed_loop_poles, margins
+    p = case("case06b").params
+    m = margins(p)
+    chute = p.chutes[0]
+    q, area, m_b = p.aero.q_fixed, 2 * chute.area, 2 * chute.mass
+    w2 = q * area * chute.CN_alpha / (m_b * chute.riser_length)
+    v_inf = math.sqrt(2 * q / p.atmosphere.rho0)
+    two_zw = q * area * chute.CN_alphadot * chute.D0 / (2 * v_inf * m_b * chute.riser_length)
+    wc = math.sqrt((two_zw**2 + math.sqrt(two_zw**4 + 4 * w2**2)) / 2)
+    pm = math.degrees(math.atan2(two_zw * wc, w2))
+    assert m.crossover == pytest.approx(wc, rel=1e-6)
+    assert m.phase_margin == pytest.approx(pm, rel=1e-6)
+    assert m.delay_margin == pytest.approx(math.radians(pm) / wc, rel=1e-6)
+    assert m.gain_margin == math.inf
+    # with exactly that aerodynamic lag the loop oscillates neutrally at the crossover
+    poles = delayed_loop_poles(m.loop, m.delay_margin)
+    nearest = poles[np.argmin(np.abs(poles - 1j * wc))]
+    assert abs(nearest.real) < 1e-6 and nearest.imag == pytest.approx(wc, rel=1e-6)
+    # a little more lag and it grows, a little less and it decays
+    assert np.max(delayed_loop_poles(m.loop, 1.05 * m.delay_margin).real) > 1e-3
+    assert abs(m.cn_alphadot_limit) < 1e-9
+
+
+def test_gain_margin_agrees_with_the_stiffness_parameter_margin():
+    """Physical model: the loop's gain margin (frequency domain) is the factor by which
+    C_N_alpha may shrink before a swing mode goes unstable (eigenvalues)."""
+    from parafmu.linearize.margins import margins
+    p = case("case01").params.with_values({"riser.model": "rigid"})
+    m = margins(p)
+    assert m.gain_margin == pytest.approx(m.cn_alpha_limit / p.chutes[0].CN_alpha, rel=1e-3)
+    assert m.phase_margin > 0 and m.delay_margin > 0

@@ -1,0 +1,134 @@
+"""Stability margins of the aerodynamic loop, broken at the canopy normal force.
+
+The swing in a vertical plane (unit horizontal h, riser angle θ from the vertical,
+positive toward h) closes through the normal-force law
+
+    C_N = C_Nα·α + C_Nα̇·(ℓ_ref/2V)·θ̇,
+
+α the signed angle of attack in that plane (θ itself for the geometric definition;
+θ minus the flow's angle from the vertical for the wind definition) and θ̇ the
+kinematic axis rate. Breaking the loop there leaves the *plant*: the model with the
+normal-force law frozen at its trim value (C_Nα = C_Nα̇ = 0, C_N0 = C_N at the trim),
+driven by a normal-force coefficient u common to every canopy (force −q·S·u·∂e/∂θ on
+each, restoring for u > 0), with outputs α and θ̇. With G_α, G_θ̇ its transfer
+functions the loop transfer function is
+
+    L(s) = −[C_Nα·G_α(s) + C_Nα̇·(ℓ_ref/2V)·G_θ̇(s)]
+
+(unity negative feedback; for the rigid geometric pendulum G_α = −b/s² with
+b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). ``control.stability_margins``
+of L (its exact frequency response on 10⁻³…10³ rad/s) gives the gain margin on the aerodynamic stiffness, the phase margin and its
+crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates.
+The parameter margins are the distances from C_Nα and C_Nα̇ to the values where the
+least-damped swing mode of the full model turns unstable (root finding).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.optimize import brentq
+
+from parafmu.model.atmosphere import density
+
+from .modes import linearize
+from .sweep import least_damped_swing, neutral_cn_alphadot
+from .system import turning_to_inertial
+from .trim import trim
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins of the aerodynamic loop (see the module text)."""
+
+    loop: object               # control.StateSpace of L(s)
+    gain_margin: float         # factor on the aerodynamic stiffness (inf: none)
+    phase_margin: float        # deg
+    crossover: float           # rad/s, where |L| = 1
+    delay_margin: float        # s
+    cn_alpha_limit: float      # C_Nα below which a swing mode is unstable
+    cn_alphadot_limit: float   # C_Nα̇ below which a swing mode is unstable
+
+
+def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0)):
+    """The loop transfer function L(s) at the trim of ``kind`` (see the module text)."""
+    plane = np.asarray(plane, dtype=float)
+    point = trim(params, kind)
+    y = point.outputs()
+    n = params.n_chutes
+    frozen = params.with_values({
+        **{f"chute[{i}].CN_alpha": 0.0 for i in range(1, n + 1)},
+        **{f"chute[{i}].CN_alphadot": 0.0 for i in range(1, n + 1)},
+        **{f"chute[{i}].CN0": params.chutes[i - 1].CN0 + params.chutes[i - 1].CN_alpha
+           * (y[f"chute[{i}].alpha"] - params.chutes[i - 1].alpha_trim) for i in range(1, n + 1)}})
+    plant = trim(frozen, kind)
+    A = linearize(plant).A
+    x0 = turning_to_inertial(plant.state, plant.rate)
+    B = np.zeros((A.shape[0], 1))
+    for i in range(1, n + 1):
+        d = x0[6 * i:6 * i + 3] - x0[0:3]
+        e = d / np.linalg.norm(d)
+        theta = math.atan2(e @ plane, -e[2])
+        de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
+        chute = params.chutes[i - 1]
+        B[6 * i + 3:6 * i + 6, 0] = -y[f"chute[{i}].q"] * chute.area * de_dtheta / chute.mass
+
+    def signals(x):
+        d, w = x[6:9] - x[0:3], x[9:12] - x[3:6]
+        theta = math.atan2(d @ plane, -d[2])
+        length = math.sqrt(d @ d)
+        de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
+        theta_dot = (w @ de_dtheta) / length
+        if params.aero.angle == 1:      # geometric: alpha is the riser angle itself
+            return np.array([theta, theta_dot])
+        v = x[9:12]                      # no wind at the trims: flow = -v
+        beta = math.atan2(-v @ plane, v[2])
+        return np.array([theta - beta, theta_dot])
+
+    C = np.zeros((2, A.shape[0]))
+    for k in range(A.shape[0]):
+        step = 1e-6 * max(1.0, abs(x0[k]))
+        up, down = x0.copy(), x0.copy()
+        up[k] += step
+        down[k] -= step
+        C[:, k] = (signals(up) - signals(down)) / (2 * step)
+    chute = params.chutes[0]
+    rho = density(int(params.atmosphere.model), -x0[8], params.atmosphere.rho0,
+                  params.atmosphere.A, params.atmosphere.B)
+    v_ref = math.sqrt(2 * y["chute[1].q"] / rho)     # V = sqrt(2q/rho) at canopy 1
+    gains = np.array([[chute.CN_alpha, chute.CN_alphadot * (chute.ref_length or chute.D0)
+                       / (2 * v_ref)]])
+    # kept as a state space: its frequency response is exact, where a transfer
+    # function of this order would drown in cancelling near-zero coefficients
+    return control.ss(A, B, -gains @ C, 0.0), point
+
+
+def margins(params, kind="descent", plane=(0.0, 1.0, 0.0)) -> Margins:
+    """Gain, phase and delay margins of the aerodynamic loop, and parameter margins."""
+    loop, _ = loop_transfer_function(params, kind, plane)
+    omega = np.logspace(-3, 3, 40001)
+    gm, pm, _, wcg, wcp, _ = control.stability_margins(control.frd(loop, omega))
+    gm = float(gm) if gm is not None and np.isfinite(gm) else math.inf
+    delay = math.radians(pm) / wcp if wcp and np.isfinite(wcp) and wcp > 0 else math.inf
+
+    def zeta(value, field):
+        p = params.with_values({f"chute[{i}].{field}": value
+                                for i in range(1, params.n_chutes + 1)})
+        return least_damped_swing(p, kind).zeta
+
+    chute = params.chutes[0]
+    low, high = -abs(chute.CN_alpha), abs(chute.CN_alpha)
+    cna_limit = brentq(lambda v: zeta(v, "CN_alpha"), low, high, xtol=1e-10) \
+        if zeta(low, "CN_alpha") * zeta(high, "CN_alpha") < 0 else math.nan
+    return Margins(loop, gm, float(pm), float(wcp), delay, float(cna_limit),
+                   float(neutral_cn_alphadot(params, kind)))
+
+
+def delayed_loop_poles(loop, delay: float, order: int = 8) -> np.ndarray:
+    """Closed-loop poles of L(s)·e^(−s·delay) (Padé approximant of ``order``)."""
+    num, den = control.pade(delay, order)
+    lag = control.ss(control.tf(num, den))
+    return control.poles(control.feedback(control.series(lag, loop), 1))
