@@ -120,7 +120,7 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
         progress(f"building {MODEL_IDENTIFIER}.fmu with {chutes} parachute(s), core {digest[:12]}")
         staged = Path(FmuBuilder.build_FMU(
             SLAVE, dest=tmp / f"{MODEL_IDENTIFIER}.fmu", project_files=[core, build_file],
-            canGetAndSetFMUstate=False, canSerializeFMUstate=False))
+            canGetAndSetFMUstate=True, canSerializeFMUstate=True))
         final_tmp = tmp / "final.fmu"
         _complete_description(staged, final_tmp, chutes)
         target = out_dir / f"{MODEL_IDENTIFIER}.fmu"

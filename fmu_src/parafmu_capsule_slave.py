@@ -176,6 +176,17 @@ class CapsuleParachutes(Fmi2Slave):
                     getter=lambda k=k, j=j: rows[k][j],
                     setter=lambda v, k=k, j=j: rows[k].__setitem__(j, float(v))))
 
+    def _current_parameters(self):
+        """The validated parameter object of the values set (raises ParameterError)."""
+        pm = self._params_mod
+        values = dict(self._values)
+        for prefix, (capacity, _) in table_layout(pm).items():
+            points = self._table_points[prefix]
+            if not 0 <= points <= capacity:
+                raise pm.ParameterError(f"{prefix}_points", points, f"an integer 0..{capacity}")
+            values[prefix] = tuple(tuple(row) for row in self._tables[prefix][:points])
+        return self._defaults.with_values(values)
+
     def _set_parameter(self, name, value):
         self._values[name] = value
 
@@ -189,14 +200,7 @@ class CapsuleParachutes(Fmi2Slave):
     def exit_initialization_mode(self):
         pm = self._params_mod
         try:
-            values = dict(self._values)
-            for prefix, (capacity, _) in table_layout(pm).items():
-                points = self._table_points[prefix]
-                if not 0 <= points <= capacity:
-                    raise pm.ParameterError(f"{prefix}_points", points,
-                                            f"an integer 0..{capacity}")
-                values[prefix] = tuple(tuple(row) for row in self._tables[prefix][:points])
-            params = self._defaults.with_values(values)
+            params = self._current_parameters()
             wind = self._wind
             if not all(math.isfinite(w) for w in wind):
                 raise pm.ParameterError("wind.n|e|d", wind, "finite numbers [m/s]")
@@ -232,6 +236,43 @@ class CapsuleParachutes(Fmi2Slave):
             return False
         self._publish()
         return True
+
+    # -- FMU state: the whole internal state, not only the registered variables -----
+
+    def _get_fmu_state(self):
+        sim = self._sim
+        return {
+            "values": dict(self._values), "wind": list(self._wind),
+            "tables": {k: [list(r) for r in rows] for k, rows in self._tables.items()},
+            "points": dict(self._table_points), "start_time": self._start_time,
+            "failed": self._failed,
+            "sim": None if sim is None else {
+                "x": sim.x.tolist(), "time": sim.time, "u": sim.u.tolist()},
+        }
+
+    def _set_fmu_state(self, state):
+        self._values = dict(state["values"])
+        self._wind = list(state["wind"])
+        for prefix, rows in state["tables"].items():
+            self._tables[prefix][:] = [list(r) for r in rows]
+        self._table_points = dict(state["points"])
+        self._start_time = state["start_time"]
+        self._failed = state["failed"]
+        saved = state["sim"]
+        if saved is None:
+            self._sim = None
+            return
+        params = self._current_parameters()
+        if self._sim is None or self._sim.params != params:
+            # another instance's state: rebuild the simulator for its parameters
+            self._sim = self._sim_mod.Simulator(params, start_time=saved["time"],
+                                                wind=saved["u"])
+        sim = self._sim
+        sim.x[:] = saved["x"]
+        sim.time = saved["time"]
+        sim.u[:] = saved["u"]
+        sim.update_outputs()
+        self._publish()
 
     def _publish(self):
         self._y = self._sim.y.tolist()
