@@ -188,3 +188,20 @@ def test_gain_margin_agrees_with_the_stiffness_parameter_margin():
     m = margins(p)
     assert m.gain_margin == pytest.approx(m.cn_alpha_limit / p.chutes[0].CN_alpha, rel=1e-3)
     assert m.phase_margin > 0 and m.delay_margin > 0
+
+
+@pytest.mark.parametrize("name, kind, extra", [
+    ("case06b", "descent", {}), ("case07", "flyout", {}),
+    ("case01", "descent", {"riser.model": "rigid"})])
+def test_fmu_black_box_linearisation_agrees_with_the_model(fmu, name, kind, extra):
+    """Swing-mode eigenvalues of the FMU (finite differences through its parameters,
+    outputs and get/set state) match the model's linearisation within 1e-4."""
+    from parafmu.linearize.blackbox import fmu_state_matrix, reduced_coordinates
+    p = case(name).params.with_values(extra)
+    t = trim(p, kind)
+    eigenvalues = np.linalg.eigvals(fmu_state_matrix(fmu, p, reduced_coordinates(t.state, p)))
+    swing = [m for m in modes(t) if m.name.startswith(("pendulum", "scissors", "yaw"))]
+    assert len(swing) >= 3
+    for m in swing:
+        nearest = eigenvalues[np.argmin(np.abs(eigenvalues - m.eigenvalue))]
+        assert abs(nearest - m.eigenvalue) <= 1e-4 * abs(m.eigenvalue), m.name
