@@ -205,3 +205,25 @@ def test_fmu_black_box_linearisation_agrees_with_the_model(fmu, name, kind, extr
     for m in swing:
         nearest = eigenvalues[np.argmin(np.abs(eigenvalues - m.eigenvalue))]
         assert abs(nearest - m.eigenvalue) <= 1e-4 * abs(m.eigenvalue), m.name
+
+
+@pytest.mark.parametrize("chutes", [1, 3])
+@pytest.mark.parametrize("name, kind", [("case04", "glide"), ("case07", "flyout"),
+                                        ("case08", "maypole")])
+def test_trims_for_one_and_three_parachutes(name, kind, chutes):
+    import dataclasses
+    c = case(name)
+    spread = tuple(dataclasses.replace(c.params.chutes[0], init_azimuth=2 * math.pi * i / chutes)
+                   for i in range(chutes))
+    p = dataclasses.replace(c.params, chutes=spread).with_values({"riser.model": "rigid"})
+    t = trim(p, kind)
+    y = t.outputs()
+    flyouts = [y[f"chute[{i}].flyout"] for i in range(1, chutes + 1)]
+    assert t.residual < 1e-8
+    assert np.ptp(flyouts) < 1e-9                       # the cluster stays symmetric
+    if kind == "glide":
+        assert math.atan2(t.state[4], t.state[5]) == pytest.approx(math.radians(5), abs=1e-9)
+    if kind == "flyout" and chutes == 1:
+        # alone, the canopy's normal force must vanish: it flies at its trim angle
+        assert flyouts[0] == pytest.approx(p.chutes[0].alpha_trim, abs=1e-9)
+    assert modes(t)
