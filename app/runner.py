@@ -73,3 +73,42 @@ def run_case_fmu(case, fmu, *, wind_as_input: bool = False, output=None, **kwarg
         raise IncompleteRun(f"{case.id}: the FMU stopped at t = {result['time'][-1]:g} s "
                             f"before the stop time {case.stop_time:g} s")
     return result
+
+
+class Instance:
+    """One FMU instance (fmpy ``FMU2Slave``) initialised with the given start values."""
+
+    def __init__(self, description, folder, values, name):
+        from fmpy.fmi2 import FMU2Slave
+        self.vrs = {v.name: v for v in description.modelVariables}
+        self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                               modelIdentifier=description.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self.slave.instantiate()
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for key, value in values.items():
+            v = self.vrs[key]
+            if v.type == "Real":
+                self.slave.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                self.slave.setInteger([v.valueReference], [int(value)])
+            else:
+                self.slave.setBoolean([v.valueReference], [bool(value)])
+        self.slave.exitInitializationMode()
+
+    def state_vector(self, n) -> np.ndarray:
+        """The model state (capsule and N canopies: r, v NED) read from the outputs."""
+        names = []
+        for body in ["capsule"] + [f"chute[{i}]" for i in range(1, n + 1)]:
+            names += [f"{body}.{c}" for c in ("r_n", "r_e", "r_d", "v_n", "v_e", "v_d")]
+        return np.array(self.slave.getReal([self.vrs[k].valueReference for k in names]))
+
+    def outputs(self) -> list[int]:
+        """Value references of every output."""
+        return [v.valueReference for v in self.vrs.values() if v.causality == "output"]
+
+    def close(self):
+        """Terminate and free the instance."""
+        self.slave.terminate()
+        self.slave.freeInstance()

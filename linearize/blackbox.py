@@ -54,39 +54,6 @@ def _start_values(z, n) -> dict:
     return values
 
 
-class _Instance:
-    """One FMU instance started at given parameter values (fmpy FMU2Slave)."""
-
-    def __init__(self, description, folder, values, name):
-        from fmpy.fmi2 import FMU2Slave
-        self.vrs = {v.name: v for v in description.modelVariables}
-        self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
-                               modelIdentifier=description.coSimulation.modelIdentifier,
-                               instanceName=name)
-        self.slave.instantiate()
-        self.slave.setupExperiment(startTime=0.0)
-        self.slave.enterInitializationMode()
-        for key, value in values.items():
-            v = self.vrs[key]
-            if v.type == "Real":
-                self.slave.setReal([v.valueReference], [float(value)])
-            elif v.type == "Integer":
-                self.slave.setInteger([v.valueReference], [int(value)])
-            else:
-                self.slave.setBoolean([v.valueReference], [bool(value)])
-        self.slave.exitInitializationMode()
-
-    def state_vector(self, n) -> np.ndarray:
-        names = []
-        for body in ["capsule"] + [f"chute[{i}]" for i in range(1, n + 1)]:
-            names += [f"{body}.{c}" for c in ("r_n", "r_e", "r_d", "v_n", "v_e", "v_d")]
-        return np.array(self.slave.getReal([self.vrs[k].valueReference for k in names]))
-
-    def close(self):
-        self.slave.terminate()
-        self.slave.freeInstance()
-
-
 def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     """The matrix A of ż = A·(z − z*) estimated from the FMU at ``fmu``.
 
@@ -102,7 +69,7 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     """
     from fmpy import extract, read_model_description
 
-    from parafmu.app.runner import start_values
+    from parafmu.app.runner import Instance, start_values
 
     if params.riser.model != 0:
         raise ValueError("riser.model: the black-box coordinates need rigid risers (0)")
@@ -113,7 +80,7 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     z_star = np.asarray(z_star, dtype=float)
 
     def rate(z, tag):
-        inst = _Instance(description, folder, {**base, **_start_values(z, n)}, tag)
+        inst = Instance(description, folder, {**base, **_start_values(z, n)}, tag)
         try:
             z0 = reduced_coordinates(inst.state_vector(n), params)
             state = inst.slave.getFMUstate()

@@ -3,9 +3,7 @@
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-
-from parafmu.app.runner import start_values
+from parafmu.app.runner import Instance, start_values
 
 from conftest import case
 
@@ -16,25 +14,8 @@ def unpacked(fmu):
 
 
 def instance(unpacked, values, name="a"):
-    md, folder = unpacked
-    vrs = {v.name: v for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    for key, value in values.items():
-        v = vrs[key]
-        if v.type == "Real":
-            slave.setReal([v.valueReference], [float(value)])
-        elif v.type == "Integer":
-            slave.setInteger([v.valueReference], [int(value)])
-        else:
-            slave.setBoolean([v.valueReference], [bool(value)])
-    slave.exitInitializationMode()
-    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    wind = [vrs[f"wind.{a}"].valueReference for a in "ned"]
-    return slave, outputs, wind
+    inst = Instance(*unpacked, values, name)
+    return inst.slave, inst.outputs(), [inst.vrs[f"wind.{a}"].valueReference for a in "ned"]
 
 
 def run(slave, outputs, wind, t0, steps, dt=0.01, gust_at=None):
