@@ -75,16 +75,41 @@ def run_case_fmu(case, fmu, *, wind_as_input: bool = False, output=None, **kwarg
     return result
 
 
+def _callbacks(logger):
+    """fmpy callbacks whose logger receives (status, message) — None: fmpy's default."""
+    if logger is None:
+        return None
+    from ctypes import byref
+
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    def receive(component, instance, status, category, message):
+        logger(status, message.decode(errors="replace"))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(receive)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    callbacks._keep = receive        # the ctypes callback must outlive the instance
+    return callbacks
+
+
 class Instance:
     """One FMU instance (fmpy ``FMU2Slave``) initialised with the given start values."""
 
-    def __init__(self, description, folder, values, name):
+    def __init__(self, description, folder, values, name, logger=None, initialise=True):
         from fmpy.fmi2 import FMU2Slave
         self.vrs = {v.name: v for v in description.modelVariables}
         self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate()
+        self.slave.instantiate(callbacks=_callbacks(logger), loggingOn=logger is not None)
+        if not initialise:
+            return
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for key, value in values.items():

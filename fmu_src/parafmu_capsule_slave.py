@@ -37,6 +37,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 CORE_FOLDER = "parafmu_core"
+#: Largest number of RK4 substeps one doStep may take (about a minute of work).
+MAX_SUBSTEPS = 1e7
 BUILD_FILE = "parafmu_build.json"
 
 
@@ -166,7 +168,7 @@ class CapsuleParachutes(Fmi2Slave):
             variability=Fmi2Variability.fixed, start=0,
             description=f"number of rows of {prefix} in use (0..{capacity})",
             getter=lambda: self._table_points[prefix],
-            setter=lambda v: self._table_points.__setitem__(prefix, int(v))))
+            setter=lambda v: self._set_table(prefix, None, None, int(v))))
         for k in range(capacity):
             for j, (field, unit, text) in enumerate(columns):
                 self.register_variable(Real(
@@ -174,7 +176,15 @@ class CapsuleParachutes(Fmi2Slave):
                     variability=Fmi2Variability.fixed, start=0.0,
                     description=f"{prefix} row {k + 1}: {text} [{unit}]",
                     getter=lambda k=k, j=j: rows[k][j],
-                    setter=lambda v, k=k, j=j: rows[k].__setitem__(j, float(v))))
+                    setter=lambda v, k=k, j=j, f=field: self._set_table(
+                        prefix, k, j, float(v), f"{prefix}[{k + 1}].{f}")))
+
+    def _set_table(self, prefix, row, column, value, name=None):
+        self._guard_fixed(name or f"{prefix}_points")
+        if row is None:
+            self._table_points[prefix] = value
+        else:
+            self._tables[prefix][row][column] = value
 
     def _current_parameters(self):
         """The validated parameter object of the values set (raises ParameterError)."""
@@ -187,7 +197,16 @@ class CapsuleParachutes(Fmi2Slave):
             values[prefix] = tuple(tuple(row) for row in self._tables[prefix][:points])
         return self._defaults.with_values(values)
 
+    def _guard_fixed(self, name):
+        """Fixed parameters cannot change once the model is initialised (FMI 2.0)."""
+        if self._sim is not None:
+            message = (f"{name} is a fixed parameter: it cannot be set after initialisation "
+                       f"(set it before fmi2ExitInitializationMode)")
+            self.log(message, Fmi2Status.error)
+            raise ValueError(message)
+
     def _set_parameter(self, name, value):
+        self._guard_fixed(name)
         self._values[name] = value
 
     def _set_wind(self, k, value):
@@ -223,6 +242,13 @@ class CapsuleParachutes(Fmi2Slave):
             return False
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.log(f"doStep: communicationStepSize = {step_size!r}: accepted > 0 [s]",
+                     Fmi2Status.error)
+            return False
+        substeps = step_size / sim.params.solver.max_step
+        if substeps > MAX_SUBSTEPS:
+            self.log(f"doStep: communicationStepSize = {step_size!r} s needs {substeps:.3g} "
+                     f"integrator steps of solver.max_step = {sim.params.solver.max_step:g} s; "
+                     f"accepted at most {MAX_SUBSTEPS:g} per communication step",
                      Fmi2Status.error)
             return False
         if not all(math.isfinite(v) for v in sim.u):
