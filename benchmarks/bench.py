@@ -106,6 +106,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--fmu", help="FMU to use (default: build one)")
+    parser.add_argument("--endurance", action="store_true",
+                        help="also run the endurance check (instance cycles, long run, RSS)")
+    parser.add_argument("--cycles", type=int, default=10000)
+    parser.add_argument("--steps", type=int, default=200000)
     args = parser.parse_args(argv)
     from parafmu.fmu_src.build import build_fmu
 
@@ -115,7 +119,74 @@ def main(argv=None) -> int:
     for name, params in scenarios():
         run_scenario(name, params, fmu, floor, args.repeat)
     linearisation(args.repeat)
+    if args.endurance:
+        endurance(fmu, args.cycles, args.steps, floor)
     return 0
+
+
+def _rss_mib() -> float:
+    """Resident set size of this process [MiB] (Linux /proc), after handing freed heap
+    back to the system (glibc keeps freed blocks otherwise: fragmentation, not a leak)."""
+    import ctypes
+    import gc
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except OSError:
+        pass
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def endurance(fmu, cycles, steps, floor=None):
+    """Instantiate/terminate/free cycles and one long run, with the memory they keep."""
+    from fmpy import extract, read_model_description
+
+    from parafmu.app.runner import Instance
+
+    if floor is not None:   # the same cycles of the do-nothing FMU: the host's own share
+        d, f = read_model_description(str(floor)), extract(str(floor))
+        for k in range(50):
+            Instance(d, f, {}, f"w{k}").close()
+        start = _rss_mib()
+        for k in range(cycles):
+            Instance(d, f, {}, f"n{k}").close()
+        print(f"\n== host floor: {cycles} cycles of the do-nothing FMU keep "
+              f"{_rss_mib() - start:.1f} MiB")
+    description = read_model_description(str(fmu))
+    folder = extract(str(fmu))
+    print(f"\n== endurance: {cycles} instantiate/initialise/terminate/free cycles, "
+          f"then {steps} steps in one instance")
+    for k in range(50):     # warm up: caches, first allocations
+        Instance(description, folder, {}, f"w{k}").close()
+    start = _rss_mib()
+    t0 = time.perf_counter()
+    for k in range(cycles):
+        Instance(description, folder, {}, f"c{k}").close()
+        if (k + 1) % max(1, cycles // 5) == 0:
+            print(f"  {k + 1:6d} cycles: RSS {_rss_mib():7.1f} MiB "
+                  f"(+{_rss_mib() - start:5.1f}), {time.perf_counter() - t0:5.1f} s")
+    grown_cycles = _rss_mib() - start
+    inst = Instance(description, folder, {"init.h": 30000.0, "init.v_d": 10.42,
+                                          "init.equilibrium": True}, "long")
+    h = inst.vrs["h"].valueReference
+    start = _rss_mib()
+    t0 = time.perf_counter()
+    for k in range(steps):
+        inst.slave.doStep(k * 0.001, 0.001)
+        inst.slave.getReal([h])
+        if (k + 1) % max(1, steps // 5) == 0:
+            print(f"  {k + 1:7d} steps : RSS {_rss_mib():7.1f} MiB "
+                  f"(+{_rss_mib() - start:5.1f}), {time.perf_counter() - t0:5.1f} s")
+    grown_steps = _rss_mib() - start
+    inst.close()
+    bound = 20.0
+    print(f"memory kept: {grown_cycles:.1f} MiB over the cycles, {grown_steps:.1f} MiB over "
+          f"the run (bound {bound:g} MiB each): "
+          f"{'within' if max(grown_cycles, grown_steps) <= bound else 'BEYOND'} the bound")
 
 
 def linearisation(repeat):
