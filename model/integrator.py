@@ -89,3 +89,28 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
         return status
     outputs_at(t_end, x, u, glob, chutes, tables, work, acc, matrix, y)
     return OK
+
+
+@kernel
+def run_steps(t0, x, dt, steps, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
+              rows):
+    """``steps`` communication steps of dt from t0, the outputs of step k into rows[k].
+
+    The communication points are t0 + k·dt; each step runs from the time reached to
+    the next point (as a master stepping to those points does), so that a run here and
+    one through the FMU agree to the last bit.
+
+    Returns
+    -------
+    (int, int)
+        The number of steps done and the status of the first failed one (OK if none).
+    """
+    t = t0
+    for k in range(steps):
+        h = (t0 + (k + 1) * dt) - t
+        status = advance(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
+                         matrix, rows[k])
+        if status != OK:
+            return k, status
+        t += h
+    return steps, OK

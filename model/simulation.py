@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .initial import initial_state
-from .integrator import GROUND, OK, advance, stepper_workspace
+from .integrator import GROUND, OK, advance, run_steps, stepper_workspace
 from .outputs import compute_outputs, output_names
 from .parameters import Parameters
 
@@ -77,7 +77,8 @@ class Simulator:
         self.time += dt
 
     def run(self, stop_time: float, step: float) -> np.ndarray:
-        """Step to ``stop_time`` and return the outputs at every communication point.
+        """Step to ``stop_time`` and return the outputs at every communication point
+        (the loop runs compiled, in one call).
 
         Returns
         -------
@@ -87,10 +88,20 @@ class Simulator:
         steps = int(round((stop_time - self.time) / step))
         start = self.time
         rows = np.empty((steps + 1, len(self.names) + 1))
-        rows[0, 0], rows[0, 1:] = self.time, self.y
-        for k in range(1, steps + 1):
-            self.step(start + k * step - self.time)
-            rows[k, 0], rows[k, 1:] = self.time, self.y
+        rows[:, 0] = start + step * np.arange(steps + 1)   # the communication points
+        rows[0, 1:] = self.y
+        outputs = np.empty((steps, len(self.names)))
+        done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step, self.u,
+                                 self.glob, self.chutes, self.tables, *self.workspace, outputs)
+        rows[1:, 1:] = outputs
+        self.time = start + done * step
+        if done:
+            self.y[:] = outputs[done - 1]
+        if status != OK:
+            reason = ("the capsule would reach the ground" if status == GROUND
+                      else "a state would become non-finite")
+            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: {reason}; "
+                              "the state is left at the start of the step")
         dtype = [("time", float)] + [(name, float) for name in self.names]
         return np.rec.fromarrays(rows.T, dtype=dtype)
 
