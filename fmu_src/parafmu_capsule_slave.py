@@ -72,6 +72,12 @@ def load_core(resources: str, digest: str):
     name = f"_parafmu_core_{digest[:16]}"
     if name in sys.modules:
         return sys.modules[name]
+    for needed in ("numpy", "scipy"):
+        if importlib.util.find_spec(needed) is None:
+            raise ImportError(
+                f"the CapsuleParachutes FMU runs in the host's Python and needs {needed} "
+                f"there (with numpy and scipy; numba makes it fast): {sys.executable} "
+                f"(Python {sys.version.split()[0]}) has no {needed}")
     folder = _stable_copy(Path(resources) / CORE_FOLDER, digest)
     spec = importlib.util.spec_from_file_location(
         name, folder / "__init__.py", submodule_search_locations=[str(folder)])
