@@ -21,7 +21,6 @@ the given angles; the directions are parametrised by the riser's horizontal slop
 import math
 
 import numpy as np
-from scipy.optimize import root
 
 from .dynamics import ELASTIC, LOCKED, RIGID
 from .outputs import evaluate_kernel
@@ -104,6 +103,9 @@ def _carrying_lengths(params, x, u, t) -> list:
 
 
 def _equilibrium(params, u, t, axes, lengths):
+    # imported here: hosts that never ask for an equilibrium start need not load scipy
+    from scipy.optimize import root
+
     n = params.n_chutes
     glob, chutes, tables = params.packed
     elastic = params.riser.model == ELASTIC
