@@ -131,9 +131,15 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
 
 
 def _complete_description(source: Path, target: Path, chutes: int) -> None:
+    rewrite_description(source, target, lambda root: _add_units(root, chutes))
+
+
+def rewrite_description(source: Path, target: Path, edit) -> None:
+    """Copy the FMU archive ``source`` to ``target`` with ``edit(root)`` applied to its
+    ``modelDescription.xml`` (an ElementTree root, changed in place)."""
     with zipfile.ZipFile(source) as zin:
         root = ET.fromstring(zin.read("modelDescription.xml"))
-        _add_units(root, chutes)
+        edit(root)
         xml = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
             indent="  ", encoding="UTF-8")
         xml = b"\n".join(line for line in xml.splitlines() if line.strip())

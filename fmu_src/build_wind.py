@@ -18,10 +18,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-import zipfile
 from pathlib import Path
-from xml.dom import minidom
 from xml.etree import ElementTree as ET
+
+from .build import rewrite_description
 
 HERE = Path(__file__).resolve().parent
 SLAVE = HERE / "parafmu_wind_slave.py"
@@ -59,16 +59,7 @@ def build_wind_fmu(out_dir="dist", progress=lambda message: None) -> Path:
 
 
 def _complete_description(source: Path, target: Path) -> None:
-    with zipfile.ZipFile(source) as zin:
-        root = ET.fromstring(zin.read("modelDescription.xml"))
-        _complete(root)
-        xml = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
-            indent="  ", encoding="UTF-8")
-        xml = b"\n".join(line for line in xml.splitlines() if line.strip())
-        with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = xml if item.filename == "modelDescription.xml" else zin.read(item)
-                zout.writestr(item, data)
+    rewrite_description(source, target, _complete)
 
 
 def _complete(root: ET.Element) -> None:
