@@ -107,9 +107,18 @@ class Instance:
         self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate(callbacks=_callbacks(logger), loggingOn=logger is not None)
+        # the callbacks must outlive the C++ instance: kept here until close()
+        self.callbacks = _callbacks(logger)
+        self.slave.instantiate(callbacks=self.callbacks, loggingOn=logger is not None)
         if not initialise:
             return
+        try:
+            self._initialise(values)
+        except Exception:
+            self.slave.freeInstance()   # after fmi2Fatal only freeInstance is allowed
+            raise
+
+    def _initialise(self, values):
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for key, value in values.items():
@@ -134,6 +143,9 @@ class Instance:
         return [v.valueReference for v in self.vrs.values() if v.causality == "output"]
 
     def close(self):
-        """Terminate and free the instance."""
-        self.slave.terminate()
+        """Terminate (where the instance still can) and free the instance."""
+        try:
+            self.slave.terminate()
+        except Exception:   # a failed instance: only freeInstance is allowed
+            pass
         self.slave.freeInstance()

@@ -14,11 +14,13 @@ Variables (SI units): every parameter of ``parafmu.model.parameters`` under its
 structured name (``capsule.mass``, ``chute[1].area``, ``init.h`` …), the wind inputs
 ``wind.n|e|d`` and the outputs of ``parafmu.model.outputs``.
 
-Errors: a parameter out of range fails ``fmi2ExitInitializationMode`` with a log
-message naming it and its accepted range (pythonfmu 0.7 reports every Python exception
-as fmi2Fatal; the host process survives). A step that would leave the domain (ground
-reached, non-finite state) returns fmi2Discard with a log message and leaves the
-state at the start of the step.
+Errors: a parameter out of range is reported at ``fmi2ExitInitializationMode`` with an
+error message naming it and its accepted range, and puts the instance in its error
+state: every ``fmi2DoStep`` is then refused (fmi2Discard). It does not raise, because
+pythonfmu 0.7 turns a Python exception into fmi2Fatal and freeing such an instance
+corrupts the host's memory. A step that would leave the domain (ground reached,
+non-finite state) returns fmi2Discard with a log message and leaves the state at the
+start of the step.
 """
 
 from __future__ import annotations
@@ -186,7 +188,8 @@ class CapsuleParachutes(Fmi2Slave):
                         prefix, k, j, float(v), f"{prefix}[{k + 1}].{f}")))
 
     def _set_table(self, prefix, row, column, value, name=None):
-        self._guard_fixed(name or f"{prefix}_points")
+        if not self._guard_fixed(name or f"{prefix}_points"):
+            return
         if row is None:
             self._table_points[prefix] = value
         else:
@@ -203,17 +206,24 @@ class CapsuleParachutes(Fmi2Slave):
             values[prefix] = tuple(tuple(row) for row in self._tables[prefix][:points])
         return self._defaults.with_values(values)
 
-    def _guard_fixed(self, name):
-        """Fixed parameters cannot change once the model is initialised (FMI 2.0)."""
-        if self._sim is not None:
-            message = (f"{name} is a fixed parameter: it cannot be set after initialisation "
-                       f"(set it before fmi2ExitInitializationMode)")
-            self.log(message, Fmi2Status.error)
-            raise ValueError(message)
+    def _guard_fixed(self, name) -> bool:
+        """Fixed parameters cannot change once the model is initialised (FMI 2.0).
+
+        Refused with an error message; the value is ignored and the instance is put in
+        its error state (every later doStep is refused), rather than raising: a Python
+        exception inside pythonfmu's fmi2SetReal corrupts the host's memory.
+        """
+        if not self._initialised:
+            return True
+        self.log(f"{name} is a fixed parameter: it cannot be set after initialisation "
+                 f"(set it before fmi2ExitInitializationMode); the value is ignored and "
+                 f"the instance refuses further steps", Fmi2Status.error)
+        self._failed = True
+        return False
 
     def _set_parameter(self, name, value):
-        self._guard_fixed(name)
-        self._values[name] = value
+        if self._guard_fixed(name):
+            self._values[name] = value
 
     def _set_wind(self, k, value):
         self._wind[k] = float(value)
@@ -224,6 +234,7 @@ class CapsuleParachutes(Fmi2Slave):
 
     def exit_initialization_mode(self):
         pm = self._params_mod
+        self._initialised = True
         try:
             params = self._current_parameters()
             wind = self._wind
@@ -231,20 +242,27 @@ class CapsuleParachutes(Fmi2Slave):
                 raise pm.ParameterError("wind.n|e|d", wind, "finite numbers [m/s]")
             self._sim = self._sim_mod.Simulator(params, start_time=self._start_time, wind=wind)
         except (pm.ParameterError, self._sim_mod.DomainError) as exc:
+            # Refused without raising: pythonfmu 0.7 turns an exception here into
+            # fmi2Fatal, and freeing such an instance (as FMI requires) corrupts the
+            # host's memory. The instance instead stays in its error state: every
+            # doStep is refused (fmi2Discard) and the outputs stay finite.
             self._failed = True
-            self.log(f"initialisation failed: {exc}", Fmi2Status.error)
-            raise
+            self.log(f"initialisation failed: {exc}; every step will be refused",
+                     Fmi2Status.error)
+            return
         self._publish()
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._start_time = float(start_time)
 
     _start_time = 0.0
+    _initialised = False
 
     def do_step(self, current_time, step_size):
         sim = self._sim
         if sim is None or self._failed:
-            self.log("doStep called without a successful initialisation", Fmi2Status.error)
+            self.log("doStep refused: the instance has no successful initialisation, or a "
+                     "fixed parameter was set after it", Fmi2Status.error)
             return False
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.log(f"doStep: communicationStepSize = {step_size!r}: accepted > 0 [s]",

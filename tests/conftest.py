@@ -35,3 +35,4 @@ def case(name: str):
     """Load ``cases/<name>*.toml``."""
     (path,) = sorted(CASES.glob(f"{name}*.toml"))
     return load_case(path)
+

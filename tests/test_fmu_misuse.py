@@ -75,15 +75,20 @@ def test_setting_a_fixed_parameter_after_initialisation_is_refused(unpacked):
     inst = started(unpacked)
     before = inst.slave.getReal(inst.outputs())
     for name in ("capsule.mass", "aero.table[3].CN"):
-        with pytest.raises(FMICallException, match="fmi2SetReal failed"):
-            inst.slave.setReal([inst.vrs[name].valueReference], [1.0])
+        inst.slave.setReal([inst.vrs[name].valueReference], [1.0])
         assert any(f"{name} is a fixed parameter" in m for m in inst.log), inst.log
+    # the value is ignored, and the instance refuses to go on
+    assert inst.slave.getReal([inst.vrs["capsule.mass"].valueReference]) != [1.0]
+    assert inst.slave.getReal(inst.outputs()) == before
+    assert do_step(inst, 0.0, 0.01) == fmi2Discard
+    assert any("fixed parameter was set after it" in m for m in inst.log)
+    inst.close()
 
 
 def test_do_step_before_initialisation_is_discarded(unpacked):
     inst = started(unpacked, initialise=False)
     assert do_step(inst, 0.0, 0.01) == fmi2Discard
-    assert any("without a successful initialisation" in m for m in inst.log), inst.log
+    assert any("no successful initialisation" in m for m in inst.log), inst.log
     inst.slave.freeInstance()
 
 

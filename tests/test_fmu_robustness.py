@@ -6,6 +6,7 @@ import sys
 import textwrap
 
 import fmpy
+import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
@@ -13,14 +14,29 @@ from conftest import case
 
 
 def simulate(fmu, start_values, stop_time=1.0, step=0.1):
+    """Run like fmpy's simulate_fmu (a refused step ends the history early), through an
+    instance whose log callbacks outlive it: (history or None, messages, error)."""
+    from fmpy import extract, read_model_description
+    from parafmu.app.runner import Instance
     messages = []
+    description = read_model_description(str(fmu))
     try:
-        result = fmpy.simulate_fmu(str(fmu), stop_time=stop_time, output_interval=step,
-                                   start_values=start_values, debug_logging=True,
-                                   logger=lambda *args: messages.append(args[-1].decode()))
+        inst = Instance(description, extract(str(fmu)), start_values, "robust",
+                        logger=lambda status, message: messages.append(message))
     except FMICallException as exc:
         return None, messages, exc
-    return result, messages, None
+    h = inst.vrs["h"].valueReference
+    times, heights = [0.0], [inst.slave.getReal([h])[0]]
+    try:
+        for k in range(int(round(stop_time / step))):
+            inst.slave.doStep(k * step, step)
+            times.append((k + 1) * step)
+            heights.append(inst.slave.getReal([h])[0])
+    except FMICallException:
+        pass
+    finally:
+        inst.close()
+    return {"time": np.array(times), "h": np.array(heights)}, messages, None
 
 
 @pytest.mark.parametrize("start_values, name, accepted", [
@@ -33,12 +49,23 @@ def simulate(fmu, start_values, stop_time=1.0, step=0.1):
     ({"riser.model": 3}, "riser.model", "one of 0 (rigid)"),
     ({"init.h": 0.0}, "init.h", "> 0 [m]"),
     ({"solver.max_step": -0.01}, "solver.max_step", "> 0"),
+    ({"capsule.mass": math.inf}, "capsule.mass", "a finite number > 0 [kg]"),
+    ({"chute[2].riser_stiffness": math.inf}, "chute[2].riser_stiffness", "> 0 [N/m]"),
+    ({"chute[1].riser_damping": -1.0}, "chute[1].riser_damping", ">= 0 [N.s/m]"),
+    ({"init.v_d": math.nan}, "init.v_d", "a finite number [m/s]"),
+    ({"aero.angle": 7}, "aero.angle", "one of 0 (wind), 1 (geometric), 2 (small_angle)"),
+    ({"chute[1].alpha_trim": 4.0}, "chute[1].alpha_trim", "<= 3.14159"),
+    ({"windfield.profile_points": 99}, "windfield.profile_points", "an integer 0..8"),
+    ({"aero.table_points": 2}, "aero.table[2]", "first column strictly increasing"),
 ])
-def test_bad_parameters_fail_initialisation_with_a_message(fmu, start_values, name, accepted):
+def test_bad_parameters_are_refused_with_a_message(fmu, start_values, name, accepted):
+    """Refused at initialisation (logged), then every step: the run ends at t = 0."""
     result, messages, error = simulate(fmu, start_values)
-    assert result is None and "fmi2ExitInitializationMode" in str(error)
-    named = [m for m in messages if name in m]
+    assert error is None
+    named = [m for m in messages if name in m and "initialisation failed" in m]
     assert named and accepted in named[0], messages
+    assert list(result["time"]) == [0.0] and np.isfinite(result["h"]).all()
+    assert any("doStep refused" in m for m in messages)
 
 
 def test_host_survives_and_a_new_instance_runs(fmu):
