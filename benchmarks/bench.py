@@ -147,6 +147,7 @@ def endurance(fmu, cycles, steps, floor=None):
 
     from parafmu.app.runner import Instance
 
+    floor_kept = None
     if floor is not None:   # the same cycles of the do-nothing FMU: the host's own share
         d, f = read_model_description(str(floor)), extract(str(floor))
         for k in range(50):
@@ -154,8 +155,8 @@ def endurance(fmu, cycles, steps, floor=None):
         start = _rss_mib()
         for k in range(cycles):
             Instance(d, f, {}, f"n{k}").close()
-        print(f"\n== host floor: {cycles} cycles of the do-nothing FMU keep "
-              f"{_rss_mib() - start:.1f} MiB")
+        floor_kept = _rss_mib() - start
+        print(f"\n== host floor: {cycles} cycles of the do-nothing FMU keep {floor_kept:.1f} MiB")
     description = read_model_description(str(fmu))
     folder = extract(str(fmu))
     print(f"\n== endurance: {cycles} instantiate/initialise/terminate/free cycles, "
@@ -183,10 +184,14 @@ def endurance(fmu, cycles, steps, floor=None):
                   f"(+{_rss_mib() - start:5.1f}), {time.perf_counter() - t0:5.1f} s")
     grown_steps = _rss_mib() - start
     inst.close()
-    bound = 20.0
-    print(f"memory kept: {grown_cycles:.1f} MiB over the cycles, {grown_steps:.1f} MiB over "
-          f"the run (bound {bound:g} MiB each): "
-          f"{'within' if max(grown_cycles, grown_steps) <= bound else 'BEYOND'} the bound")
+    # the stated bounds: the cycles keep no more than fmpy and pythonfmu themselves keep
+    # for a do-nothing FMU (or 20 MiB without that baseline); the run keeps under 20 MiB
+    bound_cycles = floor_kept if floor_kept is not None else 20.0
+    bound_steps = 20.0
+    within = grown_cycles <= bound_cycles and grown_steps <= bound_steps
+    print(f"memory kept: {grown_cycles:.1f} MiB over the cycles (bound {bound_cycles:.1f} MiB), "
+          f"{grown_steps:.1f} MiB over the run (bound {bound_steps:g} MiB): "
+          f"{'within' if within else 'BEYOND'} the bounds")
 
 
 def linearisation(repeat):

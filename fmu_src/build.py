@@ -34,6 +34,7 @@ from ..model.parameters import PROFILE_CAPACITY, TABLE_CAPACITY, ChuteParameters
 HERE = Path(__file__).resolve().parent
 MODEL_DIR = HERE.parent / "model"
 SLAVE = HERE / "parafmu_capsule_slave.py"
+SLAVE_IMPL = HERE / "parafmu_capsule_impl.py"
 MODEL_IDENTIFIER = "CapsuleParachutes"
 #: Model modules the FMU does not need (case files and units need pint).
 HOST_ONLY = {"cases.py", "units.py"}
@@ -119,7 +120,8 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
         build_file.write_text(json.dumps({"chutes": chutes, "core_sha256": digest}, indent=1))
         progress(f"building {MODEL_IDENTIFIER}.fmu with {chutes} parachute(s), core {digest[:12]}")
         staged = Path(FmuBuilder.build_FMU(
-            SLAVE, dest=tmp / f"{MODEL_IDENTIFIER}.fmu", project_files=[core, build_file],
+            SLAVE, dest=tmp / f"{MODEL_IDENTIFIER}.fmu",
+            project_files=[core, build_file, SLAVE_IMPL],
             canGetAndSetFMUstate=True, canSerializeFMUstate=True))
         final_tmp = tmp / "final.fmu"
         _complete_description(staged, final_tmp, chutes)

@@ -57,6 +57,8 @@ def simulate(fmu, start_values, stop_time=1.0, step=0.1):
     ({"chute[1].alpha_trim": 4.0}, "chute[1].alpha_trim", "<= 3.14159"),
     ({"windfield.profile_points": 99}, "windfield.profile_points", "an integer 0..8"),
     ({"aero.table_points": 2}, "aero.table[2]", "first column strictly increasing"),
+    ({"init.equilibrium": True, "chute[1].init_flyout": 1.6}, "chute[1].init_flyout",
+     "below 90 deg when init.equilibrium is true"),
 ])
 def test_bad_parameters_are_refused_with_a_message(fmu, start_values, name, accepted):
     """Refused at initialisation (logged), then every step: the run ends at t = 0."""
@@ -115,3 +117,18 @@ def test_host_modules_called_model_and_linearize_do_not_interfere(fmu, tmp_path)
     assert with_host.stdout == plain.stdout
     h, tension = map(float, with_host.stdout.split())
     assert h == pytest.approx(1524.0 - 5.0 * 10.4219, rel=1e-6) and tension > 0
+
+
+def test_a_state_that_would_become_non_finite_is_discarded(fmu):
+    """A finite but absurd wind (1e200 m/s) overflows the dynamic pressure: refused."""
+    from fmpy import extract, read_model_description
+    from parafmu.app.runner import Instance
+    messages = []
+    inst = Instance(read_model_description(str(fmu)), extract(str(fmu)), {}, "overflow",
+                    logger=lambda status, message: messages.append(message))
+    inst.slave.setReal([inst.vrs["wind.d"].valueReference], [1e200])
+    with pytest.raises(FMICallException, match="status 2"):
+        inst.slave.doStep(0.0, 0.01)
+    assert any("non-finite" in m for m in messages), messages
+    assert all(math.isfinite(v) for v in inst.slave.getReal(inst.outputs()))
+    inst.close()
