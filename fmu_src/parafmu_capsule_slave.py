@@ -6,14 +6,16 @@ releases one reference to those globals that it never took. So this file is writ
 to be re-executed: the first execution (the import) loads the implementation
 (``parafmu_capsule_impl.py`` beside it) once per process under a name derived from its
 content and defines the class; every later execution only hands the existing class
-over, defining nothing anew (nothing accumulates per instance), and keeps one
-reference to the globals for the one pythonfmu drops (else the module's namespace
-would be freed under it after some instances).
+over, defining nothing anew (nothing accumulates per instance), and adds the one
+reference to the globals that pythonfmu drops (else the module's namespace would be
+freed under it after some instances). That reference must have no owner: one held
+by a Python object would be released again when the interpreter exits.
 """
 
 if "CapsuleParachutes" in globals():
     CapsuleParachutes = globals()["CapsuleParachutes"]
-    globals()["_released_by_pythonfmu"].append(globals())
+    import ctypes as _ctypes
+    _ctypes.pythonapi.Py_IncRef(_ctypes.py_object(globals()))
 else:
     import hashlib
     import importlib.util
@@ -27,7 +29,6 @@ else:
         _module = importlib.util.module_from_spec(_spec)
         sys.modules[_impl_name] = _module
         _spec.loader.exec_module(_module)
-    _released_by_pythonfmu = []
 
     class CapsuleParachutes(sys.modules[_impl_name].CapsuleParachutesSlave):
         """Capsule under N main parachutes: descent, swing and flyout dynamics (SI)."""

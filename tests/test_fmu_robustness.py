@@ -1,6 +1,7 @@
 """Bad input and host isolation through the built FMU (fmpy as host)."""
 
 import math
+import os
 import subprocess
 import sys
 import textwrap
@@ -108,8 +109,10 @@ def test_host_modules_called_model_and_linearize_do_not_interfere(fmu, tmp_path)
     for name in ("model", "linearize"):
         (tmp_path / f"{name}.py").write_text("OWNER = 'host'\ndef f(*a):\n    raise RuntimeError\n")
     (tmp_path / "host.py").write_text(HOST)
+    env = {**os.environ, "PYTHONMALLOC": "malloc"}   # see test_other_python.host
     run = lambda *extra: subprocess.run([sys.executable, str(tmp_path / "host.py"), str(fmu),
-                                         *extra], capture_output=True, text=True, timeout=600)
+                                         *extra], capture_output=True, text=True, timeout=600,
+                                        env=env)
     with_host = run(str(tmp_path))
     assert with_host.returncode == 0, with_host.stderr
     plain = run()

@@ -1,6 +1,7 @@
 """The FMU built here runs in another installed Python, and says what it lacks."""
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -44,8 +45,11 @@ def other_venv(tmp_path_factory):
 def host(python, fmu, tmp_path):
     script = tmp_path / "host.py"
     script.write_text(HOST)
+    # PYTHONMALLOC=malloc: pythonfmu 0.7 can crash a host at interpreter exit (after its
+    # work is done) under pymalloc; the README documents the same setting for users
+    env = {**os.environ, "PYTHONMALLOC": "malloc"}
     run = subprocess.run([str(python), str(script), str(fmu)], capture_output=True, text=True,
-                         timeout=900)
+                         timeout=900, env=env)
     assert run.returncode == 0, run.stderr
     return json.loads(run.stdout.strip().splitlines()[-1])
 
