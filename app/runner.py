@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.parameters import replace_windfield
+from ..model.parameters import TABLES, replace_windfield, table_rows
 
 
 class IncompleteRun(RuntimeError):
@@ -18,12 +18,12 @@ class IncompleteRun(RuntimeError):
 def start_values(params) -> dict:
     """FMU start values of every parameter of ``params``."""
     values = {name: value for name, meta, value in params.named_values()}
-    for prefix, rows, columns in (("windfield.profile", params.windfield.profile, "hned"),
-                                  ("aero.table", params.aero.table, ("alpha", "CA", "CN"))):
-        values[f"{prefix}_points"] = len(rows)
+    for name, (_, columns) in TABLES.items():
+        rows = table_rows(params, name)
+        values[f"{name}_points"] = len(rows)
         for k, row in enumerate(rows):
-            for column, value in zip(columns, row):
-                values[f"{prefix}[{k + 1}].{column}"] = value
+            for (column, _, _), value in zip(columns, row):
+                values[f"{name}[{k + 1}].{column}"] = value
     return values
 
 

@@ -29,7 +29,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from ..model.outputs import output_names
-from ..model.parameters import PROFILE_CAPACITY, TABLE_CAPACITY, ChuteParameters, Parameters
+from ..model.parameters import TABLES, ChuteParameters, Parameters
 
 HERE = Path(__file__).resolve().parent
 MODEL_DIR = HERE.parent / "model"
@@ -66,12 +66,9 @@ def variable_units(n_chutes: int) -> dict[str, str]:
     defaults = Parameters(chutes=(ChuteParameters(),) * n_chutes)
     units = {name: meta["unit"] for name, meta, _ in defaults.named_values()
              if meta["kind"] == "real"}
-    for k in range(1, PROFILE_CAPACITY + 1):
-        units.update({f"windfield.profile[{k}].h": "m", **{
-            f"windfield.profile[{k}].{a}": "m/s" for a in "ned"}})
-    for k in range(1, TABLE_CAPACITY + 1):
-        units.update({f"aero.table[{k}].alpha": "rad", f"aero.table[{k}].CA": "1",
-                      f"aero.table[{k}].CN": "1"})
+    for name, (capacity, columns) in TABLES.items():
+        units.update({f"{name}[{k}].{column}": unit for k in range(1, capacity + 1)
+                      for column, unit, _ in columns})
     units.update({f"wind.{a}": "m/s" for a in "ned"})
     units.update({name: unit for name, unit, _ in output_names(n_chutes)})
     return units

@@ -91,18 +91,6 @@ def load_core(resources: str, digest: str):
     return package
 
 
-def table_layout(pm) -> dict:
-    """The FMU's table parameters: prefix → (capacity, [(column, unit, meaning)])."""
-    return {
-        "windfield.profile": (pm.PROFILE_CAPACITY, [
-            ("h", "m", "altitude"), ("n", "m/s", "wind North"), ("e", "m/s", "wind East"),
-            ("d", "m/s", "wind Down")]),
-        "aero.table": (pm.TABLE_CAPACITY, [
-            ("alpha", "rad", "angle of attack"), ("CA", "1", "axial force coefficient"),
-            ("CN", "1", "normal force coefficient")]),
-    }
-
-
 class CapsuleParachutesSlave(Fmi2Slave):
     """Capsule under N main parachutes: descent, swing and flyout dynamics."""
 
@@ -128,7 +116,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         for name, meta, value in defaults.named_values():
             self._register_parameter(name, meta, value)
         self._tables, self._table_points = {}, {}
-        for prefix, (capacity, columns) in table_layout(pm).items():
+        for prefix, (capacity, columns) in pm.TABLES.items():
             self._register_table(prefix, capacity, columns)
         self._wind = [0.0, 0.0, 0.0]
         for k, axis in enumerate("ned"):
@@ -201,7 +189,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         """The validated parameter object of the values set (raises ParameterError)."""
         pm = self._params_mod
         values = dict(self._values)
-        for prefix, (capacity, _) in table_layout(pm).items():
+        for prefix, (capacity, _) in pm.TABLES.items():
             points = self._table_points[prefix]
             if not 0 <= points <= capacity:
                 raise pm.ParameterError(f"{prefix}_points", points, f"an integer 0..{capacity}")

@@ -42,8 +42,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from .parameters import (GROUPS, AeroParameters, ChuteParameters, ParameterError,
-                         Parameters, WindFieldParameters)
+from .parameters import GROUPS, TABLES, ChuteParameters, ParameterError, Parameters
 from .units import decimals_tolerance, parse
 
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
@@ -144,9 +143,11 @@ def _group_values(where: str, table: dict, cls) -> dict:
     return values
 
 
-#: Table-valued keys: group → key → units of the columns.
-_TABLES = {WindFieldParameters: {"profile": ("m", "m/s", "m/s", "m/s")},
-           AeroParameters: {"table": ("rad", "1", "1")}}
+#: Table-valued keys: group → key → units of the columns (from :data:`TABLES`).
+_TABLES = {}
+for _name, (_, _columns) in TABLES.items():
+    _prefix, _key = _name.split(".")
+    _TABLES.setdefault(GROUPS[_prefix], {})[_key] = tuple(u for _, u, _ in _columns)
 
 
 def _table_row(name: str, row, units) -> tuple:

@@ -37,6 +37,18 @@ SLUG_PER_FT3 = SLUG / FT**3
 PROFILE_CAPACITY = 8
 TABLE_CAPACITY = 16
 
+#: The table-valued parameters, declared once: name (``group.field``) → (capacity,
+#: ((column, SI unit, meaning), …)). The FMU exposes them as ``<name>_points`` and
+#: ``<name>[k].<column>``; case files give rows in this column order.
+TABLES = {
+    "windfield.profile": (PROFILE_CAPACITY, (
+        ("h", "m", "altitude"), ("n", "m/s", "wind North"), ("e", "m/s", "wind East"),
+        ("d", "m/s", "wind Down"))),
+    "aero.table": (TABLE_CAPACITY, (
+        ("alpha", "rad", "angle of attack"), ("CA", "1", "axial force coefficient"),
+        ("CN", "1", "normal force coefficient"))),
+}
+
 
 class ParameterError(ValueError):
     """A parameter is outside its accepted range.
@@ -309,11 +321,10 @@ class Parameters:
         set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
         for prefix in GROUPS:
             set_(self, prefix, getattr(self, prefix)._validated(prefix))
-        set_(self, "windfield", replace(self.windfield, profile=_check_table(
-            "windfield.profile", self.windfield.profile, 4, PROFILE_CAPACITY,
-            "(h [m], n, e, d [m/s])")))
-        set_(self, "aero", replace(self.aero, table=_check_table(
-            "aero.table", self.aero.table, 3, TABLE_CAPACITY, "(alpha [rad], C_A, C_N)")))
+        for name in TABLES:
+            prefix, key = name.split(".")
+            group = getattr(self, prefix)
+            set_(self, prefix, replace(group, **{key: _check_table(name, getattr(group, key))}))
 
     @property
     def n_chutes(self) -> int:
@@ -378,9 +389,18 @@ def _named(prefix: str, group) -> Iterator[tuple[str, dict, Any]]:
         yield f"{prefix}.{name}", meta, getattr(group, name)
 
 
-def _check_table(name: str, rows, width: int, capacity: int, columns: str) -> tuple:
+def table_rows(params: "Parameters", name: str) -> tuple:
+    """The rows of the table parameter ``name`` (a key of :data:`TABLES`)."""
+    prefix, key = name.split(".")
+    return getattr(getattr(params, prefix), key)
+
+
+def _check_table(name: str, rows) -> tuple:
+    capacity, columns = TABLES[name]
+    width = len(columns)
+    what = f"{width} finite numbers (" + ", ".join(
+        f"{c} [{u}]" if u != "1" else c for c, u, _ in columns) + ")"
     out = []
-    what = f"{width} finite numbers {columns}"
     for k, row in enumerate(rows):
         where = f"{name}[{k + 1}]"
         try:

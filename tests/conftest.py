@@ -1,5 +1,7 @@
 """Shared fixtures: the FMU is built once per test session from the working tree."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -36,3 +38,14 @@ def case(name: str):
     (path,) = sorted(CASES.glob(f"{name}*.toml"))
     return load_case(path)
 
+
+
+def fmutool_check(fmu) -> str:
+    """Run ``fmutool -input FMU -check``; assert it passes, return what it printed."""
+    tool = Path(sys.executable).with_name("fmutool")
+    run = subprocess.run([str(tool), "-input", str(fmu), "-check"], capture_output=True,
+                         text=True, timeout=300)
+    text = run.stdout + run.stderr
+    assert run.returncode == 0, text
+    assert "compliant with FMI-2.0" in text and "No semantic error" in text
+    return text

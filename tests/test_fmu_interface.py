@@ -1,9 +1,6 @@
 """The built FMU's model description: names, units, structure, validators."""
 
-import subprocess
-import sys
 import zipfile
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import pytest
@@ -12,6 +9,8 @@ from fmpy.validation import validate_fmu
 
 from parafmu.model.outputs import output_names
 from parafmu.model.parameters import ChuteParameters, Parameters
+
+from conftest import fmutool_check
 
 
 @pytest.fixture(scope="module")
@@ -30,12 +29,7 @@ def test_fmpy_validate_reports_no_problems(fmu):
 
 
 def test_fmutool_check_reports_no_problems(fmu):
-    tool = Path(sys.executable).with_name("fmutool")
-    run = subprocess.run([str(tool), "-input", str(fmu), "-check"], capture_output=True,
-                         text=True, timeout=300)
-    text = run.stdout + run.stderr
-    assert run.returncode == 0, text
-    assert "compliant with FMI-2.0" in text and "No semantic error" in text
+    text = fmutool_check(fmu)
     assert "ERROR" not in text.upper().replace("NO SEMANTIC ERROR", "")
 
 

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from conftest import case
+from conftest import case, fmutool_check
 from parafmu.app.figures import history
 from parafmu.app.masters import (MasterError, build_system, preflight, run_case_connected,
                                  run_case_ecos, run_case_libcosim)
@@ -207,12 +207,7 @@ def test_command_lines_build_the_wind_fmu_and_write_the_osp_file(fmu, tmp_path, 
 
 def test_wind_fmu_passes_fmpy_validation_and_fmutool_check(wind_fmu):
     assert validate_fmu(str(wind_fmu)) == []
-    tool = Path(sys.executable).with_name("fmutool")
-    run = subprocess.run([str(tool), "-input", str(wind_fmu), "-check"], capture_output=True,
-                         text=True, timeout=300)
-    text = run.stdout + run.stderr
-    assert run.returncode == 0, text
-    assert "compliant with FMI-2.0" in text and "No semantic error" in text
+    fmutool_check(wind_fmu)
 
 
 def test_wind_fmu_variables_are_described(wind_fmu):
