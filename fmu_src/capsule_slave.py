@@ -1,0 +1,253 @@
+"""The FMI 2.0 co-simulation slave of ``CapsuleParachutes``: a thin shell over the model.
+
+Run by parafmu's FMI binary (``c/parafmu_fmi2.c``, Python side in :mod:`.fmi2`). The
+equations live in the model package (``parafmu.model``); this file only maps FMI
+variables to its parameter object, inputs and output vector. The FMU carries its own
+copy of the model package in ``resources/parafmu_core`` and loads it by path under a
+name derived from its content hash, so a host module called ``model`` (or another
+parafmu version) can neither shadow it nor be shadowed by it; the copy is placed in a
+per-user cache folder first (:mod:`.core_cache`) so that the compiled kernels are
+cached across runs and processes.
+
+Variables (SI units): every parameter of ``parafmu.model.parameters`` under its
+structured name (``capsule.mass``, ``chute[1].area``, ``init.h`` …), the table cells,
+the wind inputs ``wind.n|e|d`` and the outputs of ``parafmu.model.outputs``.
+
+Statuses: a parameter out of range makes ``fmi2ExitInitializationMode`` return
+fmi2Error with a message naming it and its accepted range. A step that would leave
+the domain (ground reached, non-finite state or output) or a non-finite wind input
+returns fmi2Discard and leaves the state at the start of the step; a step that would
+need more than 1e7 integrator steps returns fmi2Error. Stepping runs the model's
+compiled step (:mod:`parafmu.model.cstep`) straight from the binary.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .core_cache import stable_copy
+from .fmi2 import Fmi2Slave, SlaveError, Status, build_info
+
+CORE_FOLDER = "parafmu_core"
+
+
+def load_core(resources: str, digest: str):
+    """Import the FMU's own model package by path, under a content-derived name."""
+    name = f"_parafmu_core_{digest[:16]}"
+    if name in sys.modules:
+        return sys.modules[name]
+    for needed in ("numpy", "scipy"):
+        if importlib.util.find_spec(needed) is None:
+            raise ImportError(
+                f"the CapsuleParachutes FMU runs in the host's Python and needs {needed} "
+                f"there (with numpy and scipy; numba makes it fast): {sys.executable} "
+                f"(Python {sys.version.split()[0]}) has no {needed}")
+    folder = stable_copy(Path(resources) / CORE_FOLDER, digest)
+    spec = importlib.util.spec_from_file_location(
+        name, folder / "__init__.py", submodule_search_locations=[str(folder)])
+    package = importlib.util.module_from_spec(spec)
+    sys.modules[name] = package
+    try:
+        spec.loader.exec_module(package)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return package
+
+
+class CapsuleParachutesSlave(Fmi2Slave):
+    """Capsule under N main parachutes: descent, swing and flyout dynamics."""
+
+    def __init__(self, instance_name, resources, logging_on=False):
+        super().__init__(instance_name, resources, logging_on)
+        build = build_info(Path(resources) / "parafmu_fmu")
+        core = load_core(resources, build["core_sha256"])
+        self._pm = importlib.import_module(core.__name__ + ".parameters")
+        self._sim_mod = importlib.import_module(core.__name__ + ".simulation")
+        self._cstep = importlib.import_module(core.__name__ + ".cstep")
+        integrator = importlib.import_module(core.__name__ + ".integrator")
+        self._reasons = {integrator.GROUND: "the capsule would reach the ground",
+                         integrator.NON_FINITE: "a state or an output would become non-finite"}
+        outputs = importlib.import_module(core.__name__ + ".outputs")
+        self.n_chutes = int(build["chutes"])
+        pm = self._pm
+        self._defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * self.n_chutes)
+        self._parameters = []
+        for name, meta, value in self._defaults.named_values():
+            self._parameters.append(self._declare_parameter(name, meta, value))
+        self._tables = {prefix: self._declare_table(prefix, capacity, columns)
+                        for prefix, (capacity, columns) in pm.TABLES.items()}
+        self._wind = [self.declare(
+            f"wind.{axis}", "Real", "input", "continuous", 0.0,
+            f"external wind (air velocity), {word} [m/s]", unit="m/s")
+            for axis, word in zip("ned", ("North", "East", "Down"))]
+        self._outputs = [self.declare(name, "Real", "output", "continuous", None,
+                                      f"{text} [{unit}]", unit=unit, initial="calculated")
+                         for name, unit, text in outputs.output_names(self.n_chutes)]
+        self._sim = None
+
+    # -- declarations --------------------------------------------------------------
+
+    def _declare_parameter(self, name, meta, value):
+        kind, text = meta["kind"], meta["description"]
+        if kind == "real":
+            return self.declare(name, "Real", "parameter", "fixed", value,
+                                f"{text} [{meta['unit']}]", unit=meta["unit"])
+        if kind == "enum":
+            text += ": " + ", ".join(f"{i} {c}" for i, c in enumerate(meta["choices"]))
+            return self.declare(name, "Integer", "parameter", "fixed", value, text)
+        return self.declare(name, "Boolean", "parameter", "fixed", value, text)
+
+    def _declare_table(self, prefix, capacity, columns):
+        """Parameters ``<prefix>_points`` and ``<prefix>[k].<column>`` for a table."""
+        points = self.declare(f"{prefix}_points", "Integer", "parameter", "fixed", 0,
+                              f"number of rows of {prefix} in use (0..{capacity})")
+        cells = [[self.declare(f"{prefix}[{k + 1}].{field}", "Real", "parameter", "fixed", 0.0,
+                               f"{prefix} row {k + 1}: {text} [{unit}]", unit=unit)
+                  for field, unit, text in columns] for k in range(capacity)]
+        return points, cells
+
+    def _current_parameters(self):
+        """The validated parameter object of the values set (raises ParameterError)."""
+        pm = self._pm
+        values = {v.name: self.value(v.name) for v in self._parameters}
+        for prefix, (points, cells) in self._tables.items():
+            count = self.value(points.name)
+            if not 0 <= count <= len(cells):
+                raise pm.ParameterError(points.name, count, f"an integer 0..{len(cells)}")
+            values[prefix] = tuple(tuple(self.reals[c.index] for c in row)
+                                   for row in cells[:count])
+        return self._defaults.with_values(values)
+
+    # -- the simulator and its buffers ----------------------------------------------
+
+    def _wind_view(self) -> np.ndarray:
+        first = self._wind[0].index
+        return self.reals[first:first + 3]
+
+    def _output_view(self) -> np.ndarray:
+        first = self._outputs[0].index
+        return self.reals[first:first + len(self._outputs)]
+
+    def _attach(self, sim) -> None:
+        """Make ``sim`` read its wind from the inputs and write the outputs in place,
+        and step it with the compiled step when there is one."""
+        sim.u = self._wind_view()
+        sim.y = self._output_view()
+        sim.update_outputs()
+        self._sim = sim
+        self.clock[0] = sim.time
+        step = self._cstep.step_function()
+        if step is None:
+            self.set_compiled_step(None, None, [])
+            return
+        glob, chutes, tables = sim.glob, sim.chutes, sim.tables
+        stages, work, acc, matrix = sim.workspace
+        dims, buffers = self._cstep.pack(dict(
+            x=sim.x, u=sim.u, glob=glob, chutes=chutes, tables=tables, stages=stages,
+            work=work, acc=acc, matrix=matrix, y=sim.y, clock=self.clock))
+        self.set_compiled_step(step.address, dims, buffers)
+
+    def _build(self, start_time: float):
+        """A simulator of the values set, or SlaveError naming what is refused."""
+        pm = self._pm
+        wind = self._wind_view()
+        try:
+            params = self._current_parameters()
+            if not np.all(np.isfinite(wind)):
+                raise pm.ParameterError("wind.n|e|d", wind.tolist(), "finite numbers [m/s]")
+            return self._sim_mod.Simulator(params, start_time=start_time, wind=wind.copy())
+        except (pm.ParameterError, self._sim_mod.DomainError) as exc:
+            raise SlaveError(f"initialisation failed: {exc}") from None
+
+    # -- FMI life cycle ----------------------------------------------------------------
+
+    def calculate_values(self):
+        self._attach(self._build(self.start_time))
+
+    def exit_initialization_mode(self):
+        self._attach(self._build(self.start_time))
+
+    def reset(self):
+        super().reset()
+        self._sim = None
+
+    def step_refused(self, code, current_time, step_size):
+        sim, cstep = self._sim, self._cstep
+        where = f"fmi2DoStep from t = {current_time:.6g} s over {step_size:.6g} s"
+        if code == cstep.BAD_INPUT:
+            self.log(f"{where}: wind input {self._wind_view().tolist()} is not finite; "
+                     f"accepted finite numbers [m/s]", Status.DISCARD)
+            return Status.DISCARD
+        if code == cstep.TOO_MANY_SUBSTEPS:
+            max_step = sim.params.solver.max_step
+            raise SlaveError(
+                f"{where}: communicationStepSize = {step_size!r} s needs "
+                f"{step_size / max_step:.3g} integrator steps of solver.max_step = "
+                f"{max_step:g} s; accepted at most {cstep.MAX_SUBSTEPS:g} per step")
+        self.log(f"{where}: {self._reasons.get(code, f'failure code {code}')}; the state is left at "
+                 f"the start of the step", Status.DISCARD)
+        return Status.DISCARD
+
+    def do_step(self, current_time, step_size):
+        """The step through Python (only without a compiled step: no numba)."""
+        sim, cstep = self._sim, self._cstep
+        if not np.all(np.isfinite(sim.u)):
+            return self.step_refused(cstep.BAD_INPUT, current_time, step_size)
+        if step_size / sim.params.solver.max_step > cstep.MAX_SUBSTEPS:
+            return self.step_refused(cstep.TOO_MANY_SUBSTEPS, current_time, step_size)
+        sim.time = float(current_time)
+        try:
+            sim.step(step_size)
+        except self._sim_mod.DomainError as exc:
+            self.log(str(exc), Status.DISCARD)
+            return Status.DISCARD
+        self.clock[0] = sim.time
+        return Status.OK
+
+    # -- FMU state: the value buffers and clock (in the base class) and the model's
+    #    state vector ------------------------------------------------------------
+
+    def state_extra(self):
+        return {"simulating": self._sim is not None}
+
+    def state_arrays(self):
+        return [] if self._sim is None else [self._sim.x]
+
+    def restore_extra(self, extra, arrays):
+        if not extra.get("simulating"):
+            self._sim = None
+            self.set_compiled_step(None, None, [])
+            return
+        (x,) = arrays
+        sim = self._sim
+        params = self._current_parameters_or_error()
+        if sim is None or sim.params != params or sim.x.shape != x.shape:
+            # another instance's state: a simulator for its parameters
+            sim = self._build(self.clock[0])
+            if sim.x.shape != x.shape:
+                raise SlaveError("the FMU state's model state has the wrong size")
+        sim.x[:] = x
+        sim.time = float(self.clock[0])
+        self._attach(sim)
+
+    def _current_parameters_or_error(self):
+        try:
+            return self._current_parameters()
+        except self._pm.ParameterError as exc:
+            raise SlaveError(f"the FMU state holds refused parameters: {exc}") from None
+
+    def check_state(self, data):
+        _, _, reals, _, _, arrays, extra = self._decode_state(data)
+        if extra.get("simulating") and (len(arrays) != 1 or arrays[0].size != 6 * (self.n_chutes + 1)):
+            raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
+                             f"of {sum(a.size for a in arrays)} values, "
+                             f"{6 * (self.n_chutes + 1)} expected")
+        if not all(math.isfinite(v) for v in reals[self._wind[0].index:self._wind[0].index + 3]):
+            raise SlaveError("not a usable FMU state: non-finite wind input")
