@@ -1,0 +1,385 @@
+"""The Python side of parafmu's FMI 2.0 co-simulation binary (``c/parafmu_fmi2.c``).
+
+A slave is a class deriving from :class:`Fmi2Slave` (pythonfmu style): its
+``__init__`` declares the variables with :meth:`Fmi2Slave.declare`, and it overrides
+the life-cycle methods it needs (``exit_initialization_mode``, ``do_step``, …). The
+binary keeps the FMI state machine; this module gives it
+
+* the value buffers: one numpy array per type (``reals``, ``integers``, ``booleans``)
+  indexed by each variable's ``index``; the binary reads and writes them directly in
+  ``fmi2Get*``/``fmi2Set*`` (checked against each variable's causality and
+  variability there), so a slave reads its parameters from them and writes its
+  outputs into them;
+* the table of variables by value reference (type, index, kind) that those checks use;
+* optionally a compiled step: ``(address, dims, buffers)`` of a C function
+  ``int32 step(double **buffers, int64 *dims, double t, double h)`` returning 0 for a
+  completed step; the binary then steps without entering Python, and calls
+  :meth:`Fmi2Slave.step_refused` with any other code to learn the status and reason;
+* a dispatcher, :meth:`Fmi2Slave._fmi_call`, through which every other call comes:
+  it returns the FMI status as an int, and turns any exception into fmi2Error with the
+  exception's text logged, so that no Python error ever reaches the binary.
+
+Log messages are queued by :meth:`Fmi2Slave.log` and forwarded by the binary to the
+host's logger after each call: errors always, other messages when logging is on for
+their category.
+
+This file is copied into every FMU (``resources/parafmu_fmu/fmi2.py``) and loaded
+there as a submodule of the FMU's own package; it uses only the standard library and
+numpy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import traceback
+from dataclasses import dataclass
+from enum import IntEnum
+from pathlib import Path
+
+import numpy as np
+
+
+class Status(IntEnum):
+    """FMI 2.0 status codes (fmi2Status)."""
+
+    OK = 0
+    WARNING = 1
+    DISCARD = 2
+    ERROR = 3
+
+
+class Kind(IntEnum):
+    """How the binary lets a variable be set (``c/parafmu_fmi2.c``, SET_MASK_OF_KIND)."""
+
+    FIXED_PARAMETER = 0
+    TUNABLE_PARAMETER = 1
+    INPUT = 2
+    NOT_SETTABLE = 3
+
+
+#: Buffer type codes of the binary, by FMI type name.
+TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}
+_DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+BUILD_FILE = "parafmu_build.json"
+
+
+class SlaveError(Exception):
+    """An error the slave reports to the host as fmi2Error, with this message."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable: its value lives in the slave's buffer of its type at ``index``."""
+
+    name: str
+    vr: int
+    type: str                  # "Real", "Integer" or "Boolean"
+    index: int
+    causality: str             # parameter, input, output, local, calculatedParameter
+    variability: str           # fixed, tunable, continuous, discrete, constant
+    start: float | int | bool | None
+    description: str
+    unit: str | None = None
+    initial: str | None = None
+
+    @property
+    def kind(self) -> Kind:
+        if self.causality == "parameter":
+            return Kind.TUNABLE_PARAMETER if self.variability == "tunable" else Kind.FIXED_PARAMETER
+        if self.causality == "input":
+            return Kind.INPUT
+        return Kind.NOT_SETTABLE
+
+
+class Fmi2Slave:
+    """Base class of a co-simulation slave run by parafmu's FMI 2.0 binary.
+
+    Parameters
+    ----------
+    instance_name : str
+    resources : str
+        The FMU's resources folder.
+    logging_on : bool
+        The host's ``loggingOn``.
+    """
+
+    def __init__(self, instance_name: str, resources: str, logging_on: bool = False):
+        self.instance_name = instance_name
+        self.resources = resources
+        self.logging_on = logging_on
+        self.variables: list[Variable] = []
+        self.by_name: dict[str, Variable] = {}
+        self._counts = {name: 0 for name in TYPES}
+        self._messages: list[tuple[int, str, str]] = []
+        self.start_time = 0.0
+        self.stop_time: float | None = None
+        #: current time [s], shared with the binary (the compiled step advances it)
+        self.clock = np.zeros(1)
+        self.reals = self.integers = self.booleans = None
+        self._step = None   # (address, dims, buffers) of a compiled step, or None
+
+    # -- declarations --------------------------------------------------------------
+
+    def declare(self, name: str, type: str, causality: str, variability: str, start,
+                description: str, unit: str | None = None, initial: str | None = None
+                ) -> Variable:
+        """Declare a variable; value references are given in declaration order."""
+        if self.reals is not None:
+            raise RuntimeError("variables are declared in __init__ only")
+        if name in self.by_name:
+            raise ValueError(f"variable {name} declared twice")
+        variable = Variable(name, len(self.variables), type, self._counts[type], causality,
+                            variability, start, description, unit, initial)
+        self._counts[type] += 1
+        self.variables.append(variable)
+        self.by_name[name] = variable
+        return variable
+
+    def _allocate(self) -> None:
+        """The value buffers, holding the start values (after ``__init__``)."""
+        buffers = {name: np.zeros(count, dtype=_DTYPES[name]) for name, count in self._counts.items()}
+        self.reals, self.integers, self.booleans = (buffers[n] for n in TYPES)
+        self._table = np.array([(TYPES[v.type], v.index, int(v.kind)) for v in self.variables],
+                               dtype=np.int32).reshape(-1, 3)
+        self._apply_starts()
+
+    def _apply_starts(self) -> None:
+        for v in self.variables:
+            if v.start is not None:
+                self.buffer(v)[v.index] = v.start
+
+    def buffer(self, variable: Variable) -> np.ndarray:
+        """The value buffer of the variable's type."""
+        return {"Real": self.reals, "Integer": self.integers, "Boolean": self.booleans}[variable.type]
+
+    def value(self, name: str):
+        """The current value of a variable by name (Python float, int or bool)."""
+        v = self.by_name[name]
+        raw = self.buffer(v)[v.index]
+        return float(raw) if v.type == "Real" else bool(raw) if v.type == "Boolean" else int(raw)
+
+    def set_compiled_step(self, address: int, dims: np.ndarray, buffers: list[np.ndarray]) -> None:
+        """Step with the C function at ``address`` from now on (None: with do_step).
+
+        ``buffers`` are float64 arrays passed by pointer, ``dims`` an int64 array; the
+        slave keeps them alive (the binary re-reads the layout after each call that
+        may change it).
+        """
+        if address is None:
+            self._step = None
+            return
+        for b in buffers:
+            if b.dtype != np.float64 or not b.flags.c_contiguous:
+                raise ValueError("compiled-step buffers must be contiguous float64 arrays")
+        if dims.dtype != np.int64 or not dims.flags.c_contiguous:
+            raise ValueError("compiled-step dims must be a contiguous int64 array")
+        self._step = (int(address), dims, list(buffers))
+
+    # -- messages ------------------------------------------------------------------
+
+    def log(self, message: str, status: Status = Status.OK, category: str | None = None) -> None:
+        """Queue a message for the host's logger (errors are always delivered)."""
+        if category is None:
+            category = {Status.WARNING: "logStatusWarning", Status.DISCARD: "logStatusDiscard",
+                        Status.ERROR: "logStatusError"}.get(Status(status), "logAll")
+        self._messages.append((int(status), category, str(message)))
+
+    # -- life cycle: override what the slave needs --------------------------------
+
+    def setup_experiment(self, start_time, stop_time_defined, stop_time, tolerance):
+        self.start_time = float(start_time)
+        self.clock[0] = self.start_time
+        self.stop_time = float(stop_time) if stop_time_defined else None
+
+    def enter_initialization_mode(self):
+        """Called on fmi2EnterInitializationMode."""
+
+    def calculate_values(self):
+        """Compute outputs from the values set so far (initialization mode)."""
+
+    def exit_initialization_mode(self):
+        """Called on fmi2ExitInitializationMode: raise :class:`SlaveError` to refuse."""
+
+    def do_step(self, current_time: float, step_size: float):
+        """One communication step; return a :class:`Status` (None: OK)."""
+        raise SlaveError(f"{type(self).__name__} has no do_step")
+
+    def step_refused(self, code: int, current_time: float, step_size: float):
+        """Status and log message of a compiled step that returned ``code`` != 0."""
+        self.log(f"fmi2DoStep: the compiled step returned code {code}", Status.ERROR)
+        return Status.ERROR
+
+    def terminate(self):
+        """Called on fmi2Terminate."""
+
+    def reset(self):
+        """fmi2Reset: back to the start values (override to drop more state)."""
+        self._apply_starts()
+        self.start_time, self.stop_time = 0.0, None
+        self.clock[0] = 0.0
+        self._step = None
+
+    def refuse_set(self, vr: int, after_initialisation: bool):
+        """Log why variable ``vr`` cannot be set now (the binary refuses it)."""
+        v = self.variables[vr]
+        if v.kind == Kind.NOT_SETTABLE:
+            reason = f"it is {'an' if v.causality[0] in 'aeiou' else 'a'} {v.causality} and cannot be set"
+        elif after_initialisation:
+            reason = ("it is a fixed parameter: set it before fmi2ExitInitializationMode "
+                      "(or call fmi2Reset)")
+        else:
+            reason = "it cannot be set in this state"
+        self.log(f"{v.name}: {reason}", Status.ERROR)
+        return Status.ERROR
+
+    # -- FMU state -----------------------------------------------------------------
+
+    def state_extra(self) -> dict:
+        """JSON-able state beyond the value buffers and the clock (override)."""
+        return {}
+
+    def restore_extra(self, extra: dict, arrays: list[np.ndarray]) -> None:
+        """Restore :meth:`state_extra` and :meth:`state_arrays` (override)."""
+
+    def state_arrays(self) -> list[np.ndarray]:
+        """float64 arrays of the state beyond the value buffers (override)."""
+        return []
+
+    def _fmi_get_state(self) -> bytes:
+        header = {"class": type(self).__name__, "counts": [int(self.reals.size),
+                  int(self.integers.size), int(self.booleans.size)],
+                  "start_time": self.start_time, "stop_time": self.stop_time,
+                  "extra": self.state_extra()}
+        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in self.state_arrays()]
+        header["arrays"] = [int(a.size) for a in arrays]
+        text = json.dumps(header).encode()
+        parts = [struct.pack("<Q", len(text)), text, self.clock.tobytes(), self.reals.tobytes(),
+                 self.integers.tobytes(), self.booleans.tobytes()] + [a.tobytes() for a in arrays]
+        return b"".join(parts)
+
+    def _decode_state(self, data: bytes):
+        """(header, clock, reals, integers, booleans, arrays) of a state, validated."""
+        def garbled(why):
+            return SlaveError(f"not an FMU state of this {type(self).__name__} FMU: {why}")
+
+        if len(data) < 8:
+            raise garbled("too short")
+        (length,) = struct.unpack_from("<Q", data)
+        if not 0 < length <= len(data) - 8:
+            raise garbled("bad header length")
+        try:
+            header = json.loads(data[8:8 + length])
+            counts = [int(n) for n in header["counts"]]
+            sizes = [int(n) for n in header["arrays"]]
+            start_time = float(header["start_time"])
+            extra = dict(header["extra"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise garbled(f"unreadable header ({exc})") from None
+        if header.get("class") != type(self).__name__ or counts != [
+                self.reals.size, self.integers.size, self.booleans.size]:
+            raise garbled("it belongs to another model")
+        if any(n < 0 for n in sizes):
+            raise garbled("bad array sizes")
+        expected = 8 + length + 8 * (1 + counts[0] + sum(sizes)) + 4 * (counts[1] + counts[2])
+        if len(data) != expected:
+            raise garbled(f"{len(data)} bytes where {expected} were expected")
+        at = 8 + length
+        clock = np.frombuffer(data, np.float64, 1, at)
+        at += 8
+        reals = np.frombuffer(data, np.float64, counts[0], at)
+        at += 8 * counts[0]
+        integers = np.frombuffer(data, np.int32, counts[1], at)
+        at += 4 * counts[1]
+        booleans = np.frombuffer(data, np.int32, counts[2], at)
+        at += 4 * counts[2]
+        arrays = []
+        for n in sizes:
+            arrays.append(np.frombuffer(data, np.float64, n, at).copy())
+            at += 8 * n
+        if not (math.isfinite(clock[0]) and math.isfinite(start_time)):
+            raise garbled("non-finite time")
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise garbled("non-finite model state")
+        for v in self.variables:
+            if v.kind == Kind.INPUT and v.type == "Real" and not math.isfinite(reals[v.index]):
+                raise garbled(f"input {v.name} = {reals[v.index]!r} is not finite")
+            if v.causality == "output" and v.type == "Real" and not math.isfinite(reals[v.index]):
+                raise garbled(f"output {v.name} = {reals[v.index]!r} is not finite")
+        return header, clock, reals, integers, booleans, arrays, extra
+
+    def check_state(self, data: bytes):
+        """Validate a deserialised state (fmi2DeSerializeFMUstate)."""
+        self._decode_state(data)
+
+    def set_state(self, data: bytes):
+        """Restore a state (fmi2SetFMUstate); nothing changes when it is refused."""
+        header, clock, reals, integers, booleans, arrays, extra = self._decode_state(data)
+        saved = (self.clock.copy(), self.reals.copy(), self.integers.copy(), self.booleans.copy(),
+                 self.start_time, self.stop_time)
+        self.clock[:] = clock
+        self.reals[:] = reals
+        self.integers[:] = integers
+        self.booleans[:] = booleans
+        self.start_time = float(header["start_time"])
+        stop = header["stop_time"]
+        self.stop_time = None if stop is None else float(stop)
+        try:
+            self.restore_extra(extra, arrays)
+        except BaseException:
+            self.clock[:], self.reals[:], self.integers[:], self.booleans[:] = saved[:4]
+            self.start_time, self.stop_time = saved[4:]
+            raise
+
+    # -- the binary's entry points -------------------------------------------------
+
+    def _fmi_call(self, name: str, *args) -> int:
+        """Run life-cycle method ``name``; its FMI status as an int, never raising."""
+        try:
+            status = getattr(self, name)(*args)
+            return int(Status.OK if status is None else status)
+        except SlaveError as exc:
+            self.log(str(exc), Status.ERROR)
+        except Exception as exc:  # a bug: reported with its traceback, never raised
+            self.log(f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", Status.ERROR)
+        return int(Status.ERROR)
+
+    def _fmi_drain(self) -> list[tuple[int, str, str]]:
+        messages, self._messages = self._messages, []
+        return messages
+
+    def _fmi_layout(self) -> tuple[int, ...]:
+        """Buffer addresses and sizes for the binary (see ``read_layout`` there)."""
+        def address(a):
+            return int(a.ctypes.data) if a.size else 0
+
+        step, dims, buffers = self._step if self._step else (0, None, [])
+        return (address(self.reals), self.reals.size, address(self.integers), self.integers.size,
+                address(self.booleans), self.booleans.size, address(self._table),
+                len(self.variables), address(self.clock), step,
+                0 if dims is None else address(dims), len(buffers),
+                *(address(b) for b in buffers))
+
+
+def build_info(package: Path) -> dict:
+    """The FMU's build record (``resources/parafmu_fmu/parafmu_build.json``)."""
+    return json.loads((Path(package) / BUILD_FILE).read_text())
+
+
+def create(resources: str, instance_name: str, guid: str, logging_on: int) -> Fmi2Slave:
+    """Instantiate the FMU's slave (called by the binary in fmi2Instantiate).
+
+    Raises when the GUID is not this FMU's or the slave cannot be created; the binary
+    then logs the reason and returns no instance.
+    """
+    import importlib
+
+    info = build_info(Path(__file__).parent)
+    if guid and guid != info["guid"]:
+        raise SlaveError(f"fmuGUID {guid} is not this FMU's ({info['guid']}): the model "
+                         f"description and the binary come from different builds")
+    module = importlib.import_module(f"{__package__}.{info['module']}")
+    slave = getattr(module, info["class"])(instance_name, resources, bool(logging_on))
+    slave._allocate()
+    return slave

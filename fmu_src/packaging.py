@@ -1,0 +1,270 @@
+"""Package a Python slave (:mod:`.fmi2`) as an FMI 2.0 co-simulation FMU.
+
+The archive holds
+
+* ``binaries/<platform>/<ID>.so``: parafmu's FMI binary (``c/parafmu_fmi2.c``),
+  compiled here with the system's C compiler (``$CC``, else ``cc``, else ``gcc``);
+* ``resources/parafmu_fmu/``: the FMU's Python package — the runtime (``fmi2.py``),
+  the slave module and its helpers, ``parafmu_build.json`` (model identifier, GUID,
+  slave module and class, and what the slave needs) and ``python.txt`` (the shared
+  libpython of the Python that built the FMU, and its site folders: what the binary
+  loads in a host that has no Python of its own);
+* further resource folders the slave needs (the capsule's model copy);
+* ``modelDescription.xml``, written from the slave's own declarations: every variable
+  with its causality, variability, start value, description and unit; the
+  ``UnitDefinitions`` (SI units with the report's display units, FMI 2.0:
+  value_display = factor·value + offset) and one ``declaredType`` per quantity; the log
+  categories; ``Outputs`` and ``InitialUnknowns``; a ``DefaultExperiment``.
+
+The archive is written to a temporary file and moved into place, so a failed build
+never leaves a half-written FMU.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+from . import fmi2
+
+HERE = Path(__file__).resolve().parent
+C_SOURCE = HERE / "c" / "parafmu_fmi2.c"
+PACKAGE = "parafmu_fmu"
+VERSION = "0.1.0"
+
+# unit: (base-unit exponents, [(display name, factor)], quantity name)
+FT, LBF, G0 = 0.3048, 4.4482216152605, 9.80665
+UNITS = {
+    "m": ({"m": 1}, [("ft", 1 / FT)], "Length"),
+    "m2": ({"m": 2}, [("ft2", 1 / FT**2)], "Area"),
+    "m/s": ({"m": 1, "s": -1}, [("ft/s", 1 / FT)], "Velocity"),
+    "m/s2": ({"m": 1, "s": -2}, [("ft/s2", 1 / FT)], "Acceleration"),
+    "kg": ({"kg": 1}, [("lb", G0 / LBF), ("slug", FT / LBF)], "Mass"),
+    "N": ({"kg": 1, "m": 1, "s": -2}, [("lbf", 1 / LBF)], "Force"),
+    "N/m": ({"kg": 1, "s": -2}, [("lbf/ft", FT / LBF)], "Stiffness"),
+    "N.s/m": ({"kg": 1, "s": -1}, [("lbf.s/ft", FT / LBF)], "Damping"),
+    "Pa": ({"kg": 1, "m": -1, "s": -2}, [("psf", FT**2 / LBF)], "Pressure"),
+    "kg/m3": ({"kg": 1, "m": -3}, [("slug/ft3", FT**4 / LBF)], "Density"),
+    "1/m": ({"m": -1}, [("1/ft", FT)], "InverseLength"),
+    "rad": ({"rad": 1}, [("deg", 180.0 / 3.141592653589793)], "Angle"),
+    "rad/s": ({"rad": 1, "s": -1}, [("deg/s", 180.0 / 3.141592653589793)], "AngularVelocity"),
+    "1/rad": ({"rad": -1}, [("1/deg", 3.141592653589793 / 180.0)], "PerAngle"),
+    "s": ({"s": 1}, [], "Time"),
+    "1": ({}, [], "Coefficient"),
+}
+#: The binary's log categories (``CATEGORIES`` in ``c/parafmu_fmi2.c``).
+LOG_CATEGORIES = (
+    ("logStatusWarning", "warnings"),
+    ("logStatusDiscard", "refused steps (fmi2Discard) and why"),
+    ("logStatusError", "errors (always reported)"),
+    ("logStatusFatal", "fatal errors (always reported)"),
+    ("logCalls", "every FMI call"),
+    ("logAll", "everything else"),
+)
+
+
+class BuildError(RuntimeError):
+    """The FMU could not be built (compiler missing or failing, no shared libpython)."""
+
+
+def platform_folder() -> str:
+    """FMI 2.0 binaries folder of this platform."""
+    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}[platform.system()]
+    return system + ("64" if sys.maxsize > 2**32 else "32")
+
+
+def libpython() -> str:
+    """Path of this Python's shared library (what C hosts load)."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return ""
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    for folder in (sysconfig.get_config_var("LIBDIR"), sys.base_prefix + "/lib"):
+        if folder and (Path(folder) / name).exists():
+            return str(Path(folder) / name)
+    return ""
+
+
+def python_record() -> str:
+    """``python.txt``: libpython, the Python's home (``sys.base_prefix``), then the
+    folders where numpy, scipy, numba live."""
+    folders = []
+    for folder in [*site.getsitepackages(), sysconfig.get_paths()["purelib"],
+                   sysconfig.get_paths()["platlib"]]:
+        if folder not in folders and Path(folder).is_dir():
+            folders.append(folder)
+    return "\n".join([libpython(), sys.base_prefix, *folders]) + "\n"
+
+
+def compile_binary(target: Path, model_identifier: str) -> None:
+    """Compile the FMI binary to ``target`` (a shared library)."""
+    compilers = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
+    compiler = next((c for c in compilers if shutil.which(c)), None)
+    if compiler is None:
+        raise BuildError(f"no C compiler found (tried {', '.join(compilers)}): building the "
+                         "FMU needs one (Debian: apt-get install gcc)")
+    command = [compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+               "-Wall", "-Wextra", "-Wno-format-truncation",
+               f'-DPARAFMU_MODEL_IDENTIFIER="{model_identifier}"', "-o", str(target),
+               str(C_SOURCE), "-ldl", "-lm"]
+    run = subprocess.run(command, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise BuildError(f"compiling the FMU's binary failed:\n{' '.join(command)}\n"
+                         f"{run.stdout}{run.stderr}")
+
+
+def _guid(files: list[Path], description: bytes) -> str:
+    digest = hashlib.sha256(description)
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
+
+
+def _start_text(variable: fmi2.Variable) -> str:
+    if variable.type == "Boolean":
+        return "true" if variable.start else "false"
+    if variable.type == "Integer":
+        return str(int(variable.start))
+    return repr(float(variable.start))
+
+
+def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str,
+                      description: str, default_experiment: dict) -> bytes:
+    """``modelDescription.xml`` of ``slave``'s declarations."""
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid,
+        "description": description, "author": "parafmu developers", "version": VERSION,
+        "license": "MIT", "generationTool": f"parafmu {VERSION}",
+        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": model_identifier, "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+    used = sorted({v.unit for v in slave.variables if v.type == "Real" and v.unit},
+                  key=list(UNITS).index)
+    if used:
+        unit_defs = ET.SubElement(root, "UnitDefinitions")
+        type_defs = ET.SubElement(root, "TypeDefinitions")
+        for unit in used:
+            base, displays, quantity = UNITS[unit]
+            element = ET.SubElement(unit_defs, "Unit", name=unit)
+            ET.SubElement(element, "BaseUnit", {k: str(v) for k, v in base.items()})
+            for name, factor in displays:
+                ET.SubElement(element, "DisplayUnit", name=name, factor=repr(factor))
+            attrs = {"quantity": quantity, "unit": unit}
+            if displays:
+                attrs["displayUnit"] = displays[0][0]
+            ET.SubElement(ET.SubElement(type_defs, "SimpleType", name=quantity), "Real", attrs)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name, description=text)
+    ET.SubElement(root, "DefaultExperiment", {k: repr(float(v)) for k, v in default_experiment.items()})
+    variables = ET.SubElement(root, "ModelVariables")
+    for v in slave.variables:
+        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
+                 "causality": v.causality, "variability": v.variability}
+        if v.initial:
+            attrs["initial"] = v.initial
+        element = ET.SubElement(variables, "ScalarVariable", attrs)
+        typed = {}
+        if v.type == "Real" and v.unit:
+            typed = {"declaredType": UNITS[v.unit][2], "unit": v.unit}
+        if v.start is not None:
+            typed["start"] = _start_text(v)
+        ET.SubElement(element, v.type, typed)
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = [k + 1 for k, v in enumerate(slave.variables) if v.causality == "output"]
+    for tag in ("Outputs", "InitialUnknowns"):
+        group = ET.SubElement(structure, tag)
+        for index in outputs:
+            ET.SubElement(group, "Unknown", index=str(index))
+    xml = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
+        indent="  ", encoding="UTF-8")
+    return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+
+
+def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: str,
+          description: str, helpers: tuple[Path, ...] = (), resources: dict | None = None,
+          info: dict | None = None, default_experiment: dict | None = None,
+          progress=lambda message: None) -> Path:
+    """Build ``out_dir/<model_identifier>.fmu`` from a slave class.
+
+    Parameters
+    ----------
+    slave_module : Path
+        The slave's source file (beside :mod:`.fmi2`, importing it relatively).
+    slave_class : str
+        Its class name.
+    helpers : tuple of Path
+        Other modules of the FMU's package the slave imports relatively.
+    resources : dict
+        Further resource folders: name → source folder (its ``*.py`` files are copied).
+    info : dict
+        Extra entries of ``parafmu_build.json`` the slave reads.
+    default_experiment : dict
+        ``startTime``, ``stopTime``, ``stepSize`` [s].
+    """
+    import importlib
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="parafmu-build-") as tmp:
+        stage = Path(tmp) / "fmu"
+        package = stage / "resources" / PACKAGE
+        package.mkdir(parents=True)
+        (package / "__init__.py").write_text(
+            f'"""The Python package of the {model_identifier} FMU (see fmi2.py)."""\n')
+        for source in (HERE / "fmi2.py", slave_module, *helpers):
+            shutil.copy2(source, package / Path(source).name)
+        (package / "python.txt").write_text(python_record())
+        for name, folder in (resources or {}).items():
+            target = stage / "resources" / name
+            target.mkdir()
+            for path in sorted(Path(folder).glob("*.py")):
+                shutil.copy2(path, target / path.name)
+        record = {"model_identifier": model_identifier, "module": Path(slave_module).stem,
+                  "class": slave_class, "guid": "", **(info or {})}
+        build_file = package / fmi2.BUILD_FILE
+        build_file.write_text(json.dumps(record, indent=1))
+        # the declarations: the slave itself, run from the staged resources
+        module = importlib.import_module(f"{__package__}.{Path(slave_module).stem}")
+        slave = getattr(module, slave_class)("build", str(stage / "resources"), False)
+        experiment = default_experiment or {"startTime": 0, "stopTime": 10, "stepSize": 0.01}
+        draft = model_description(slave, model_identifier=model_identifier, guid="",
+                                  description=description, default_experiment=experiment)
+        files = sorted(p for p in (stage / "resources").rglob("*") if p.is_file())
+        record["guid"] = _guid(files, draft + C_SOURCE.read_bytes())
+        build_file.write_text(json.dumps(record, indent=1))
+        (stage / "modelDescription.xml").write_bytes(model_description(
+            slave, model_identifier=model_identifier, guid=record["guid"],
+            description=description, default_experiment=experiment))
+        binaries = stage / "binaries" / platform_folder()
+        binaries.mkdir(parents=True)
+        progress(f"compiling the FMI binary of {model_identifier}")
+        compile_binary(binaries / f"{model_identifier}.so", model_identifier)
+        archive = Path(tmp) / f"{model_identifier}.fmu"
+        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zout:
+            for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+                if "__pycache__" not in path.parts:
+                    zout.write(path, path.relative_to(stage).as_posix())
+        partial = out_dir / f".{model_identifier}.fmu.partial"
+        shutil.copy2(archive, partial)
+        target = out_dir / f"{model_identifier}.fmu"
+        os.replace(partial, target)
+    progress(f"wrote {target}")
+    return target
