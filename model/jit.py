@@ -43,11 +43,11 @@ try:  # pragma: no cover - exercised by whichever branch the machine has
 
     def kernel(fn):
         """Compile ``fn`` with numba (no Python objects, cached)."""
-        return _njit(cache=True, nogil=True)(fn)
+        return _njit(cache=True, nogil=True, error_model="numpy")(fn)
 
     def inline(fn):
         """Compile ``fn`` to be inlined into the kernels that call it."""
-        return _njit(cache=True, nogil=True, inline="always")(fn)
+        return _njit(cache=True, nogil=True, inline="always", error_model="numpy")(fn)
 
     JIT = True
 except ImportError:  # pragma: no cover
