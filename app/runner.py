@@ -76,24 +76,25 @@ def run_case_fmu(case, fmu, *, wind_as_input: bool = False, output=None, **kwarg
 
 
 def _callbacks(logger):
-    """fmpy callbacks whose logger receives (status, message) — None: fmpy's default."""
+    """fmpy callbacks whose logger receives (status, message) — None: fmpy's default.
+
+    The message is taken as the FMU passes it: parafmu's FMU gives the finished text
+    as the format string, with its own '%' doubled, and no further arguments. fmpy's
+    logger proxy is not used: it keeps one target per process, which would be left
+    dangling when this instance's callback is gone."""
     if logger is None:
         return None
-    from ctypes import byref
-
     from fmpy import calloc, free
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                            fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
 
     def receive(component, instance, status, category, message):
-        logger(status, message.decode(errors="replace"))
+        logger(status, message.decode(errors="replace").replace("%%", "%"))
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(receive)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))
     callbacks._keep = receive        # the ctypes callback must outlive the instance
     return callbacks
 
@@ -101,7 +102,8 @@ def _callbacks(logger):
 class Instance:
     """One FMU instance (fmpy ``FMU2Slave``) initialised with the given start values."""
 
-    def __init__(self, description, folder, values, name, logger=None, initialise=True):
+    def __init__(self, description, folder, values, name, logger=None, initialise=True,
+                 logging_on=None):
         from fmpy.fmi2 import FMU2Slave
         self.vrs = {v.name: v for v in description.modelVariables}
         self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
@@ -109,16 +111,19 @@ class Instance:
                                instanceName=name)
         # the callbacks must outlive the C++ instance: kept here until close()
         self.callbacks = _callbacks(logger)
-        self.slave.instantiate(callbacks=self.callbacks, loggingOn=logger is not None)
+        if logging_on is None:
+            logging_on = logger is not None
+        self.slave.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         if not initialise:
             return
         try:
-            self._initialise(values)
+            self.initialise(values)
         except Exception:
-            self.slave.freeInstance()   # after fmi2Fatal only freeInstance is allowed
+            self.slave.freeInstance()   # allowed after fmi2Error
             raise
 
-    def _initialise(self, values):
+    def initialise(self, values):
+        """setupExperiment, enterInitializationMode, the start values, exit."""
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for key, value in values.items():
@@ -146,6 +151,6 @@ class Instance:
         """Terminate (where the instance still can) and free the instance."""
         try:
             self.slave.terminate()
-        except Exception:   # a failed instance: only freeInstance is allowed
+        except Exception:   # an instance in its error state: only freeInstance is allowed
             pass
         self.slave.freeInstance()

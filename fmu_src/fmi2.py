@@ -225,13 +225,14 @@ class Fmi2Slave:
         """Log why variable ``vr`` cannot be set now (the binary refuses it)."""
         v = self.variables[vr]
         if v.kind == Kind.NOT_SETTABLE:
-            reason = f"it is {'an' if v.causality[0] in 'aeiou' else 'a'} {v.causality} and cannot be set"
+            article = "an" if v.causality[0] in "aeiou" else "a"
+            reason = f"is {article} {v.causality}: it cannot be set"
         elif after_initialisation:
-            reason = ("it is a fixed parameter: set it before fmi2ExitInitializationMode "
-                      "(or call fmi2Reset)")
+            reason = ("is a fixed parameter: it can be set only before "
+                      "fmi2ExitInitializationMode (or after fmi2Reset)")
         else:
-            reason = "it cannot be set in this state"
-        self.log(f"{v.name}: {reason}", Status.ERROR)
+            reason = "cannot be set in this state"
+        self.log(f"{v.name} {reason}", Status.ERROR)
         return Status.ERROR
 
     # -- FMU state -----------------------------------------------------------------

@@ -1,17 +1,19 @@
-"""Misuse of the FMU through the FMI calls: status, log message, no crash, no NaN.
+"""Misuse of the FMU through the FMI calls (fmpy's low-level FMU2Slave): FMI 2.0
+statuses, a log message naming the variable or call, no crash, no NaN.
 
-pythonfmu 0.7 lets a slave answer only OK, Discard (doStep returns False) or Fatal
-(a Python exception); where FMI 2.0 prescribes fmi2Error the FMU answers Discard when
-the instance stays usable (doStep misuse) and Fatal otherwise, always with a log
-message naming the variable or call.
+fmi2Error for an illegal call sequence, a variable that cannot be set, a bad argument
+or a refused parameter (the instance then enters its error state: only reset, free,
+get and setFMUstate are allowed); fmi2Discard for a step that would leave the domain
+(the state stays at the start of the step and another step may be tried).
 """
 
 import math
 
+import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard
+from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
 
 from parafmu.app.runner import Instance
 
@@ -22,82 +24,200 @@ def unpacked(fmu):
 
 
 class Log(list):
-    """Collects the FMU's log messages."""
+    """Collects the FMU's log messages (status, text)."""
 
     def __call__(self, status, message):
-        self.append(message)
+        self.append((status, message))
+
+    def texts(self):
+        return [m for _, m in self]
 
 
-def started(unpacked, values=None, initialise=True):
+def started(unpacked, values=None, initialise=True, logging=True):
     log = Log()
-    inst = Instance(*unpacked, values or {}, "misuse", logger=log, initialise=initialise)
+    inst = Instance(*unpacked, values or {}, "misuse", logger=log, initialise=initialise,
+                    logging_on=logging)
     inst.log = log
     return inst
 
 
-def do_step(inst, t, dt):
-    """fmi2DoStep's status (fmpy raises on anything but OK: catch it)."""
+def status_of(call, *args):
+    """The call's fmi2Status (fmpy raises on anything above a warning: caught)."""
     try:
-        inst.slave.doStep(t, dt)
-        return 0
+        call(*args)
+        return fmi2OK
     except FMICallException as exc:
-        return int(str(exc).split("status ")[1].split()[0])
+        return exc.status
+
+
+def said(inst, *parts):
+    return any(all(p in m for p in parts) for m in inst.log.texts())
+
+
+def vr(inst, name):
+    return inst.vrs[name].valueReference
+
+
+def finite_outputs(inst):
+    return all(math.isfinite(v) for v in inst.slave.getReal(inst.outputs()))
 
 
 @pytest.mark.parametrize("step, text", [
-    (0.0, "communicationStepSize = 0.0: accepted > 0 [s]"),
+    (0.0, "communicationStepSize = 0: accepted > 0 [s]"),
     (-0.1, "communicationStepSize = -0.1: accepted > 0 [s]"),
     (math.nan, "communicationStepSize = nan: accepted > 0 [s]"),
     (1e9, "needs 1e+11 integrator steps"),
 ])
-def test_bad_step_sizes_are_discarded_with_a_message(unpacked, step, text):
+def test_bad_step_sizes_are_errors_and_reset_recovers(unpacked, step, text):
     inst = started(unpacked)
-    status = do_step(inst, 0.0, step)
-    assert status == fmi2Discard and any(text in m for m in inst.log), inst.log
-    # the instance stays usable and its outputs finite
-    assert do_step(inst, 0.0, 0.01) == 0
-    assert all(math.isfinite(v) for v in inst.slave.getReal(inst.outputs()))
+    assert status_of(inst.slave.doStep, 0.0, step) == fmi2Error
+    assert said(inst, text), inst.log
+    assert finite_outputs(inst)
+    # the error state: stepping is an illegal call until fmi2Reset
+    assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2Error
+    assert said(inst, "fmi2DoStep: illegal call sequence", "'error'")
+    inst.slave.reset()
+    inst.initialise({})
+    assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2OK and finite_outputs(inst)
     inst.close()
 
 
-def test_non_finite_wind_input_is_discarded(unpacked):
-    inst = started(unpacked)
-    inst.slave.setReal([inst.vrs["wind.e"].valueReference], [math.inf])
-    status = do_step(inst, 0.0, 0.01)
-    assert status == fmi2Discard
-    assert any("wind input" in m and "not finite" in m for m in inst.log), inst.log
-    inst.slave.setReal([inst.vrs["wind.e"].valueReference], [0.0])
-    assert do_step(inst, 0.0, 0.01) == 0
-    inst.close()
-
-
-def test_setting_a_fixed_parameter_after_initialisation_is_refused(unpacked):
+def test_non_finite_wind_input_is_discarded_and_the_step_can_be_retried(unpacked):
     inst = started(unpacked)
     before = inst.slave.getReal(inst.outputs())
-    for name in ("capsule.mass", "aero.table[3].CN"):
-        inst.slave.setReal([inst.vrs[name].valueReference], [1.0])
-        assert any(f"{name} is a fixed parameter" in m for m in inst.log), inst.log
-    # the value is ignored, and the instance refuses to go on
-    assert inst.slave.getReal([inst.vrs["capsule.mass"].valueReference]) != [1.0]
+    inst.slave.setReal([vr(inst, "wind.e")], [math.inf])
+    assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2Discard
+    assert said(inst, "wind input", "not finite")
     assert inst.slave.getReal(inst.outputs()) == before
-    assert do_step(inst, 0.0, 0.01) == fmi2Discard
-    assert any("fixed parameter was set after it" in m for m in inst.log)
+    inst.slave.setReal([vr(inst, "wind.e")], [0.0])
+    assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2OK and finite_outputs(inst)
     inst.close()
 
 
-def test_do_step_before_initialisation_is_discarded(unpacked):
+def test_setting_a_fixed_parameter_after_initialisation_is_an_error(unpacked):
+    inst = started(unpacked)
+    before = inst.slave.getReal(inst.outputs())
+    assert status_of(inst.slave.setReal, [vr(inst, "capsule.mass")], [1.0]) == fmi2Error
+    assert said(inst, "capsule.mass is a fixed parameter", "before fmi2ExitInitializationMode")
+    # the value is ignored, and the instance is in its error state
+    assert inst.slave.getReal([vr(inst, "capsule.mass")]) != [1.0]
+    assert inst.slave.getReal(inst.outputs()) == before
+    assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2Error
+    inst.close()
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("h", 5.0, "h is an output: it cannot be set"),
+    ("chute[1].tension", 0.0, "chute[1].tension is an output"),
+])
+def test_setting_an_output_is_an_error(unpacked, name, value, text):
+    inst = started(unpacked)
+    assert status_of(inst.slave.setReal, [vr(inst, name)], [value]) == fmi2Error
+    assert said(inst, text), inst.log
+    inst.close()
+
+
+def test_unknown_and_mistyped_value_references_are_errors(unpacked):
+    inst = started(unpacked)
+    assert status_of(inst.slave.getReal, [9999]) == fmi2Error
+    assert said(inst, "value reference 9999 is not a Real variable")
+    inst.close()
     inst = started(unpacked, initialise=False)
-    assert do_step(inst, 0.0, 0.01) == fmi2Discard
-    assert any("no successful initialisation" in m for m in inst.log), inst.log
+    integer = vr(inst, "riser.model")
+    assert status_of(inst.slave.setReal, [integer], [1.0]) == fmi2Error
+    assert said(inst, f"value reference {integer} is not a Real variable")
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    assert status_of(inst.slave.setInteger, [vr(inst, "capsule.mass")], [1]) == fmi2Error
+    assert said(inst, "is not a Integer variable") or said(inst, "is not an Integer variable")
+    inst.close()
+
+
+def illegal(inst, call, *args):
+    assert status_of(call, *args) == fmi2Error
+    assert said(inst, "illegal call sequence"), inst.log
+
+
+def test_illegal_call_sequences_are_errors(unpacked):
+    inst = started(unpacked, initialise=False)
+    illegal(inst, inst.slave.doStep, 0.0, 0.01)
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    illegal(inst, inst.slave.exitInitializationMode)
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    illegal(inst, inst.slave.terminate)
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    illegal(inst, inst.slave.enterInitializationMode)
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    inst.slave.enterInitializationMode()
+    illegal(inst, inst.slave.setupExperiment, None, 0.0)
+    inst.close()
+    inst = started(unpacked, initialise=False)
+    illegal(inst, inst.slave.getReal, [vr(inst, "h")])   # no value before initialisation
+    inst.close()
+
+
+def test_do_step_after_terminate_is_an_error(unpacked):
+    inst = started(unpacked)
+    inst.slave.doStep(0.0, 0.01)
+    inst.slave.terminate()
+    h = inst.slave.getReal([vr(inst, "h")])
+    illegal(inst, inst.slave.doStep, 0.01, 0.01)
+    assert inst.slave.getReal([vr(inst, "h")]) == h
     inst.slave.freeInstance()
+
+
+def test_initialising_again_after_steps_is_an_error(unpacked):
+    inst = started(unpacked)
+    for k in range(50):
+        inst.slave.doStep(0.01 * k, 0.01)
+    h = inst.slave.getReal([vr(inst, "h")])
+    illegal(inst, inst.slave.enterInitializationMode)
+    assert inst.slave.getReal([vr(inst, "h")]) == h      # the run is not restarted
+    inst.close()
+
+
+def test_errors_reach_the_logger_with_logging_off(unpacked):
+    inst = started(unpacked, {"capsule.mass": 20000.0}, logging=False)
+    assert status_of(inst.slave.setReal, [vr(inst, "h")], [1.0]) == fmi2Error
+    assert said(inst, "h is an output")
+    inst.close()
+    with pytest.raises(FMICallException) as info:
+        started(unpacked, {"capsule.mass": -1.0}, logging=False)
+    assert info.value.status == fmi2Error
+
+
+def test_log_categories(unpacked):
+    inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
+    assert status_of(inst.slave.setDebugLogging, True, ["logNoSuchThing"]) == fmi2Error
+    assert said(inst, "unknown log category 'logNoSuchThing'")
+    inst.close()
+    # only discards: the ground contact is reported, the calls are not
+    inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
+    inst.slave.setDebugLogging(True, ["logStatusDiscard"])
+    del inst.log[:]
+    assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard
+    assert said(inst, "reach the ground")
+    assert all(status == fmi2Discard for status, _ in inst.log), inst.log
+    # logging off: a discard is not reported, an error is
+    inst.slave.setDebugLogging(False, [])
+    del inst.log[:]
+    assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard and not inst.log
+    assert status_of(inst.slave.doStep, 0.0, -1.0) == fmi2Error and said(inst, "communicationStepSize")
+    inst.close()
 
 
 def test_do_step_after_ground_contact_keeps_discarding(unpacked):
     inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
-    statuses = [do_step(inst, 0.5 * k, 0.5) for k in range(3)]
-    assert statuses[0] == fmi2Discard
+    statuses = [status_of(inst.slave.doStep, 0.5 * k, 0.5) for k in range(3)]
     assert statuses == [fmi2Discard] * 3    # the state stays at the last valid one
-    h = inst.slave.getReal([inst.vrs["h"].valueReference])[0]
+    assert said(inst, "reach the ground")
+    h = inst.slave.getReal([vr(inst, "h")])[0]
     assert h == pytest.approx(5.0)
     inst.close()
 
@@ -106,13 +226,53 @@ def test_two_instances_do_not_share_state(unpacked):
     a = started(unpacked, {"init.h": 3000.0})
     b = started(unpacked, {"init.h": 1000.0, "capsule.mass": 5000.0})
     for k in range(100):
-        assert do_step(a, 0.01 * k, 0.01) == 0 and do_step(b, 0.01 * k, 0.01) == 0
-    ha = a.slave.getReal([a.vrs["h"].valueReference])[0]
-    hb = b.slave.getReal([b.vrs["h"].valueReference])[0]
+        a.slave.doStep(0.01 * k, 0.01)
+        b.slave.doStep(0.01 * k, 0.01)
+    ha = a.slave.getReal([vr(a, "h")])[0]
+    hb = b.slave.getReal([vr(b, "h")])[0]
     alone = started(unpacked, {"init.h": 3000.0})
     for k in range(100):
-        do_step(alone, 0.01 * k, 0.01)
-    assert ha == alone.slave.getReal([alone.vrs["h"].valueReference])[0]
+        alone.slave.doStep(0.01 * k, 0.01)
+    assert ha == alone.slave.getReal([vr(alone, "h")])[0]
     assert hb < 1000.0 and ha < 3000.0 and hb != ha - 2000.0
     for inst in (a, b, alone):
         inst.close()
+
+
+def test_reset_after_a_refused_initialisation_runs_with_good_values(unpacked):
+    inst = started(unpacked, initialise=False)
+    with pytest.raises(FMICallException) as info:
+        inst.initialise({"capsule.mass": -1.0})
+    assert info.value.status == fmi2Error and said(inst, "capsule.mass", "> 0 [kg]")
+    inst.slave.reset()
+    inst.initialise({"capsule.mass": 20000.0})
+    for k in range(10):
+        inst.slave.doStep(0.01 * k, 0.01)
+    assert finite_outputs(inst)
+    inst.close()
+
+
+def test_fmu_state_from_a_non_finite_input_is_refused(unpacked):
+    inst = started(unpacked)
+    inst.slave.setReal([vr(inst, "wind.e")], [math.inf])
+    state = inst.slave.getFMUstate()
+    inst.slave.setReal([vr(inst, "wind.e")], [0.0])
+    inst.slave.doStep(0.0, 0.01)
+    assert status_of(inst.slave.setFMUstate, state) == fmi2Error
+    assert said(inst, "wind.e", "not finite")
+    assert finite_outputs(inst)
+    inst.slave.freeFMUstate(state)
+    inst.close()
+
+
+@pytest.mark.parametrize("garbled", [b"{}", b"", b"PARAFMU\x01" + bytes(16), None])
+def test_garbled_serialised_states_are_errors(unpacked, garbled):
+    inst = started(unpacked)
+    if garbled is None:   # a real state with its model state made NaN
+        state = inst.slave.getFMUstate()
+        data = bytearray(inst.slave.serializeFMUstate(state))
+        data[-8:] = np.array([np.nan]).tobytes()
+        garbled = bytes(data)
+    assert status_of(inst.slave.deSerializeFMUstate, garbled) == fmi2Error
+    assert said(inst, "fmi2DeSerializeFMUstate")
+    inst.close()

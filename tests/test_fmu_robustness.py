@@ -62,17 +62,23 @@ def simulate(fmu, start_values, stop_time=1.0, step=0.1):
      "below 90 deg when init.equilibrium is true"),
 ])
 def test_bad_parameters_are_refused_with_a_message(fmu, start_values, name, accepted):
-    """Refused at initialisation (logged), then every step: the run ends at t = 0."""
+    """fmi2ExitInitializationMode returns fmi2Error with a message naming the variable
+    and its accepted range; the instance is then freed (as FMI allows after an error)."""
     result, messages, error = simulate(fmu, start_values)
-    assert error is None
+    assert isinstance(error, FMICallException) and error.status == 3, error
+    assert "fmi2ExitInitializationMode" in str(error)
     named = [m for m in messages if name in m and "initialisation failed" in m]
     assert named and accepted in named[0], messages
-    assert list(result["time"]) == [0.0] and np.isfinite(result["h"]).all()
-    assert any("doStep refused" in m for m in messages)
+
+
+def test_simulate_fmu_raises_on_a_bad_parameter(fmu):
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode failed with status 3"):
+        fmpy.simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.1,
+                          start_values={"capsule.mass": -1.0})
 
 
 def test_host_survives_and_a_new_instance_runs(fmu):
-    simulate(fmu, {"capsule.mass": -1.0})
+    assert simulate(fmu, {"capsule.mass": -1.0})[2] is not None
     result, messages, error = simulate(fmu, {})
     assert error is None and result["time"][-1] == pytest.approx(1.0)
     assert all(math.isfinite(v) for v in result["h"])
@@ -109,7 +115,7 @@ def test_host_modules_called_model_and_linearize_do_not_interfere(fmu, tmp_path)
     for name in ("model", "linearize"):
         (tmp_path / f"{name}.py").write_text("OWNER = 'host'\ndef f(*a):\n    raise RuntimeError\n")
     (tmp_path / "host.py").write_text(HOST)
-    env = {**os.environ, "PYTHONMALLOC": "malloc"}   # see test_other_python.host
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONMALLOC", "LD_PRELOAD")}
     run = lambda *extra: subprocess.run([sys.executable, str(tmp_path / "host.py"), str(fmu),
                                          *extra], capture_output=True, text=True, timeout=600,
                                         env=env)

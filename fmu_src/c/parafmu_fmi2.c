@@ -229,8 +229,8 @@ typedef enum {
 #define INITIALIZED (STEP_COMPLETE | STEP_FAILED | TERMINATED)
 
 /* The states in which each call is allowed (FMI 2.0, section 4.2.4). A step that
- * returned fmi2Discard leaves the state at the start of the step, so fmi2DoStep may
- * be called again from STEP_FAILED (as after fmi2SetFMUstate). */
+ * returned fmi2Discard leaves the state at the start of the step, so from STEP_FAILED
+ * inputs may be set and fmi2DoStep called again (as after fmi2SetFMUstate). */
 #define MASK_SetDebugLogging ANY_STATE
 #define MASK_SetupExperiment INSTANTIATED
 #define MASK_EnterInitializationMode INSTANTIATED
@@ -238,7 +238,7 @@ typedef enum {
 #define MASK_Terminate (STEP_COMPLETE | STEP_FAILED)
 #define MASK_Reset ANY_STATE
 #define MASK_Get (INITIALIZATION_MODE | INITIALIZED | ERROR_STATE)
-#define MASK_Set (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE)
+#define MASK_Set (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED)
 #define MASK_GetFMUstate (INSTANTIATED | INITIALIZATION_MODE | INITIALIZED)
 #define MASK_SetFMUstate ANY_STATE
 #define MASK_FreeFMUstate ANY_STATE
@@ -250,8 +250,8 @@ typedef enum {
 enum { KIND_FIXED_PARAMETER, KIND_TUNABLE_PARAMETER, KIND_INPUT, KIND_NOT_SETTABLE };
 static const int SET_MASK_OF_KIND[] = {
     INSTANTIATED | INITIALIZATION_MODE,                 /* fixed parameter */
-    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE, /* tunable parameter */
-    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE, /* input */
+    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED, /* tunable parameter */
+    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED, /* input */
     0,                                                  /* output, calculated, local */
 };
 enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN };
@@ -751,7 +751,7 @@ static int settable(Instance *inst, const char *call, fmi2ValueReference vr) {
     if (SET_MASK_OF_KIND[kind] & inst->state) return 1;
     PyGILState_STATE gil = p_PyGILState_Ensure();
     fmi2Status status = slave_status(inst, call, p_PyObject_CallMethod(
-        inst->slave, "_fmi_call", "sIi", "refuse_set", vr, inst->state == STEP_COMPLETE));
+        inst->slave, "_fmi_call", "sIi", "refuse_set", vr, (inst->state & (STEP_COMPLETE | STEP_FAILED)) != 0));
     p_PyGILState_Release(gil);
     (void)status;
     inst->state = ERROR_STATE;
