@@ -376,7 +376,9 @@ def create(resources: str, instance_name: str, guid: str, logging_on: int) -> Fm
     """
     import importlib
 
-    info = build_info(Path(__file__).parent)
+    # the resources given, not this module's folder: the module is shared by every
+    # extraction of the same FMU in the process, and the first may be gone
+    info = build_info(Path(resources) / Path(__file__).parent.name)
     if guid and guid != info["guid"]:
         raise SlaveError(f"fmuGUID {guid} is not this FMU's ({info['guid']}): the model "
                          f"description and the binary come from different builds")

@@ -198,6 +198,24 @@ def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str
     return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
 
 
+def _staged_slave(package: Path, module: str, cls: str, resources: str) -> fmi2.Fmi2Slave:
+    """An instance of the slave class from the staged package (as the FMU loads it)."""
+    import importlib
+    import importlib.util
+
+    name = f"_parafmu_fmu_build_{uuid.uuid4().hex}"
+    spec = importlib.util.spec_from_file_location(
+        name, package / "__init__.py", submodule_search_locations=[str(package)])
+    sys.modules[name] = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(sys.modules[name])
+        slave = getattr(importlib.import_module(f"{name}.{module}"), cls)("build", resources, False)
+    finally:
+        for loaded in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+            del sys.modules[loaded]
+    return slave
+
+
 def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: str,
           description: str, helpers: tuple[Path, ...] = (), resources: dict | None = None,
           info: dict | None = None, default_experiment: dict | None = None,
@@ -219,8 +237,6 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
     default_experiment : dict
         ``startTime``, ``stopTime``, ``stepSize`` [s].
     """
-    import importlib
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="parafmu-build-") as tmp:
@@ -242,8 +258,8 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
         build_file = package / fmi2.BUILD_FILE
         build_file.write_text(json.dumps(record, indent=1))
         # the declarations: the slave itself, run from the staged resources
-        module = importlib.import_module(f"{__package__}.{Path(slave_module).stem}")
-        slave = getattr(module, slave_class)("build", str(stage / "resources"), False)
+        slave = _staged_slave(package, Path(slave_module).stem, slave_class,
+                              str(stage / "resources"))
         experiment = default_experiment or {"startTime": 0, "stopTime": 10, "stepSize": 0.01}
         draft = model_description(slave, model_identifier=model_identifier, guid="",
                                   description=description, default_experiment=experiment)
