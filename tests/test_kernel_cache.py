@@ -1,0 +1,485 @@
+"""The kernels' disk cache (``model/jit.py``) and the FMU core's copy
+(``fmu_src/core_cache.py``) with read-only homes and cache folders, stale caches and
+processes starting at once.
+
+Each case runs real child processes that load the package the way the FMU does: load
+``core_cache.py`` by its path, ``stable_copy`` the package, import the copy by path under
+its content-derived name. What a child compiled or loaded is read from the numba
+dispatchers' ``stats`` (cache hits and misses), not from timings.
+
+Read-only must really be read-only: folders are made read-only with ``chmod``, which
+stops root (CI) only without its capabilities to bypass permissions, so as root the
+children run under ``setpriv --bounding-set=-dac_override,-dac_read_search`` (still
+uid 0, so the interpreter under a private ``/root`` stays reachable, which a switch to
+``nobody`` would not give). The fixture ``child`` checks that a child really cannot
+write a read-only folder, and fails (not skips) otherwise.
+
+Most cases use a small package (``jit.py`` and two kernel modules: a kernel inlining a
+kernel of another file, the case numba's own stale check misses); one case imports the
+FMU's whole core (all its kernels decorated) and compiles its atmosphere.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+JIT = ROOT / "model" / "jit.py"
+CORE_CACHE = ROOT / "fmu_src" / "core_cache.py"
+AS_ROOT = os.geteuid() == 0
+SETPRIV = shutil.which("setpriv")
+#: As root: the child keeps uid 0 without the capabilities that ignore permission bits.
+NO_OVERRIDE = "--bounding-set=-dac_override,-dac_read_search"
+#: Model modules the FMU does not carry (as fmu_src/build.py).
+HOST_ONLY = {"cases.py", "units.py"}
+
+HELPERS = '''\
+from .jit import inline
+
+SCALE = {scale}
+
+
+@inline
+def weight(x):
+    return SCALE * x + 1.0
+'''
+
+KERNELS = '''\
+from .helpers import weight
+from .jit import kernel
+
+
+@kernel
+def total(xs):
+    s = 0.0
+    for x in xs:
+        s += weight(x)
+    return s
+
+
+@kernel
+def shares(xs, out):
+    t = total(xs)
+    for i in range(xs.size):
+        out[i] = weight(xs[i]) / t
+'''
+
+CHILD = r'''
+import importlib, importlib.util, json, sys, time
+start = time.time()
+config = json.loads(sys.argv[1])
+source = config["source"]
+while time.time() < config["at"]:  # processes started together: go at once
+    time.sleep(0.001)
+if config["fmu"]:  # as the FMU: core_cache.py by its path, the copy by its path
+    spec = importlib.util.spec_from_file_location("_test_core_cache", config["core_cache"])
+    core_cache = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(core_cache)
+    folder = str(core_cache.stable_copy(source, config["digest"]))
+else:
+    folder = source
+name = config["name"]
+spec = importlib.util.spec_from_file_location(
+    name, folder + "/__init__.py", submodule_search_locations=[folder])
+package = importlib.util.module_from_spec(spec)
+sys.modules[name] = package
+spec.loader.exec_module(package)
+import numpy as np
+imported = time.time()
+if config["full"]:  # every module (every kernel decorated), two kernels compiled
+    import pathlib
+    for path in sorted(pathlib.Path(folder).glob("*.py")):
+        importlib.import_module(name + "." + path.stem)
+    atmosphere = sys.modules[name + ".atmosphere"]
+    result = []
+    for h in (0.0, 1500.0, 30000.0):
+        result += [float(v) for v in atmosphere.us1976(h)]
+        result.append(float(atmosphere.density(atmosphere.US1976, h, 0.0, 0.0, 0.0)))
+else:
+    kernels = importlib.import_module(name + ".kernels")
+    result = []
+    for kind in config["kinds"]:
+        xs = np.arange(6, dtype=kind)
+        out = np.empty(6)
+        kernels.shares(xs, out)
+        result += [kernels.total(xs)] + out.tolist()
+hits = misses = 0
+paths = set()
+seen = set()
+for modname, module in list(sys.modules.items()):
+    if not modname.startswith(name + "."):
+        continue
+    for obj in vars(module).values():
+        if id(obj) in seen or not (hasattr(obj, "stats") and hasattr(obj, "py_func")):
+            continue
+        seen.add(id(obj))
+        stats = obj.stats
+        hits += sum(stats.cache_hits.values())
+        misses += sum(stats.cache_misses.values())
+        if stats.cache_hits or stats.cache_misses:
+            paths.add(stats.cache_path)
+print(json.dumps(dict(folder=folder, result=result, hits=hits, misses=misses,
+                      paths=sorted(paths), start=start, end=time.time(),
+                      kernels_seconds=time.time() - imported)))
+'''
+
+
+def core_digest(folder: Path) -> str:
+    """The FMU build's ``core_sha256`` of a package folder (also jit.py's stamp)."""
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _walk(path: Path):
+    yield path
+    if path.is_dir() and not path.is_symlink():
+        yield from path.rglob("*")
+
+
+class Child:
+    """Runs child processes that read-only folders really stop (see the module's text)."""
+
+    def __init__(self, base: Path):
+        self.base = base
+        self.script = base / "child.py"
+        self.script.write_text(CHILD)
+        self.uid = os.getuid()
+
+    @staticmethod
+    def writable(path: Path) -> Path:
+        """Make ``path`` (created if missing) and all below it writable by the child."""
+        path.mkdir(parents=True, exist_ok=True)
+        for p in _walk(path):
+            if not p.is_symlink():
+                p.chmod(p.stat().st_mode | stat.S_IWUSR | stat.S_IRUSR
+                        | (stat.S_IXUSR if p.is_dir() else 0))
+        return path
+
+    @staticmethod
+    def readonly(path: Path) -> Path:
+        """Make ``path`` (created if missing) and all below it readable, not writable."""
+        path.mkdir(parents=True, exist_ok=True)
+        for p in _walk(path):
+            if p.is_symlink():
+                continue
+            mode = p.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH)
+            p.chmod(mode | stat.S_IRUSR | (stat.S_IXUSR if p.is_dir() else 0))
+        return path
+
+    @staticmethod
+    def command(*args: str) -> list[str]:
+        return [SETPRIV, NO_OVERRIDE, *args] if AS_ROOT else list(args)
+
+    def env(self, home: Path, tmp: Path, cache_dir: Path | None = None) -> dict:
+        env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": str(home),
+               "TMPDIR": str(tmp), "LANG": "C.UTF-8"}
+        if cache_dir is not None:
+            env["PARAFMU_CACHE_DIR"] = str(cache_dir)
+        return env
+
+    def start(self, env: dict, source: Path, *, fmu: bool = True, full: bool = False,
+              kinds=("float64",), at: float = 0.0) -> subprocess.Popen:
+        config = dict(source=str(source), fmu=fmu, full=full, kinds=list(kinds), at=at,
+                      core_cache=str(CORE_CACHE), digest=core_digest(source),
+                      name=f"_parafmu_core_{core_digest(source)[:16]}")
+        return subprocess.Popen(self.command(sys.executable, str(self.script),
+                                             json.dumps(config)),
+                                env=env, cwd=str(self.base), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+
+    @staticmethod
+    def finish(proc: subprocess.Popen, timeout: float = 240) -> dict:
+        out, err = proc.communicate(timeout=timeout)
+        assert proc.returncode == 0, f"child failed ({proc.returncode}):\n{err}"
+        report = json.loads(out.strip().splitlines()[-1])
+        report["stderr"] = err
+        return report
+
+    def run(self, env: dict, source: Path, **options) -> dict:
+        return self.finish(self.start(env, source, **options))
+
+
+@pytest.fixture
+def base():
+    """The test's folder (its read-only folders made writable again at the end)."""
+    folder = Path(tempfile.mkdtemp(prefix="parafmu-kernel-cache-"))
+    yield folder
+    for p in _walk(folder):  # read-only folders must be writable to delete their files
+        if p.is_dir() and not p.is_symlink():
+            p.chmod(p.stat().st_mode | stat.S_IRWXU)
+    shutil.rmtree(folder)
+
+
+@pytest.fixture
+def child(base) -> Child:
+    """The child runner, after checking that read-only folders stop its writes."""
+    if AS_ROOT:
+        assert SETPRIV, ("the tests run as root, where permission bits do not stop writes; "
+                         "they need setpriv (util-linux) to run children without "
+                         "CAP_DAC_OVERRIDE")
+    runner = Child(base)
+    ro = runner.readonly(base / "probe-ro")
+    rw = runner.writable(base / "probe-rw")
+    probe = ("import sys\nfor folder, expected in ((sys.argv[1], False), (sys.argv[2], True)):\n"
+             "    try:\n        open(folder + '/x', 'w').close(); ok = True\n"
+             "    except OSError:\n        ok = False\n"
+             "    assert ok == expected, (folder, ok)\n")
+    check = subprocess.run(runner.command(sys.executable, "-c", probe, str(ro), str(rw)),
+                           capture_output=True, text=True, cwd=str(base))
+    assert check.returncode == 0, (
+        f"cannot run a child that a read-only folder stops (as root: setpriv {NO_OVERRIDE}, "
+        f"which needs CAP_SETPCAP):\n{check.stderr}")
+    return runner
+
+
+def mini_package(folder: Path, scale: float = 3.0) -> Path:
+    """The small package: this repository's jit.py and two kernel modules."""
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(JIT, folder / "jit.py")
+    (folder / "__init__.py").write_text('"""A small copy of the model package\'s jit."""\n')
+    (folder / "helpers.py").write_text(HELPERS.format(scale=scale))
+    (folder / "kernels.py").write_text(KERNELS)
+    return folder
+
+
+def expected(scale: float = 3.0) -> list[float]:
+    """What the child computes for one kind of array: total, then the six shares."""
+    weights = [scale * x + 1.0 for x in range(6)]
+    return [sum(weights)] + [w / sum(weights) for w in weights]
+
+
+def resources(child: Child, full: bool = False) -> Path:
+    """The FMU's resources/parafmu_core, read-only for the child (as build.py makes it)."""
+    core = child.base / "resources" / "parafmu_core"
+    if full:
+        core.mkdir(parents=True)
+        for path in sorted((ROOT / "model").glob("*.py")):
+            if path.name not in HOST_ONLY:
+                shutil.copy2(path, core / path.name)
+    else:
+        mini_package(core)
+    child.readonly(core.parent)
+    return core
+
+
+def under(path: str, folder: Path) -> bool:
+    return Path(path).resolve().is_relative_to(folder.resolve())
+
+
+def fallback_root(tmp: Path, child: Child) -> Path:
+    return tmp / f"parafmu-{child.uid}"
+
+
+@pytest.mark.parametrize("where", ["home", "PARAFMU_CACHE_DIR"])
+def test_read_only_root_with_cache_loads_without_compiling(child, where):
+    source = resources(child)
+    tmp = child.writable(child.base / "tmp")
+    home = child.writable(child.base / "home")
+    cache_dir = home / "shared-cache" if where == "PARAFMU_CACHE_DIR" else None
+    env = child.env(home, tmp, cache_dir)
+    root = cache_dir if cache_dir else home / ".cache" / "parafmu"
+    first = child.run(env, source)
+    assert first["misses"] > 0 and first["hits"] == 0
+    assert under(first["folder"], root) and first["result"] == pytest.approx(expected())
+    child.readonly(home)
+    second = child.run(env, source)
+    assert second["folder"] == first["folder"]
+    assert second["misses"] == 0 and second["hits"] > 0, second
+    assert all(under(p, root) for p in second["paths"]), second["paths"]
+    assert second["result"] == first["result"]
+    assert not (fallback_root(tmp, child) / f"fmu-core-{core_digest(source)[:16]}").exists()
+    # a signature the read-only cache lacks: compiled and saved in the temp folder,
+    # then loaded from there (the others still from the read-only cache)
+    more = child.run(env, source, kinds=("float64", "int64"))
+    assert more["hits"] > 0 and more["misses"] > 0
+    last = child.run(env, source, kinds=("float64", "int64"))
+    assert last["misses"] == 0 and last["result"] == more["result"]
+    assert all(under(p, fallback_root(tmp, child)) for p in last["paths"]), last["paths"]
+    assert list((fallback_root(tmp, child) / f"kernels-{core_digest(source)[:16]}").rglob("*.nbi"))
+
+
+@pytest.mark.parametrize("where", ["home", "PARAFMU_CACHE_DIR"])
+def test_read_only_empty_root_compiles_once(child, where):
+    """Nothing in the read-only root: the copy and its kernels go to <tmp>/parafmu-<uid>."""
+    source = resources(child)
+    tmp = child.writable(child.base / "tmp")
+    home = child.readonly(child.base / "home")
+    cache_dir = child.readonly(child.base / "shared-cache") if where != "home" else None
+    env = child.env(home, tmp, cache_dir)
+    first = child.run(env, source)
+    assert first["misses"] > 0 and first["result"] == pytest.approx(expected())
+    assert under(first["folder"], fallback_root(tmp, child)), first["folder"]
+    second = child.run(env, source)
+    assert second["folder"] == first["folder"]
+    assert second["misses"] == 0 and second["hits"] > 0, second
+    assert second["result"] == first["result"]
+    assert stat.S_IMODE(fallback_root(tmp, child).stat().st_mode) == 0o700
+
+
+def test_read_only_stale_cache_is_not_used(child):
+    """A read-only __pycache__ compiled from other sources (a kernel inlined from
+    another file changed): not used; the kernels are compiled and saved in the temp
+    folder, used by the next run."""
+    package = mini_package(child.base / "pkg")
+    tmp = child.writable(child.base / "tmp")
+    home = child.readonly(child.base / "home")
+    env = child.env(home, tmp)
+    child.writable(package)
+    old = child.run(env, package, fmu=False)
+    assert old["misses"] > 0 and old["result"] == pytest.approx(expected(3.0))
+    assert all(under(p, package / "__pycache__") for p in old["paths"])
+    (package / "helpers.py").write_text(HELPERS.format(scale=5.0))  # kernels.py unchanged
+    child.readonly(package)
+    new = child.run(env, package, fmu=False)
+    assert new["result"] == pytest.approx(expected(5.0)), "the stale cache was used"
+    assert new["misses"] > 0 and new["hits"] == 0
+    again = child.run(env, package, fmu=False)
+    assert again["misses"] == 0 and again["hits"] > 0, again
+    assert again["result"] == new["result"]
+    assert all(under(p, fallback_root(tmp, child)) for p in again["paths"]), again["paths"]
+
+
+def test_writable_stale_cache_is_replaced(child):
+    package = child.writable(mini_package(child.base / "pkg"))
+    env = child.env(child.readonly(child.base / "home"), child.writable(child.base / "tmp"))
+    assert child.run(env, package, fmu=False)["result"] == pytest.approx(expected(3.0))
+    old_files = {p.name for p in (package / "__pycache__").glob("*.nb[ic]")}
+    (package / "helpers.py").write_text(HELPERS.format(scale=5.0))
+    new = child.run(env, package, fmu=False)
+    assert new["result"] == pytest.approx(expected(5.0)) and new["hits"] == 0
+    assert all(under(p, package / "__pycache__") for p in new["paths"])
+    again = child.run(env, package, fmu=False)
+    assert again["misses"] == 0 and again["hits"] > 0
+    # the kernels of the old sources were deleted (no garbage left by changed kernels)
+    files = {p.name for p in (package / "__pycache__").glob("*.nb[ic]")}
+    assert len(files) == len(old_files)
+
+
+@pytest.mark.parametrize("temp", ["read-only", "writable by others"])
+def test_nothing_writable_compiles_without_cache(child, temp):
+    """Read-only home and no usable <tmp>/parafmu-<uid> (read-only, or writable by
+    others: then never used, since code and pickles are loaded from it): runs every
+    time, compiling, and never fails."""
+    source = resources(child)
+    tmp = child.writable(child.base / "tmp")
+    unusable = fallback_root(tmp, child)
+    if temp == "read-only":
+        child.readonly(unusable)
+    else:
+        unusable.mkdir()
+        unusable.chmod(0o777)
+    env = child.env(child.readonly(child.base / "home"), tmp)
+    for _ in range(2):
+        report = child.run(env, source)
+        assert report["folder"] == str(source)
+        assert report["misses"] > 0 and report["hits"] == 0
+        assert report["result"] == pytest.approx(expected())
+    assert list(unusable.iterdir()) == []
+
+
+def test_processes_starting_at_once(child):
+    """Empty writable cache: three processes copy and compile at once (two of them
+    with another signature of the kernels): all succeed with the same results, and the
+    cache they left serves both signatures."""
+    source = resources(child)
+    env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
+    kinds = [("float64",), ("int64",), ("float64",), ("int64",)]
+    at = time.time() + 3.0
+    procs = [child.start(env, source, kinds=k, at=at) for k in kinds]
+    reports = [child.finish(p) for p in procs]
+    assert all(r["start"] < at for r in reports), "a process started late"
+    assert all(r["misses"] > 0 for r in reports), "not compiling at once"
+    assert len({r["folder"] for r in reports}) == 1
+    for report in reports:
+        assert report["result"] == pytest.approx(expected())
+    assert reports[0]["result"] == reports[2]["result"]
+    assert reports[1]["result"] == reports[3]["result"]
+    after = child.run(env, source, kinds=("float64", "int64"))
+    assert after["result"] == pytest.approx(expected() * 2)
+    # each signature's kernels were saved by one of the racers; a lost index entry
+    # (two racers writing one index) is compiled again, never loaded wrong
+    assert after["hits"] > 0
+    final = child.run(env, source, kinds=("float64", "int64"))
+    assert final["misses"] == 0 and final["result"] == after["result"]
+    assert not list(Path(reports[0]["folder"]).parents[1].glob(".staging-*"))
+
+
+def test_full_model_read_only_home_with_cache(child):
+    """The measured failure: a read-only home holding the model's kernel cache
+    (numba: "cannot cache function 'us1976': no locator available", raised when the
+    kernels are decorated). The FMU's whole core is imported; to keep the test short
+    only the atmosphere's kernels are compiled (the small package covers the rest)."""
+    source = resources(child, full=True)
+    home = child.writable(child.base / "home")
+    env = child.env(home, child.writable(child.base / "tmp"))
+    started = time.time()
+    first = child.run(env, source, full=True)
+    compiled = time.time() - started
+    assert first["misses"] > 0 and under(first["folder"], home)
+    child.readonly(home)
+    started = time.time()
+    second = child.run(env, source, full=True)
+    loaded = time.time() - started
+    assert second["misses"] == 0 and second["hits"] > 0, second
+    assert second["folder"] == first["folder"]
+    assert second["result"] == first["result"]
+    assert second["result"][3] == pytest.approx(1.225, rel=1e-3)  # sea-level density
+    print(f"model core: compiled in {compiled:.1f} s, loaded from the read-only "
+          f"home in {loaded:.1f} s")
+
+
+HOST = r'''
+import importlib.util, json, sys
+from numba import njit
+from numba.core import caching, config
+impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+before = (list(impl._locator_classes), config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES)
+folder = sys.argv[1]
+spec = importlib.util.spec_from_file_location(
+    "mini", folder + "/__init__.py", submodule_search_locations=[folder])
+package = importlib.util.module_from_spec(spec)
+sys.modules["mini"] = package
+spec.loader.exec_module(package)
+import mini.kernels
+sys.path.insert(0, sys.argv[2])
+import host_module
+after = (list(impl._locator_classes), config.CACHE_DIR, config.CACHE_LOCATOR_CLASSES)
+print(json.dumps(dict(
+    unchanged=before == after,
+    host_cache=type(host_module.host_kernel._cache).__module__,
+    host_locator=type(host_module.host_kernel._cache._impl.locator).__name__,
+    ours=type(mini.kernels.total._cache).__qualname__)))
+'''
+
+
+def test_host_numba_is_left_alone(base):
+    """Only the package's own kernels get its cache: numba's locator classes and
+    configuration, and a host module's cached numba function, are as without it."""
+    package = mini_package(base / "mini")
+    host = base / "host"
+    host.mkdir()
+    (host / "host_module.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef host_kernel(x):\n"
+        "    return x + 1\n")
+    run = subprocess.run([sys.executable, "-c", HOST, str(package), str(host)],
+                         capture_output=True, text=True, cwd=str(base),
+                         env={**os.environ, "PARAFMU_NO_JIT": ""}, timeout=120)
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    assert report["unchanged"], "numba's locator classes or configuration changed"
+    assert report["host_cache"] == "numba.core.caching"
+    assert report["host_locator"].lstrip("_") == "InTreeCacheLocator"
+    assert report["ours"] == "_kernel_cache_class.<locals>.KernelCache"
