@@ -9,6 +9,17 @@ or, with ``aero.table``, C_A(α) and the static C_N(α) interpolated from the ta
 
 A positive C_N turns the axis toward the direction it is restored to (the relative
 wind, or the vertical), so C_Nα > 0 is statically stable and C_Nα̇ > 0 damps.
+
+C_A is the coefficient of a flow from the load's side. When the air meets the canopy
+from behind — the canopy's velocity relative to the air has a component along e (α >
+90°: a downdraft faster than the descent, a canopy blown over) — the axial force acts
+against that axial flow, −C_A·e, as a drag does. With the law unchanged there,
+q·S·C_A·e would push the canopy along its motion through the air and feed the wind's
+energy into the system, a runaway (a locked system starting at rest in a 16 m/s
+downdraft overflowed within a second). So, with C_N ≥ 0, the aerodynamic force never
+accelerates a canopy along its motion through the air. Only the ``geometric``
+definition with ``q_fixed`` keeps the law as stated: its force is prescribed,
+independent of the flow.
 The C_Nα̇ term is non-dimensionalised with ℓ_ref/(2V), ℓ_ref = D0 by default and
 V = √(2q/ρ); the appendix does not state this choice, it is recorded in the cases.
 
@@ -28,8 +39,9 @@ Angle-of-attack definitions (``aero.angle``):
     positions only). q = q_fixed when it is set (V∞ = √(2q∞/ρ)).
 ``small_angle`` (2, linearised, Appendices D–E)
     The flow is split into its axial part w_a = w·e·|v_rel| and normal part; α = tan α
-    = |w⟂|/(w·e), and q = ½ρ·w_a² (the normal flow adds nothing to q). With the axis
+    = |w⟂|/|w·e|, and q = ½ρ·w_a² (the normal flow adds nothing to q). With the axis
     vertical this is Appendix E's C_X = C_Xα·(Ẋ + V_W)/Ż with q from the descent rate.
+    (A flow from behind is measured from −e, so that q·α stays bounded through 90°.)
 """
 
 import math
@@ -77,7 +89,7 @@ def canopy_force(i, work, vn, ve, vd, rho, glob, chutes, tables):
             q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
     sin_a = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     if angle == SMALL_ANGLE:
-        alpha = sin_a / max(cos_a, _TINY)
+        alpha = sin_a / max(abs(cos_a), _TINY)
     else:
         alpha = math.atan2(sin_a, cos_a)
 
@@ -93,6 +105,12 @@ def canopy_force(i, work, vn, ve, vd, rho, glob, chutes, tables):
     else:
         c_axial = chutes[i, C.CA]
         c_normal = chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (alpha - chutes[i, C.alpha_trim])
+    if angle == GEOMETRIC:
+        behind = q_fixed <= 0.0 and vn * e0 + ve * e1 + vd * e2 > 0.0
+    else:
+        behind = cos_a < 0.0
+    if behind:  # the air meets the canopy from behind: the axial force opposes it
+        c_axial = -c_axial
     f0, f1, f2 = qs * c_axial * e0, qs * c_axial * e1, qs * c_axial * e2
     vector_damping = True
     if sin_a > _TINY:

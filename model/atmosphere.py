@@ -8,8 +8,11 @@
   H_b, T_b, P_b and lapse rate L_b, T = T_b + L_b·(H − H_b) and
   P = P_b·(T_b/T)^(g0·M0/(R*·L_b)) (or P_b·exp(−g0·M0·(H − H_b)/(R*·T_b)) when
   L_b = 0); ρ = P·M0/(R*·T). The layer base pressures are computed from these
-  formulas at import, so the layers join continuously. Above 84.852 km geopotential
-  the top layer is extended.
+  formulas at import, so the layers join continuously. The standard ends at 86 km
+  geometric (84.852 km geopotential), where the parameters stop ``init.h``; above it
+  an isothermal layer at the top temperature (186.95 K; the standard's own 86–91 km
+  is isothermal too) continues it: temperature and pressure stay positive and
+  continuous, and the density is never NaN (it decays with a 5.5 km scale height).
 """
 
 import math
@@ -26,9 +29,11 @@ GAS_CONSTANT = 8.31432            # R* [N m / (mol K)], US1976
 MOLAR_MASS = 28.9644e-3           # M0 [kg/mol], US1976
 _R_AIR = GAS_CONSTANT / MOLAR_MASS
 
-#: Layer bases: geopotential altitude [m], lapse rate [K/m].
-_BASES = np.array([0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0])
-_LAPSE = np.array([-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002])
+#: Layer bases: geopotential altitude [m], lapse rate [K/m]; the last, isothermal one
+#: starts at the standard's top (86 km geometric).
+_BASES = np.array([0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0, 84852.0])
+_LAPSE = np.array([-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002, 0.0])
+_TOP_LAYER = len(_BASES) - 1
 
 
 def _layer_tables():
@@ -53,7 +58,7 @@ def us1976(h):
     """Density [kg/m3], temperature [K] and pressure [Pa] of US1976 at altitude h [m]."""
     geo = EARTH_RADIUS * h / (EARTH_RADIUS + h)
     k = 0
-    while k < 6 and geo >= _BASES[k + 1]:
+    while k < _TOP_LAYER and geo >= _BASES[k + 1]:
         k += 1
     lapse = _LAPSE[k]
     temp = _TEMPS[k] + lapse * (geo - _BASES[k])

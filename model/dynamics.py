@@ -7,7 +7,8 @@ wind (N, E, D) [m/s].
 Each canopy i carries its weight m_i·g and the aerodynamic force F_i
 (:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude); the capsule
 carries its weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
-e_i = d_i/|d_i|, d_i = r_i − r_0::
+e_i = d_i/|d_i|, d_i = r_i − r_0 (a canopy exactly on the attach point, d_i = 0, has no
+direction: e_i is then taken vertical, up, and not turning)::
 
     m_i·a_i = m_i·g + F_i − T_i·e_i,     m_0·a_0 = m_0·g + Σ T_i·e_i
 
@@ -44,6 +45,19 @@ CONSTRAINT_RATE = 5.0
 
 
 @inline
+def norm3(a, b, c):
+    """|(a, b, c)| without underflow or overflow of the squares (0, inf, NaN as they are)."""
+    square = a * a + b * b + c * c
+    if 1e-280 < square < 1e280:
+        return math.sqrt(square)
+    scale = max(abs(a), max(abs(b), abs(c)))
+    if 0.0 < scale < math.inf:
+        a, b, c = a / scale, b / scale, c / scale
+        return scale * math.sqrt(a * a + b * b + c * c)
+    return math.sqrt(square)
+
+
+@inline
 def canopy_loads(t, x, u, glob, chutes, tables, work):
     """External force on each canopy (aerodynamics + weight) and the riser geometry.
 
@@ -55,14 +69,20 @@ def canopy_loads(t, x, u, glob, chutes, tables, work):
         b = 6 * (i + 1)
         d0, d1, d2 = x[b] - x[0], x[b + 1] - x[1], x[b + 2] - x[2]
         w0, w1, w2 = x[b + 3] - x[3], x[b + 4] - x[4], x[b + 5] - x[5]
-        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        e0, e1, e2 = d0 / dist, d1 / dist, d2 / dist
-        radial = w0 * e0 + w1 * e1 + w2 * e2
+        dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
-        work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
-        work[i, W.rate_n] = (w0 - radial * e0) / dist
-        work[i, W.rate_e] = (w1 - radial * e1) / dist
-        work[i, W.rate_d] = (w2 - radial * e2) / dist
+        if dist == 0.0:
+            # the canopy on the attach point: its direction is undefined; the limit
+            # taken is the axis of an undisturbed descent (up), not turning
+            work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = 0.0, 0.0, -1.0
+            work[i, W.rate_n] = work[i, W.rate_e] = work[i, W.rate_d] = 0.0
+        else:
+            e0, e1, e2 = d0 / dist, d1 / dist, d2 / dist
+            radial = w0 * e0 + w1 * e1 + w2 * e2
+            work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
+            work[i, W.rate_n] = (w0 - radial * e0) / dist
+            work[i, W.rate_e] = (w1 - radial * e1) / dist
+            work[i, W.rate_d] = (w2 - radial * e2) / dist
         altitude = -x[b + 2]
         rho = density(model, altitude, glob[G.atmosphere_rho0],
                       glob[G.atmosphere_A], glob[G.atmosphere_B])

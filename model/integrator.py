@@ -4,7 +4,8 @@ A communication step dt is split into ⌈dt/max_step⌉ equal substeps; a step t
 the wind-shear time is first split there, so the integrator never steps across the
 discontinuity. The input u is held constant over the step (co-simulation semantics).
 Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
-end state is non-finite or below ground is undone and reported by its status code.
+end state or outputs are non-finite, or whose end state is below ground, is undone
+(state and outputs as they were) and reported by its status code.
 """
 
 import math
@@ -13,7 +14,7 @@ import numpy as np
 
 from .dynamics import rhs
 from .jit import kernel
-from .outputs import outputs_at
+from .outputs import N_CHUTE, N_GLOBAL, outputs_at
 from .parameters import G
 from .workspace import workspace
 
@@ -27,10 +28,13 @@ _B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     """Scratch (stages, work, acc, matrix) for :func:`advance` with N canopies.
 
-    ``stages`` rows: the stage derivative, the stage state, the accumulated
-    increment, and the backup of the state at the start of the step.
+    ``stages`` (5 × max(6·(N+1), N_GLOBAL + N·N_CHUTE)) rows: the stage derivative,
+    the stage state, the accumulated increment, and the backup of the state at the
+    start of the step (each in its first 6·(N+1) columns); the backup of the outputs
+    (the first N_GLOBAL + N·N_CHUTE columns).
     """
-    return (np.zeros((4, 6 * (n_chutes + 1))),) + workspace(n_chutes)
+    width = max(6 * (n_chutes + 1), N_GLOBAL + N_CHUTE * n_chutes)
+    return (np.zeros((5, width)),) + workspace(n_chutes)
 
 
 @kernel
@@ -61,7 +65,8 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
     Returns
     -------
     int
-        OK (0); NON_FINITE (1) or GROUND (2), in which case x is left as it was.
+        OK (0); NON_FINITE (1: a state or an output would be non-finite) or GROUND (2),
+        in which case x and y are left as they were.
     """
     n = x.shape[0]
     backup = stages[3]
@@ -83,12 +88,22 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
             status = NON_FINITE
     if status == OK and -x[2] <= 0.0:
         status = GROUND
+    if status == OK:
+        m = y.shape[0]
+        y_backup = stages[4]
+        for j in range(m):
+            y_backup[j] = y[j]
+        outputs_at(t_end, x, u, glob, chutes, tables, work, acc, matrix, y)
+        for j in range(m):
+            if not math.isfinite(y[j]):
+                status = NON_FINITE
+        if status != OK:
+            for j in range(m):
+                y[j] = y_backup[j]
     if status != OK:
         for j in range(n):
             x[j] = backup[j]
-        return status
-    outputs_at(t_end, x, u, glob, chutes, tables, work, acc, matrix, y)
-    return OK
+    return status
 
 
 @kernel

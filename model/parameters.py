@@ -73,11 +73,19 @@ class ParameterError(ValueError):
 # ----------------------------------------------------------------------------------
 
 def real(default: float, unit: str, description: str, *, low: float = -math.inf,
-         high: float = math.inf, low_open: bool = False, high_open: bool = False):
-    """Declare a real parameter (SI ``unit``) with its accepted closed/open range."""
+         high: float = math.inf, low_open: bool = False, high_open: bool = False,
+         valid: tuple[float, float] = (-math.inf, math.inf), why: str = ""):
+    """Declare a real parameter (SI ``unit``) with its accepted range.
+
+    ``low``/``high`` (closed, or open with ``low_open``/``high_open``) bound the
+    domain of the equations (a mass > 0); ``valid`` (closed) is the range within
+    which the model is valid and its numbers stay finite, ``why`` says why, in words.
+    A value must lie in both.
+    """
     return field(default=float(default), metadata=dict(
         kind="real", unit=unit, description=description,
-        low=low, high=high, low_open=low_open, high_open=high_open))
+        low=low, high=high, low_open=low_open, high_open=high_open,
+        valid_low=float(valid[0]), valid_high=float(valid[1]), why=why))
 
 
 def choice(default: str, description: str, choices: tuple[str, ...]):
@@ -106,7 +114,23 @@ def describe_range(meta: dict) -> str:
     if hi < math.inf:
         parts.append(f"{'<' if meta['high_open'] else '<='} {hi:g}")
     text = "a finite number" + (" " + " and ".join(parts) if parts else "")
-    return text + (f" [{meta['unit']}]" if meta["unit"] else "")
+    text += f" [{meta['unit']}]" if meta["unit"] else ""
+    return text + validity_text(meta.get("valid_low", -math.inf),
+                                meta.get("valid_high", math.inf), meta, meta.get("why", ""))
+
+
+def validity_text(lo: float, hi: float, meta: dict, why: str) -> str:
+    """The text of a validity range, e.g. ``, within 0.1 .. 1000 m: why``."""
+    if lo == -math.inf and hi == math.inf:
+        return ""
+    unit = f" {meta['unit']}" if meta["unit"] not in ("", "1") else ""
+    if hi == math.inf:
+        span = f"at least {lo:g}{unit}"
+    elif lo == -math.inf:
+        span = f"at most {hi:g}{unit}"
+    else:
+        span = f"within {lo:g} .. {hi:g}{unit}"
+    return f", {span}" + (f": {why}" if why else "")
 
 
 def check_value(name: str, value: Any, meta: dict) -> Any:
@@ -131,7 +155,8 @@ def check_value(name: str, value: Any, meta: dict) -> Any:
         raise ParameterError(name, value, describe_range(meta))
     lo, hi = meta["low"], meta["high"]
     if (x < lo or (meta["low_open"] and x == lo)
-            or x > hi or (meta["high_open"] and x == hi)):
+            or x > hi or (meta["high_open"] and x == hi)
+            or not meta.get("valid_low", -math.inf) <= x <= meta.get("valid_high", math.inf)):
         raise ParameterError(name, value, describe_range(meta))
     return x
 
@@ -160,12 +185,41 @@ class _Group:
 # The groups (their names are the FMU prefixes and the case-file sections)
 # ----------------------------------------------------------------------------------
 
+# Validity ranges shared by several declarations (SI).
+#: Coefficients of the force laws: parachutes have |C| of order 1.
+_COEFFICIENT = (-10.0, 10.0)
+_COEFFICIENT_WHY = "parachute force coefficients are of order 1"
+#: Speeds of a parachute system and of the air: at most 1 km/s (incompressible flow).
+_SPEED = (-1000.0, 1000.0)
+_SPEED_WHY = "the aerodynamics are those of incompressible flow; parachutes fly below 1 km/s"
+_WIND = (-300.0, 300.0)
+_WIND_WHY = "winds are below 300 m/s"
+#: Densities of the atmosphere models' parameters.
+_DENSITY = (1e-6, 100.0)
+_DENSITY_WHY = ("from the 86 km air of 7e-6 kg/m3 to well above sea level's 1.225; a "
+                "density below 1e-6 carries no parachute")
+#: Highest initial altitude: flat, non-rotating Earth with constant gravity.
+MAX_ALTITUDE = 100000.0
+#: Top of the US Standard Atmosphere 1976 (its seven layers), geometric altitude [m].
+US1976_TOP = 86000.0
+#: Validity ranges of the table columns (in the column order of :data:`TABLES`):
+#: (low, high, why) of each column.
+TABLE_VALID = {
+    "windfield.profile": ((-MAX_ALTITUDE, MAX_ALTITUDE, "altitudes within 100 km"),
+                          (*_WIND, _WIND_WHY), (*_WIND, _WIND_WHY), (*_WIND, _WIND_WHY)),
+    "aero.table": ((-2 * math.pi, 2 * math.pi, "angles of attack within one turn"),
+                   (0.0, 10.0, "a drag coefficient: parachutes have 0.3 to 1.5"),
+                   (*_COEFFICIENT, _COEFFICIENT_WHY)),
+}
+
+
 @dataclass(frozen=True)
 class CapsuleParameters(_Group):
     """The load: a point mass carrying the riser attach point."""
 
     mass: float = real(20862.9 * LBM, "kg", "capsule (load) mass",
-                       low=0.0, low_open=True)
+                       low=0.0, low_open=True, valid=(0.1, 1e6),
+                       why="parachute loads weigh 100 g to 1000 t")
 
 
 @dataclass(frozen=True)
@@ -173,33 +227,50 @@ class ChuteParameters(_Group):
     """One main parachute: canopy particle, aerodynamics and its riser."""
 
     mass: float = real(328.087 * LBM, "kg", "canopy particle mass",
-                       low=0.0, low_open=True)
+                       low=0.0, low_open=True, valid=(0.01, 1e5),
+                       why="a canopy with its included air weighs 10 g to 100 t")
     area: float = real(10562.9 * FT**2, "m2", "canopy reference area S",
-                       low=0.0, low_open=True)
+                       low=0.0, low_open=True, valid=(1e-3, 1e5),
+                       why="canopies of 10 cm2 to 0.1 km2")
     D0: float = real(math.sqrt(4 * 10562.9 / math.pi) * FT, "m",
-                     "nominal diameter D0 = sqrt(4 S / pi)", low=0.0, low_open=True)
-    CA: float = real(0.85, "1", "axial force coefficient C_A (along the canopy axis, away from the load)")
-    CN0: float = real(0.0, "1", "constant term of the normal force law C_N")
-    CN_alpha: float = real(0.85, "1/rad", "normal force slope C_N_alpha (positive: restoring)")
+                     "nominal diameter D0 = sqrt(4 S / pi)", low=0.0, low_open=True,
+                     valid=(0.01, 1000.0), why="canopies of 1 cm to 1 km across")
+    CA: float = real(0.85, "1", "axial force coefficient C_A (along the canopy axis, away from the load)",
+                     valid=(0.0, 10.0),
+                     why="a drag coefficient: parachutes have 0.3 to 1.5; a negative one would "
+                         "push the canopy toward its load")
+    CN0: float = real(0.0, "1", "constant term of the normal force law C_N",
+                      valid=_COEFFICIENT, why=_COEFFICIENT_WHY)
+    CN_alpha: float = real(0.85, "1/rad", "normal force slope C_N_alpha (positive: restoring)",
+                           valid=_COEFFICIENT, why=_COEFFICIENT_WHY)
     CN_alphadot: float = real(0.0, "1",
-                              "normal force damping C_N_alphadot, on alphadot * ref_length / (2 V)")
+                              "normal force damping C_N_alphadot, on alphadot * ref_length / (2 V)",
+                              valid=_COEFFICIENT, why=_COEFFICIENT_WHY)
     alpha_trim: float = real(0.0, "rad", "trim angle of attack (C_N = 0 there)",
                              low=-math.pi, high=math.pi)
     ref_length: float = real(0.0, "m", "reference length of the C_N_alphadot term (0: use D0)",
-                             low=0.0)
+                             low=0.0, valid=(0.0, 1000.0), why="canopies of at most 1 km across")
     riser_length: float = real(150.0 * FT, "m",
                                "unstretched riser length, load attach point to canopy particle",
-                               low=0.0, low_open=True)
+                               low=0.0, low_open=True, valid=(0.1, 1000.0),
+                               why="the canopy particle sits at least 10 cm and at most 1 km "
+                                   "from the load; at zero distance the riser direction is "
+                                   "undefined")
     riser_stiffness: float = real(5.0e4, "N/m", "elastic riser stiffness k",
-                                  low=0.0, low_open=True)
-    riser_damping: float = real(1.0e3, "N.s/m", "elastic riser damping c", low=0.0)
+                                  low=0.0, low_open=True, valid=(1.0, 1e10),
+                                  why="from a bungee to a steel bar")
+    riser_damping: float = real(1.0e3, "N.s/m", "elastic riser damping c", low=0.0,
+                                valid=(0.0, 1e8), why="at most critical damping of the "
+                                                      "stiffest riser on a 100 t canopy")
     init_flyout: float = real(0.0, "rad", "initial riser angle from the vertical",
                               low=0.0, high=math.pi)
     init_azimuth: float = real(0.0, "rad",
                                "initial azimuth chi = atan2(dr_e, dr_n) of the canopy about the capsule",
                                low=-2 * math.pi, high=2 * math.pi)
-    init_flyout_rate: float = real(0.0, "rad/s", "initial rate of the flyout angle")
-    init_azimuth_rate: float = real(0.0, "rad/s", "initial rate of the azimuth angle")
+    init_flyout_rate: float = real(0.0, "rad/s", "initial rate of the flyout angle",
+                                   valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
+    init_azimuth_rate: float = real(0.0, "rad/s", "initial rate of the azimuth angle",
+                                    valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
 
 
 @dataclass(frozen=True)
@@ -209,12 +280,16 @@ class AtmosphereParameters(_Group):
     model: int = choice("constant", "atmosphere model",
                         ("constant", "exponential", "us1976"))
     rho0: float = real(2.05e-3 * SLUG_PER_FT3, "kg/m3", "density of the constant model",
-                       low=0.0, low_open=True)
+                       low=0.0, low_open=True, valid=_DENSITY, why=_DENSITY_WHY)
     A: float = real(0.002377 * SLUG_PER_FT3, "kg/m3",
                     "exponential model rho = A exp(-B h): sea-level density A",
-                    low=0.0, low_open=True)
+                    low=0.0, low_open=True, valid=_DENSITY, why=_DENSITY_WHY)
     B: float = real(0.0000299 / FT, "1/m", "exponential model rho = A exp(-B h): decay B",
-                    low=0.0)
+                    low=0.0, valid=(0.0, 1e-3),
+                    why="a scale height 1/B of at least 1 km, the air's being 7 to 10 km; with "
+                        "init.h <= 100 km then B h <= 100, and the density A exp(-B h) >= "
+                        "4e-44 A never underflows to 0, where V = sqrt(2 q / rho) would be "
+                        "infinite")
 
 
 @dataclass(frozen=True)
@@ -224,7 +299,8 @@ class AeroParameters(_Group):
     angle: int = choice("wind", "angle-of-attack definition",
                         ("wind", "geometric", "small_angle"))
     q_fixed: float = real(0.0, "Pa", "fixed dynamic pressure q_inf (0: computed from the air speed)",
-                          low=0.0)
+                          low=0.0, valid=(0.0, 1e6),
+                          why="parachutes open below 1e5 Pa; 1e6 Pa is 1.3 km/s at sea level")
     table: tuple = field(default=(), metadata=dict(
         description="canopy aerodynamics for all canopies: (alpha [rad], C_A, C_N) rows, "
                     "alpha increasing; when given it replaces C_A and the static part of "
@@ -242,13 +318,14 @@ class RiserParameters(_Group):
 class WindFieldParameters(_Group):
     """Case-defined wind (NED air velocity); the FMU's wind inputs are added on top."""
 
-    n: float = real(0.0, "m/s", "constant wind, North")
-    e: float = real(0.0, "m/s", "constant wind, East")
-    d: float = real(0.0, "m/s", "constant wind, Down")
-    shear_time: float = real(0.0, "s", "time from which the step shear is added")
-    shear_n: float = real(0.0, "m/s", "step shear wind, North")
-    shear_e: float = real(0.0, "m/s", "step shear wind, East")
-    shear_d: float = real(0.0, "m/s", "step shear wind, Down")
+    n: float = real(0.0, "m/s", "constant wind, North", valid=_WIND, why=_WIND_WHY)
+    e: float = real(0.0, "m/s", "constant wind, East", valid=_WIND, why=_WIND_WHY)
+    d: float = real(0.0, "m/s", "constant wind, Down", valid=_WIND, why=_WIND_WHY)
+    shear_time: float = real(0.0, "s", "time from which the step shear is added",
+                             valid=(-1e9, 1e9), why="within 30 years of time 0")
+    shear_n: float = real(0.0, "m/s", "step shear wind, North", valid=_WIND, why=_WIND_WHY)
+    shear_e: float = real(0.0, "m/s", "step shear wind, East", valid=_WIND, why=_WIND_WHY)
+    shear_d: float = real(0.0, "m/s", "step shear wind, Down", valid=_WIND, why=_WIND_WHY)
     profile: tuple = field(default=(), metadata=dict(
         description="altitude profile: (h [m], n, e, d [m/s]) rows, h increasing; "
                     "linear in h, held constant outside the table"))
@@ -258,10 +335,16 @@ class WindFieldParameters(_Group):
 class InitParameters(_Group):
     """Initial state."""
 
-    h: float = real(5000.0 * FT, "m", "initial altitude of the capsule", low=0.0, low_open=True)
-    v_n: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, North")
-    v_e: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, East")
-    v_d: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, Down")
+    h: float = real(5000.0 * FT, "m", "initial altitude of the capsule", low=0.0, low_open=True,
+                    valid=(0.0, MAX_ALTITUDE),
+                    why="the Earth is flat and gravity constant: below 100 km, where g is "
+                        "within 3 % of g0; below 86 km with atmosphere.model = 2 (us1976)")
+    v_n: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, North",
+                      valid=_SPEED, why=_SPEED_WHY)
+    v_e: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, East",
+                      valid=_SPEED, why=_SPEED_WHY)
+    v_d: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, Down",
+                      valid=_SPEED, why=_SPEED_WHY)
     equilibrium: bool = flag(False, "solve canopy angles and riser stretches so that the "
                                     "bodies start without relative acceleration")
 
@@ -284,6 +367,46 @@ GROUPS: dict[str, type] = {
     "init": InitParameters,
     "solver": SolverParameters,
 }
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A validity range of one parameter that holds while another has a given value
+    (declared here, checked with the ranges of the fields)."""
+
+    name: str                    # the parameter bounded, by its FMU name
+    when: str                    # the parameter it depends on ...
+    equals: Any                  # ... when it has this value (enumerations: the code)
+    valid: tuple[float, float]   # closed range [unit of ``name``]
+    why: str
+
+    def applies(self, params: "Parameters") -> bool:
+        return _value(params, self.when) == self.equals
+
+    def accepted(self, params: "Parameters") -> str:
+        meta = _meta(self.name)
+        when = _meta(self.when)
+        shown = (f"{self.equals} ({when['choices'][self.equals]})" if when["kind"] == "enum"
+                 else f"{self.equals!r}")
+        return (describe_range(meta) + f"; with {self.when} = {shown}"
+                + validity_text(*self.valid, meta, self.why))
+
+
+#: The validity ranges that depend on another parameter.
+RULES = (
+    Rule("init.h", "atmosphere.model", 2, (0.0, US1976_TOP),
+         "the US Standard Atmosphere 1976 is defined up to 86 km geometric altitude"),
+)
+
+
+def _value(params: "Parameters", name: str) -> Any:
+    prefix, key = name.split(".")
+    return getattr(getattr(params, prefix), key)
+
+
+def _meta(name: str) -> dict:
+    prefix, key = name.split(".")
+    return {f.name: f.metadata for f in fields(GROUPS[prefix])}[key]
 
 
 @dataclass(frozen=True)
@@ -325,6 +448,10 @@ class Parameters:
             prefix, key = name.split(".")
             group = getattr(self, prefix)
             set_(self, prefix, replace(group, **{key: _check_table(name, getattr(group, key))}))
+        for rule in RULES:
+            value = _value(self, rule.name)
+            if rule.applies(self) and not rule.valid[0] <= value <= rule.valid[1]:
+                raise ParameterError(rule.name, value, rule.accepted(self))
 
     @property
     def n_chutes(self) -> int:
@@ -409,6 +536,10 @@ def _check_table(name: str, rows) -> tuple:
             raise ParameterError(where, row, what) from None
         if len(values) != width or not all(math.isfinite(v) for v in values):
             raise ParameterError(where, row, what)
+        for (column, unit, _), (lo, hi, why), v in zip(columns, TABLE_VALID[name], values):
+            if not lo <= v <= hi:
+                raise ParameterError(where, row, what + f"; {column}" + validity_text(
+                    lo, hi, {"unit": unit}, why))
         if out and values[0] <= out[-1][0]:
             raise ParameterError(where, row, "first column strictly increasing down the table")
         out.append(values)

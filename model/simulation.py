@@ -13,13 +13,17 @@ import math
 import numpy as np
 
 from .initial import initial_state
-from .integrator import GROUND, OK, advance, run_steps, stepper_workspace
+from .integrator import GROUND, NON_FINITE, OK, advance, run_steps, stepper_workspace
 from .outputs import compute_outputs, output_names
 from .parameters import Parameters
 
 
 class DomainError(RuntimeError):
-    """The state left the model's domain (ground reached, non-finite values)."""
+    """The state left the model's domain (ground reached, non-finite states or outputs)."""
+
+
+_REASONS = {GROUND: "the capsule would reach the ground",
+            NON_FINITE: "a state or an output would become non-finite"}
 
 
 class Simulator:
@@ -47,6 +51,9 @@ class Simulator:
         if message:
             raise DomainError(f"initial state: {message}")
         self.update_outputs()
+        message = domain_violation(self.x, self.y, self.names)
+        if message:
+            raise DomainError(f"initial outputs: {message}")
 
     def update_outputs(self) -> np.ndarray:
         """Recompute the output vector ``y`` at the current state and input."""
@@ -70,10 +77,9 @@ class Simulator:
         status = advance(self.time, self.x, dt, self.params.solver.max_step, self.u,
                          self.glob, self.chutes, self.tables, *self.workspace, self.y)
         if status != OK:
-            reason = ("the capsule would reach the ground" if status == GROUND
-                      else "a state would become non-finite")
-            raise DomainError(f"step from t = {self.time:.6g} s over {dt:.6g} s: {reason}; "
-                              "the state is left at the start of the step")
+            raise DomainError(f"step from t = {self.time:.6g} s over {dt:.6g} s: "
+                              f"{_REASONS[status]}; the state and the outputs are left at "
+                              "the start of the step")
         self.time += dt
 
     def run(self, stop_time: float, step: float) -> np.ndarray:
@@ -98,18 +104,24 @@ class Simulator:
         if done:
             self.y[:] = outputs[done - 1]
         if status != OK:
-            reason = ("the capsule would reach the ground" if status == GROUND
-                      else "a state would become non-finite")
-            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: {reason}; "
-                              "the state is left at the start of the step")
+            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
+                              f"{_REASONS[status]}; the state and the outputs are left at "
+                              "the start of the step")
         dtype = [("time", float)] + [(name, float) for name in self.names]
         return np.rec.fromarrays(rows.T, dtype=dtype)
 
 
-def domain_violation(x: np.ndarray) -> str | None:
-    """Why the state ``x`` is outside the model's domain, or None."""
+def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
+                     names: list[str] | None = None) -> str | None:
+    """Why the state ``x`` (and the outputs ``y``, named ``names``) are outside the
+    model's domain, or None."""
     if not np.all(np.isfinite(x)):
         return "a state became non-finite"
     if -x[2] <= 0.0:
         return f"the capsule reached the ground (altitude {-x[2]:.3f} m)"
+    if y is not None and not np.all(np.isfinite(y)):
+        bad = np.flatnonzero(~np.isfinite(y))
+        shown = ", ".join(f"{names[k] if names else f'output {k}'} = {float(y[k])!r}" for k in bad[:5])
+        more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
+        return f"non-finite outputs: {shown}{more}"
     return None

@@ -1,0 +1,309 @@
+"""Numerical trouble in the kernels never raises and never leaks a non-finite value.
+
+Every run here goes through :class:`parafmu.model.simulation.Simulator`, the direct
+model over the kernels the FMU steps. The invariant: a parameter set is either refused
+at validation (:class:`ParameterError` naming the parameter and its accepted range), or
+it runs with finite outputs, or a step is refused (:class:`DomainError`) with the state
+and the outputs left finite, as they were at the start of the step. Never a
+ZeroDivisionError, never a NaN or an infinity in the outputs.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from parafmu.model.atmosphere import US1976, density, us1976
+from parafmu.model.integrator import NON_FINITE, advance, stepper_workspace
+from parafmu.model.parameters import (GROUPS, TABLE_VALID, TABLES, US1976_TOP, G,
+                                      ChuteParameters, ParameterError, Parameters)
+from parafmu.model.simulation import DomainError, Simulator, domain_violation
+
+
+def outcome(values, stop_time=1.0, step=0.02):
+    """'refused' (ParameterError), 'stopped' (DomainError) or 'ran', checking the
+    invariant on the way."""
+    try:
+        params = Parameters().with_values(values)
+    except ParameterError as exc:
+        assert exc.name in str(exc) and exc.accepted and "not accepted" in str(exc)
+        return "refused", exc
+    try:
+        sim = Simulator(params)
+    except ParameterError as exc:      # no equilibrium start found
+        assert exc.name in str(exc) and exc.accepted and "not accepted" in str(exc)
+        return "refused", exc
+    except DomainError as exc:
+        return "stopped", exc
+    assert np.isfinite(sim.x).all() and np.isfinite(sim.y).all()
+    try:
+        result = sim.run(stop_time, step)
+    except DomainError as exc:
+        assert np.isfinite(sim.x).all() and np.isfinite(sim.y).all()
+        return "stopped", exc
+    table = np.array(result.tolist())
+    assert np.isfinite(table).all(), [n for k, n in enumerate(result.dtype.names)
+                                      if not np.isfinite(table[:, k]).all()]
+    assert np.isfinite(sim.x).all() and np.isfinite(sim.y).all()
+    return "ran", result
+
+
+# -- the reproductions found by fuzzing the FMU ----------------------------------------
+
+def test_locked_risers_in_a_downdraft_faster_than_the_descent_run_finite():
+    """Was ZeroDivisionError: starting at rest in a 16.1 m/s downdraft, the air meets the
+    canopies from behind; the axial force then pushed them along their motion through
+    the air (a runaway to |v| ~ 1e5 m/s in 0.7 s, until the locked bodies' positions lost
+    their offsets to round-off, |d| = 0 and d/|d| = 0/0). The axial force now opposes a
+    flow from behind, as a drag does: the system falls with the air, and recovers."""
+    values = {"riser.model": 2, "windfield.d": 16.10538564228429,
+              "chute[1].init_flyout_rate": 0.12951808412793048}
+    kind, result = outcome(values)
+    assert kind == "ran"
+    assert min(result["chute[1].alpha"][0], result["chute[2].alpha"][0]) > math.pi / 2
+    # the drag acts with the weight: the system catches up with the air within 1 s
+    assert result["capsule.vrel_d"][-1] > -0.1
+
+
+@pytest.mark.parametrize("riser_model", [0, 1, 2])
+def test_a_system_at_rest_in_a_downdraft_ends_in_its_terminal_descent(riser_model):
+    """The air at 16.1 m/s down meets the canopies from behind (alpha = 180 deg); they
+    fall through it and descend at their terminal speed relative to it."""
+    kind, result = outcome({"riser.model": riser_model, "windfield.d": 16.10538564228429},
+                           stop_time=30.0)
+    assert kind == "ran"
+    assert result["chute[1].alpha"][0] == pytest.approx(math.pi)
+    p = Parameters()
+    terminal = math.sqrt(2 * p.total_mass * 9.80665
+                         / (p.atmosphere.rho0 * 2 * p.chutes[0].area * p.chutes[0].CA))
+    assert result["capsule.vrel_d"][-1] == pytest.approx(terminal, rel=1e-6)
+    assert result["chute[1].alpha"][-1] < 1e-6
+
+
+@pytest.mark.parametrize("riser_model", [0, 1, 2])
+@pytest.mark.parametrize("angle", [0, 1, 2])
+def test_downdraft_start_never_leaks(riser_model, angle):
+    kind, _ = outcome({"riser.model": riser_model, "aero.angle": angle,
+                       "windfield.d": 16.10538564228429,
+                       "chute[1].init_flyout_rate": 0.12951808412793048}, stop_time=5.0)
+    assert kind in ("ran", "stopped")
+    if angle == 0:
+        assert kind == "ran"
+
+
+def test_density_that_would_underflow_is_refused():
+    """A = 1.225 kg/m3, B = 1 1/m at 1524 m: rho = 0, and V = sqrt(2 q_fixed / rho)."""
+    kind, exc = outcome({"aero.q_fixed": 100, "atmosphere.model": 1, "atmosphere.B": 1.0})
+    assert kind == "refused" and exc.name == "atmosphere.B"
+    assert "within 0 .. 0.001 1/m" in str(exc) and "underflow" in str(exc)
+    # the report's decay, and the bound itself at the highest start, run finite
+    assert outcome({"aero.q_fixed": 100, "atmosphere.model": 1})[0] == "ran"
+    assert outcome({"aero.q_fixed": 100, "atmosphere.model": 1, "atmosphere.B": 1e-3,
+                    "init.h": 100000.0}, stop_time=0.2)[0] == "ran"
+
+
+@pytest.mark.parametrize("values, name, accepted", [
+    ({"init.h": 1e300}, "init.h", "within 0 .. 100000 m"),
+    ({"chute[1].riser_length": 1e-200}, "chute[1].riser_length", "within 0.1 .. 1000 m"),
+    ({"atmosphere.model": 2, "init.h": 200000}, "init.h", "within 0 .. 100000 m"),
+    ({"atmosphere.model": 2, "init.h": 90000},
+     "init.h", "with atmosphere.model = 2 (us1976), within 0 .. 86000 m"),
+    ({"windfield.d": 1e-200, "chute[2].CA": 262.25, "chute[2].mass": 1.5708},
+     "chute[2].CA", "within 0 .. 10"),
+])
+def test_values_outside_the_models_validity_are_refused(values, name, accepted):
+    kind, exc = outcome(values)
+    assert kind == "refused" and exc.name == name
+    assert accepted in str(exc), str(exc)
+
+
+def test_us1976_below_its_top_runs_and_its_density_is_never_nan():
+    assert outcome({"atmosphere.model": 2, "init.h": US1976_TOP}, stop_time=0.2)[0] == "ran"
+    below, above = us1976(US1976_TOP - 1e-3)[0], us1976(US1976_TOP + 1e-3)[0]
+    assert above == pytest.approx(below, rel=1e-6)          # continuous at the top
+    previous = math.inf
+    for h in (86000.0, 91000.0, 120000.0, 200000.0, 1e6, 1e7, 1e300):
+        rho, temp, press = us1976(h)
+        assert math.isfinite(rho) and 0.0 <= rho < previous or rho == 0.0
+        assert temp == pytest.approx(186.946, abs=1e-3) and press >= 0.0
+        assert density(US1976, h, 0.0, 0.0, 0.0) == rho
+        previous = rho
+    # 5.5 km scale height in the isothermal extension
+    ratio = us1976(100000.0)[0] / us1976(105500.0)[0]
+    assert ratio == pytest.approx(math.e, rel=0.03)
+
+
+def test_canopy_with_huge_drag_is_refused_and_in_range_it_stops_or_runs():
+    """CA = 262 on a 1.6 kg canopy: the explicit RK4 step was 10^4 times beyond the
+    stability limit of the canopy's drag rate rho S C_A V / m; the first step ended at
+    |v| ~ 1e168 m/s, finite, but q = rho V^2 / 2 = inf was written as an output."""
+    assert outcome({"chute[2].CA": 262.25, "chute[2].mass": 1.5708})[0] == "refused"
+    kind, exc = outcome({"chute[2].CA": 10.0, "chute[2].mass": 1.5708})
+    assert kind == "stopped" and "non-finite" in str(exc)
+
+
+# -- the outputs are checked as well as the state --------------------------------------
+
+def test_a_step_with_non_finite_outputs_is_undone_exactly():
+    """Canopies 1e155 m apart: a finite state whose proximity distance overflows."""
+    sim = Simulator(Parameters())
+    x = sim.x.copy()
+    x[6] += 1e155
+    x[12] -= 1e155
+    sim.x[:] = x
+    y = sim.y.copy()
+    with pytest.raises(DomainError, match="a state or an output would become non-finite"):
+        sim.step(0.01)
+    assert np.array_equal(sim.x, x) and np.array_equal(sim.y, y) and sim.time == 0.0
+    # the kernel itself: status NON_FINITE, x and y bit for bit as they were
+    stages, work, acc, matrix = stepper_workspace(2)
+    glob, chutes, tables = sim.params.packed
+    out = sim.y.copy()
+    status = advance(0.0, sim.x, 0.01, 0.01, sim.u, glob, chutes, tables, stages, work, acc,
+                     matrix, out)
+    assert status == NON_FINITE
+    assert np.array_equal(sim.x, x) and np.array_equal(out, y)
+
+
+def test_the_same_state_in_a_run_stops_it_with_the_outputs_of_the_last_good_step():
+    sim = Simulator(Parameters())
+    sim.x[6] += 1e155
+    sim.x[12] -= 1e155
+    with pytest.raises(DomainError):
+        sim.run(1.0, 0.01)
+    assert sim.time == 0.0 and np.isfinite(sim.y).all()
+
+
+def test_stepper_workspace_holds_the_outputs_backup():
+    from parafmu.model.outputs import output_names
+    for n in (1, 2, 5):
+        stages = stepper_workspace(n)[0]
+        assert stages.shape[0] == 5
+        assert stages.shape[1] >= max(6 * (n + 1), len(output_names(n)))
+
+
+def test_non_finite_initial_outputs_are_a_domain_error():
+    """A NaN density (packed arrays altered behind the validation) gives finite initial
+    states with locked risers, but a NaN rho output: refused, naming it."""
+    params = Parameters().with_values({"riser.model": "locked"})
+    glob, _, _ = params.packed
+    glob[G.atmosphere_rho0] = math.nan
+    with pytest.raises(DomainError, match=r"initial outputs: non-finite outputs: rho = nan"):
+        Simulator(params)
+    assert domain_violation(np.ones(6) * -1.0, np.array([1.0, math.inf]), ["a", "b"]) \
+        == "non-finite outputs: b = inf"
+    assert domain_violation(np.ones(6) * -1.0, np.array([1.0, 2.0]), ["a", "b"]) is None
+
+
+def test_a_canopy_on_the_attach_point_has_a_vertical_axis():
+    """|d| = 0 exactly: the riser direction is taken vertical (up), not turning."""
+    from parafmu.model.outputs import evaluate_kernel
+    from parafmu.model.workspace import W, workspace
+    params = Parameters().with_values({"riser.model": "rigid"})
+    sim = Simulator(params)
+    x = sim.x.copy()
+    x[6:9] = x[0:3]
+    work, acc, matrix = workspace(2)
+    glob, chutes, tables = params.packed
+    evaluate_kernel(0.0, x, sim.u, glob, chutes, tables, work, acc, matrix)
+    assert work[0, W.length] == 0.0
+    assert (work[0, W.axis_n], work[0, W.axis_e], work[0, W.axis_d]) == (0.0, 0.0, -1.0)
+    assert (work[0, W.rate_n], work[0, W.rate_e], work[0, W.rate_d]) == (0.0, 0.0, 0.0)
+    # and a tiny offset keeps its direction (no underflow of |d|^2)
+    x[6] += 1e-200
+    evaluate_kernel(0.0, x, sim.u, glob, chutes, tables, work, acc, matrix)
+    assert work[0, W.length] == 1e-200 and work[0, W.axis_n] == 1.0
+
+
+# -- the declared ranges ---------------------------------------------------------------
+
+def _declared():
+    """(FMU name, metadata) of every real parameter of a two-canopy system."""
+    out = []
+    for name, meta, _ in ChuteParameters.declared():
+        for i in (1, 2):
+            out.append((f"chute[{i}].{name}", meta))
+    for prefix, cls in GROUPS.items():
+        for name, meta, _ in cls.declared():
+            out.append((f"{prefix}.{name}", meta))
+    return out
+
+
+def _bounds(meta):
+    lo = max(meta["low"], meta["valid_low"])
+    hi = min(meta["high"], meta["valid_high"])
+    return lo, hi
+
+
+def test_every_real_parameter_has_a_finite_range_with_units_and_reasons():
+    for name, meta in _declared():
+        if meta["kind"] != "real":
+            continue
+        lo, hi = _bounds(meta)
+        assert math.isfinite(lo) and math.isfinite(hi) and lo < hi, name
+        with pytest.raises(ParameterError) as info:
+            Parameters().with_values({name: hi * 2 + 1 if hi > 0 else hi + 1})
+        assert info.value.name == name
+        if meta["unit"] not in ("", "1"):
+            assert f"[{meta['unit']}]" in info.value.accepted, name
+
+
+def _draw_value(rng, meta):
+    """A value for a parameter: mostly in its range (log-uniform across decades,
+    uniform, or a bound), sometimes just outside."""
+    if meta["kind"] == "enum":
+        return int(rng.integers(len(meta["choices"])))
+    if meta["kind"] == "bool":
+        return bool(rng.random() < 0.3)
+    lo, hi = _bounds(meta)
+    r = rng.random()
+    if r < 0.02:
+        return float(lo - (abs(lo) + 1.0) * rng.random() - 1e-9)    # below the range
+    if r < 0.04:
+        return float(hi + (abs(hi) + 1.0) * rng.random() + 1e-9)    # above it
+    if r < 0.12:
+        return float(lo if rng.random() < 0.5 else hi)
+    if lo > 0 and hi / lo > 100:
+        return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+    if lo == 0 and hi > 1:
+        return float(hi ** rng.random() - 1.0)
+    return float(rng.uniform(lo, hi))
+
+
+def _draw_table(rng, name):
+    capacity, columns = TABLES[name]
+    rows = int(rng.integers(1, 4))
+    firsts = np.sort(rng.uniform(TABLE_VALID[name][0][0], TABLE_VALID[name][0][1], rows))
+    table = []
+    for k in range(rows):
+        row = [float(firsts[k])]
+        for lo, hi, _ in TABLE_VALID[name][1:]:
+            row.append(float(rng.uniform(lo, hi) if rng.random() < 0.9 else hi * 1.5 + 1))
+        table.append(tuple(row))
+    return tuple(table)
+
+
+def test_random_parameter_sets_keep_the_invariant():
+    """About 200 draws across the declared ranges (a seeded generator), 0.5 s runs."""
+    rng = np.random.default_rng(20261215)
+    declared = [(n, m) for n, m in _declared() if n != "solver.max_step"]
+    counts = {"refused": 0, "stopped": 0, "ran": 0}
+    for draw in range(200):
+        values = {}
+        for name, meta in declared:
+            if rng.random() < 0.25:
+                values[name] = _draw_value(rng, meta)
+        if rng.random() < 0.5:   # from 1 ms to the 0.02 s step (to 1 s: few substeps)
+            values["solver.max_step"] = float(10 ** rng.uniform(-3, 0))
+        for name in TABLES:
+            if rng.random() < 0.15:
+                values[name] = _draw_table(rng, name)
+        kind, result = outcome(values, stop_time=0.5, step=0.02)
+        counts[kind] += 1
+        if kind == "refused":
+            named = result.name.split("[")[0] if result.name.startswith(tuple(TABLES)) \
+                else result.name
+            assert named in values or named in TABLES or result.name in (
+                "init.equilibrium",) or result.name.endswith("init_flyout"), (values, result)
+    # the draws exercise all three outcomes
+    assert all(count >= 10 for count in counts.values()), counts
