@@ -1,24 +1,28 @@
 #!/usr/bin/env python3
-"""Benchmark: the FMU under fmpy against baselines measured in the same run.
+"""Benchmark: the FMU in its hosts against baselines measured in the same run.
 
-Scenario: capsule + 2 canopies, elastic risers, equilibrium start, 100 s of descent at
-0.01 s communication steps (10,000 steps), RK4 at ``solver.max_step`` = 0.01 s — the
-setting with which cases 1–5 match their references to 1e-4. Every timing is the best
-of ``--repeat`` runs (the machines are shared: ratios, not seconds, are the result).
+Scenarios: capsule + 2 canopies, elastic risers, 100 s at 0.01 s communication steps
+(10,000 steps), RK4 at ``solver.max_step`` = 0.01 s — a descent from an equilibrium
+start and the flyout of case 7. Every timing is the best of ``--repeat`` runs (the
+machines are shared: ratios, not seconds, are the result).
 
-Prints:
-* real-time factor of the FMU through fmpy (simulated / wall time), recording every
-  output, and recording three outputs;
-* FMU / direct model: the same run with ``parafmu.model.simulation.Simulator``
-  (same kernels, no FMI), recording every output;
+Prints, per scenario:
+* the real-time factor (simulated / wall time) of the FMU through ``fmpy.simulate_fmu``
+  recording every output and recording three outputs (bar: >= 1000x with three);
+* the same for a do-nothing FMU made the same way (parafmu's binary, a compiled step
+  that only advances the clock, as many outputs: ``null_slave.py``), and
+  (FMU - do-nothing FMU) / direct model: what the FMU adds over the host's and the
+  binary's own cost, against the model called directly (bar: <= 1.3);
+* the FMU in parafmu's C host (``fmu_src/c/fmi2_host.c``, every output written to CSV):
+  its stepping loop's real-time factor (bar: >= 5000x);
+* the FMU and a do-nothing pythonfmu 0.7 FMU with three outputs, each driven by the same
+  fmpy ``FMU2Slave`` loop (doStep + getReal of three outputs): FMU / pythonfmu floor
+  (bar: <= 1.2);
 * naive solve_ivp / direct model: ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-8,
   atol 1e-8) of the same right-hand side ``f(t, x, u, params)`` as plain Python
   (the model's own source, loaded a second time with the compiler off), evaluated at
   the communication points, with its accuracy against the fixed-step run; and, for
-  comparison, the same solve_ivp call on the compiled right-hand side;
-* the floor of the host: a pythonfmu FMU with as many outputs whose ``do_step`` does
-  nothing, under the same fmpy calls — the part of the FMU's cost that is fmpy's and
-  pythonfmu's, not the model's.
+  comparison, the same solve_ivp call on the compiled right-hand side.
 """
 
 from __future__ import annotations
@@ -63,6 +67,46 @@ def null_fmu(folder: Path, outputs: int) -> Path:
     script = folder / "parafmu_bench_null.py"
     script.write_text(NULL_SLAVE.format(n=outputs))
     return Path(FmuBuilder.build_FMU(script, dest=folder))
+
+
+def null_parafmu_fmu(folder: Path, outputs: int) -> Path:
+    """Build the do-nothing FMU made like the capsule FMU (``null_slave.py``)."""
+    from parafmu.fmu_src import packaging
+    source = Path(__file__).with_name("null_slave.py").read_text()
+    slave = folder / "null_slave.py"
+    slave.write_text(source.replace("OUTPUTS = 42", f"OUTPUTS = {outputs}"))
+    return packaging.build(folder / "null", model_identifier="NullParafmu", slave_module=slave,
+                           slave_class="NullSlave", description="do-nothing FMU (benchmark)")
+
+
+def slave_loop(fmu_dir, values, outputs, stop, step):
+    """Seconds of an fmpy FMU2Slave loop: doStep, then getReal of ``outputs``."""
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    description = read_model_description(str(fmu_dir))
+    variables = {v.name: v for v in description.modelVariables}
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=str(fmu_dir),
+                      modelIdentifier=description.coSimulation.modelIdentifier,
+                      instanceName="bench")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    for name, value in values.items():
+        v = variables[name]
+        setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                  "Boolean": slave.setBoolean}[v.type]
+        setter([v.valueReference], [value])
+    slave.exitInitializationMode()
+    vrs = [variables[name].valueReference for name in outputs]
+    steps = int(round(stop / step))
+    start = time.perf_counter()
+    for k in range(steps):
+        slave.doStep(k * step, step)
+        slave.getReal(vrs)
+    elapsed = time.perf_counter() - start
+    slave.terminate()
+    slave.freeInstance()
+    return elapsed
 
 
 def pure_python_rhs():
@@ -115,9 +159,10 @@ def main(argv=None) -> int:
 
     tmp = tempfile.mkdtemp(prefix="parafmu-bench-")
     fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
-    floor = null_fmu(Path(tmp), 42)
+    floor = null_fmu(Path(tmp), 3)
+    null = null_parafmu_fmu(Path(tmp), 42)
     for name, params in scenarios():
-        run_scenario(name, params, fmu, floor, args.repeat)
+        run_scenario(name, params, fmu, floor, null, args.repeat)
     linearisation(args.repeat)
     if args.endurance:
         endurance(fmu, args.cycles, args.steps, floor)
@@ -210,7 +255,7 @@ def linearisation(repeat):
         print(f"{name:26s} {kind:8s}: {elapsed * 1e3:7.1f} ms  ({len(found)} modes)")
 
 
-def run_scenario(name, params, fmu, floor, repeat):
+def run_scenario(name, params, fmu, floor, null, repeat):
     import fmpy
     from scipy.integrate import solve_ivp
 
@@ -255,39 +300,62 @@ def run_scenario(name, params, fmu, floor, repeat):
     assert sol.nfev == sol_jit.nfev
 
     assert len(r_fmu.dtype.names) - 1 == 42
-    fmpy.simulate_fmu(str(floor), stop_time=1.0, output_interval=step)
+    three = ["h", "capsule.v_d", "chute[1].tension"]
+    null_dir = fmpy.extract(str(null))
+    fmpy.simulate_fmu(null_dir, stop_time=1.0, output_interval=step)
+    t_null_all, _ = best(lambda: fmpy.simulate_fmu(null_dir, stop_time=stop,
+                                                   output_interval=step), repeat)
+    t_null_3, _ = best(lambda: fmpy.simulate_fmu(null_dir, stop_time=stop, output_interval=step,
+                                                 output=["y0", "y1", "y2"]), repeat)
     floor_dir = fmpy.extract(str(floor))
-    t_floor_all, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop,
-                                                    output_interval=step), repeat)
-    t_floor_3, _ = best(lambda: fmpy.simulate_fmu(floor_dir, stop_time=stop, output_interval=step,
-                                                  output=["y0", "y1", "y2"]), repeat)
-
+    slave_loop(floor_dir, {}, ["y0", "y1", "y2"], 1.0, step)
+    t_loop_floor, _ = best(lambda: slave_loop(floor_dir, {}, ["y0", "y1", "y2"], stop, step),
+                           repeat)
+    t_loop_fmu, _ = best(lambda: slave_loop(unzipdir, values, three, stop, step), repeat)
+    from parafmu.fmu_src import chost
+    host_runs = [chost.run_host(fmu, stop=stop, step=step, start_values=values)
+                 for _ in range(repeat)]
+    assert all(run.returncode == 0 for run in host_runs), host_runs[0].stderr
+    t_host = min(run.wall_s for run in host_runs)
+    null_host = min(chost.run_host(null, stop=stop, step=step).wall_s for _ in range(repeat))
     assert r_fmu["time"][-1] == stop and np.array_equal(r_fmu["h"], r_direct["h"])
     h_err = np.max(np.abs(-sol.y[2] - r_direct["h"]))
     tension_err = np.max(np.abs(sol.y[2] - sol.y[8] - (r_direct["capsule.r_d"] - r_direct["chute[1].r_d"])))
 
-    print(f"FMU via fmpy, all {len(r_fmu.dtype.names) - 1} outputs: {t_fmu_all * 1e3:8.1f} ms  "
-          f"real-time factor {stop / t_fmu_all:7.0f}x")
-    print(f"FMU via fmpy, 3 outputs          : {t_fmu_3 * 1e3:8.1f} ms  "
-          f"real-time factor {stop / t_fmu_3:7.0f}x")
-    print(f"direct model (Simulator.run)     : {t_direct * 1e3:8.1f} ms  "
-          f"real-time factor {stop / t_direct:7.0f}x")
-    print(f"naive solve_ivp, Python f        : {t_ivp * 1e3:8.1f} ms  ({sol.nfev} evaluations)")
-    print(f"solve_ivp, compiled f            : {t_ivp_jit * 1e3:8.1f} ms")
-    print(f"host floor (do-nothing FMU), all : {t_floor_all * 1e3:8.1f} ms  "
-          f"real-time factor {stop / t_floor_all:7.0f}x")
-    print(f"host floor (do-nothing FMU), 3   : {t_floor_3 * 1e3:8.1f} ms  "
-          f"real-time factor {stop / t_floor_3:7.0f}x")
+    rtf_3, rtf_host = stop / t_fmu_3, stop / t_host
+    added_3 = (t_fmu_3 - t_null_3) / t_direct
+    added_all = (t_fmu_all - t_null_all) / t_direct
+    loop_ratio = t_loop_fmu / t_loop_floor
+
+    def row(label, seconds, extra=""):
+        print(f"{label:44s}: {seconds * 1e3:8.1f} ms  real-time factor {stop / seconds:7.0f}x{extra}")
+
+    row(f"FMU via fmpy, all {len(r_fmu.dtype.names) - 1} outputs", t_fmu_all)
+    row("FMU via fmpy, 3 outputs", t_fmu_3, f"   bar >= 1000x: {_verdict(rtf_3 >= 1000)}")
+    row("do-nothing parafmu FMU via fmpy, all outputs", t_null_all)
+    row("do-nothing parafmu FMU via fmpy, 3 outputs", t_null_3)
+    row("FMU in parafmu's C host, all outputs to CSV", t_host,
+        f"   bar >= 5000x: {_verdict(rtf_host >= 5000)}")
+    row("do-nothing parafmu FMU in the C host", null_host)
+    row("FMU2Slave loop, FMU, 3 outputs", t_loop_fmu)
+    row("FMU2Slave loop, do-nothing pythonfmu FMU, 3", t_loop_floor)
+    row("direct model (Simulator.run)", t_direct)
+    print(f"{'naive solve_ivp, Python f':44s}: {t_ivp * 1e3:8.1f} ms  ({sol.nfev} evaluations)")
+    print(f"{'solve_ivp, compiled f':44s}: {t_ivp_jit * 1e3:8.1f} ms")
+    print(f"ratio (FMU - do-nothing FMU) / direct: 3 outputs {added_3:5.2f}, all outputs "
+          f"{added_all:5.2f}   bar <= 1.3: {_verdict(added_3 <= 1.3)}")
+    print(f"ratio FMU / do-nothing pythonfmu FMU, same FMU2Slave loop: {loop_ratio:5.2f}   "
+          f"bar <= 1.2: {_verdict(loop_ratio <= 1.2)}")
     print(f"ratio FMU (all outputs) / direct : {t_fmu_all / t_direct:6.2f}")
-    print(f"ratio FMU (3 outputs) / direct   : {t_fmu_3 / t_direct:6.2f}")
-    print(f"ratio (FMU - host floor) / direct, all outputs: "
-          f"{(t_fmu_all - t_floor_all) / t_direct:6.2f}; 3 outputs: "
-          f"{(t_fmu_3 - t_floor_3) / t_direct:6.2f}")
     print(f"ratio naive solve_ivp / direct   : {t_ivp / t_direct:6.1f}")
     print(f"ratio compiled solve_ivp / direct: {t_ivp_jit / t_direct:6.1f}")
     print(f"solve_ivp vs fixed-step RK4: max |dh| = {h_err:.2e} m, "
           f"max |d(riser vector)| = {tension_err:.2e} m")
     print("FMU and direct model histories are identical: True")
+
+
+def _verdict(met: bool) -> str:
+    return "met" if met else "NOT MET"
 
 
 if __name__ == "__main__":

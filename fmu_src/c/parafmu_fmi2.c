@@ -279,6 +279,7 @@ typedef struct {
     int32_t *variables;
     int64_t n_variables;
     int dirty;  /* values set since the outputs were last calculated */
+    int refused; /* the last step was refused: fmi2Terminated reports it */
     /* the compiled step */
     StepFunction step;
     double *step_buffers[MAX_STEP_BUFFERS];
@@ -688,6 +689,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
         if (refresh_layout(inst, "fmi2Reset") != fmi2OK) return fmi2Error;
         inst->state = INSTANTIATED;
         inst->dirty = 1;
+        inst->refused = 0;
     }
     return status;
 }
@@ -808,6 +810,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         int32_t code = inst->step(inst->step_buffers, inst->step_dims, t, h);
         if (code == 0) {
             inst->state = STEP_COMPLETE;
+            inst->refused = 0;
             return fmi2OK;
         }
         /* refused: the slave says why, and which status it is */
@@ -817,6 +820,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     }
     if (status == fmi2OK || status == fmi2Warning) inst->state = STEP_COMPLETE;
     else if (status == fmi2Discard) inst->state = STEP_FAILED;
+    inst->refused = status == fmi2Discard;
     return status;
 }
 
@@ -849,7 +853,9 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     BEGIN("fmi2GetBooleanStatus", MASK_GetStatus)
     if (s != fmi2Terminated || !value) return fmi2Discard;
-    *value = fmi2False; /* the slave never asks the master to end the run */
+    /* after a refused step the slave asks the master to end the run (fmpy, for one,
+     * retries the step for ever otherwise); it may still try another step */
+    *value = inst->refused ? fmi2True : fmi2False;
     return fmi2OK;
 }
 
@@ -938,6 +944,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     if (status <= fmi2Warning && refresh_layout(inst, "fmi2SetFMUstate") != fmi2OK)
         return fmi2Error;
     if (status <= fmi2Warning) {
+        inst->refused = 0;
         inst->state = saved->state;
         inst->dirty = saved->state == INSTANTIATED || saved->state == INITIALIZATION_MODE;
     } else {

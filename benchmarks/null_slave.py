@@ -1,0 +1,37 @@
+"""A do-nothing slave made the way the capsule FMU is made: parafmu's FMI binary, value
+buffers, and a compiled step (a numba cfunc) that only advances the clock.
+
+Packaged by ``bench.py`` into ``NullParafmu.fmu`` with as many outputs as the capsule
+FMU has; its cost under a host is what the host, the FMI calls and the binary cost,
+without the model. ``OUTPUTS`` is replaced by the benchmark when it packages the file.
+"""
+
+import numpy as np
+
+from .fmi2 import Fmi2Slave
+
+OUTPUTS = 42
+
+
+class NullSlave(Fmi2Slave):
+    """Outputs y0, y1, … that stay 0; inputs u0..u2; a step that does nothing."""
+
+    def __init__(self, instance_name, resources, logging_on=False):
+        super().__init__(instance_name, resources, logging_on)
+        for k in range(3):
+            self.declare(f"u{k}", "Real", "input", "continuous", 0.0, "unused input [1]")
+        for k in range(OUTPUTS):
+            self.declare(f"y{k}", "Real", "output", "continuous", None, "always 0 [1]",
+                         initial="calculated")
+
+    def exit_initialization_mode(self):
+        from numba import cfunc, types
+
+        @cfunc(types.int32(types.CPointer(types.CPointer(types.float64)),
+                           types.CPointer(types.int64), types.float64, types.float64))
+        def step(buffers, dims, t, h):
+            buffers[0][0] = t + h
+            return 0
+
+        self._compiled = step     # kept alive with the instance
+        self.set_compiled_step(step.address, np.zeros(1, dtype=np.int64), [self.clock])
