@@ -23,9 +23,10 @@ for a run that stopped before the stop time.
 Two behaviours of the masters shape this module (both checked on libcosimpy 0.0.6 and
 ecospy 0.7.2):
 
-* A model that fails ``fmi2ExitInitializationMode`` with ``fmi2Fatal`` (pythonfmu 0.7
-  reports every Python exception so) makes libcosim abort the whole process
-  (``std::terminate``), and Ecos ignores the failure and runs on with unset (zero) outputs.
+* A model that fails ``fmi2ExitInitializationMode`` (the capsule FMU answers fmi2Error,
+  naming the parameter) makes libcosim abort the whole process (an uncaught
+  ``cosim::error``, ``std::terminate``), and Ecos ignores the failure and runs on with
+  unset (zero) outputs.
   The initialisation the FMU will do is therefore run here first, in-process with the
   same model code (:func:`preflight`): a case the FMU would refuse raises a
   :class:`MasterError` naming the parameter, before any master sees it.

@@ -165,7 +165,7 @@ def main(argv=None) -> int:
         run_scenario(name, params, fmu, floor, null, args.repeat)
     linearisation(args.repeat)
     if args.endurance:
-        endurance(fmu, args.cycles, args.steps, floor)
+        endurance(fmu, args.cycles, args.steps, null)
     return 0
 
 
@@ -229,7 +229,7 @@ def endurance(fmu, cycles, steps, floor=None):
                   f"(+{_rss_mib() - start:5.1f}), {time.perf_counter() - t0:5.1f} s")
     grown_steps = _rss_mib() - start
     inst.close()
-    # the stated bounds: the cycles keep no more than fmpy and pythonfmu themselves keep
+    # the stated bounds: the cycles keep no more than fmpy and the binary themselves keep
     # for a do-nothing FMU (or 20 MiB without that baseline); the run keeps under 20 MiB
     bound_cycles = floor_kept if floor_kept is not None else 20.0
     bound_steps = 20.0
