@@ -118,7 +118,7 @@ def compile_binary(target: Path, model_identifier: str) -> None:
     command = [compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
                "-Wall", "-Wextra", "-Wno-format-truncation",
                f'-DPARAFMU_MODEL_IDENTIFIER="{model_identifier}"', "-o", str(target),
-               str(C_SOURCE), "-ldl", "-lm"]
+               str(C_SOURCE), "-ldl", "-lm", "-lpthread"]
     run = subprocess.run(command, capture_output=True, text=True)
     if run.returncode != 0:
         raise BuildError(f"compiling the FMU's binary failed:\n{' '.join(command)}\n"

@@ -28,6 +28,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -110,6 +111,11 @@ static const char *BOOTSTRAP =
     "            with open(os.path.join(folder, name), 'rb') as f:\n"
     "                digest.update(name.encode() + b'\\0' + f.read())\n"
     "    name = '_parafmu_fmu_' + digest.hexdigest()[:16]\n"
+    "    for needed in ('numpy',):\n"
+    "        if importlib.util.find_spec(needed) is None:\n"
+    "            raise ImportError(f'the FMU runs in Python and needs {needed} there: the '\n"
+    "                              f'Python {sys.version.split()[0]} at {sys.prefix} has no '\n"
+    "                              f'{needed} (install numpy, scipy and numba in it)')\n"
     "    if name not in sys.modules:\n"
     "        spec = importlib.util.spec_from_file_location(\n"
     "            name, os.path.join(folder, '__init__.py'),\n"
@@ -157,10 +163,21 @@ static int recorded_python(const char *resources, int line, char *out, size_t si
     return 1;
 }
 
+static pthread_mutex_t python_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static int setup_python(const char *resources);
+
 /* Make Python usable: the process's own interpreter, or the recorded libpython.
- * Returns 1 when ready; else python_problem says why. Runs once per process. */
+ * Returns 1 when ready; else python_problem says why. Set up once per process (and
+ * binary), under a lock: hosts may instantiate from several threads. */
 static int ensure_python(const char *resources) {
-    if (python_ready) return 1;
+    pthread_mutex_lock(&python_lock);
+    int ready = python_ready || setup_python(resources);
+    pthread_mutex_unlock(&python_lock);
+    return ready;
+}
+
+static int setup_python(const char *resources) {
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") && dlsym(RTLD_DEFAULT, "PyGILState_Ensure")) {
         if (!resolve_python(RTLD_DEFAULT)) return 0;
     } else {
