@@ -8,15 +8,15 @@ on the command line.
 
 :func:`build_host` compiles it once per source version with the system C compiler into
 a cache folder; :func:`run_host` extracts an FMU, runs the host on it and reads the
-result back. :func:`libpython_env` is the environment an FMU built by pythonfmu needs in
-a C host (its library expects libpython to be loaded already).
+result back, in an environment without Python variables (:func:`clean_env`): the FMU's
+binary loads the libpython it was built with by itself.
 
 Examples
 --------
->>> from parafmu.fmu_src.chost import run_host, libpython_env
+>>> from parafmu.fmu_src.chost import run_host
 >>> run = run_host("dist/WindGust.fmu", stop=1.0, step=0.1,
-...                start_values={"base_n": 2.0}, env=libpython_env())  # doctest: +SKIP
->>> run.returncode, run.result["wind.n"][-1]                               # doctest: +SKIP
+...                start_values={"base_n": 2.0})                 # doctest: +SKIP
+>>> run.returncode, run.result["wind.n"][-1]                     # doctest: +SKIP
 (0, 2.0)
 """
 
@@ -28,8 +28,6 @@ import re
 import shlex
 import shutil
 import subprocess
-import sys
-import sysconfig
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -187,40 +185,35 @@ def build_host(cache_dir: str | os.PathLike | None = None) -> Path:
     return exe
 
 
-def libpython_env(base: dict | None = None, python: str | os.PathLike | None = None) -> dict:
-    """Environment in which a C host can load an FMU built by pythonfmu.
+#: variables that change how a Python runs: stripped from the host's environment, since
+#: the FMU's binary finds its Python itself (see :func:`clean_env`)
+PYTHON_VARIABLES = ("LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC", "PYTHONHOME")
 
-    Such an FMU's library needs libpython in the process but does not link it, and it
-    needs the packages of a Python installation. This returns `base` (default: this
-    process's environment) with ``LD_PRELOAD`` set to the shared libpython,
-    ``PYTHONPATH`` to the site-packages of `python`, and ``PYTHONMALLOC=malloc`` (see
-    the README, "From a C/C++ host").
+
+def clean_env(base: dict | None = None, **extra: str) -> dict:
+    """The environment of a C host: `base` without the Python variables.
+
+    parafmu's FMI binary needs nothing from the environment in a C host: it loads the
+    libpython recorded when the FMU was built, sets that Python's home and adds its
+    site folders. So the host runs without ``LD_PRELOAD``, ``PYTHONPATH``,
+    ``PYTHONMALLOC`` and ``PYTHONHOME`` (:data:`PYTHON_VARIABLES`), whatever this
+    process was started with.
 
     Parameters
     ----------
     base : dict, optional
-        Environment to extend (copied).
-    python : path-like, optional
-        Interpreter whose libpython and site-packages to use; default this one.
+        Environment to start from (copied); default this process's.
+    **extra : str
+        Variables to set afterwards (e.g. ``PYTHONMALLOC="debug"`` on purpose).
 
     Returns
     -------
     dict
         The environment.
     """
-    env = dict(os.environ if base is None else base)
-    code = ("import os, sysconfig; print(os.path.join(sysconfig.get_config_var('LIBDIR'), "
-            "sysconfig.get_config_var('LDLIBRARY'))); print(sysconfig.get_path('purelib'))")
-    if python is None or Path(python) == Path(sys.executable):
-        libpy = os.path.join(sysconfig.get_config_var("LIBDIR"),
-                             sysconfig.get_config_var("LDLIBRARY"))
-        site = sysconfig.get_path("purelib")
-    else:
-        libpy, site = subprocess.run([str(python), "-c", code], capture_output=True,
-                                     text=True, check=True).stdout.splitlines()[:2]
-    env["LD_PRELOAD"] = libpy
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (site, env.get("PYTHONPATH")) if p)
-    env["PYTHONMALLOC"] = "malloc"
+    env = {k: v for k, v in (os.environ if base is None else base).items()
+           if k not in PYTHON_VARIABLES}
+    env.update(extra)
     return env
 
 
@@ -303,8 +296,9 @@ def run_host(fmu_path, *, stop: float, step: float, start: float = 0.0,
         Number of instantiate ... free cycles in the one process (``--repeat``); the
         CSV holds the last.
     env : dict, optional
-        The complete environment of the host; default this process's. For an FMU
-        built by pythonfmu pass :func:`libpython_env`.
+        The complete environment of the host; default :func:`clean_env` (this
+        process's without ``LD_PRELOAD``, ``PYTHONPATH``, ``PYTHONMALLOC``,
+        ``PYTHONHOME``).
     timeout : float, optional
         Seconds before the host is killed (``subprocess.TimeoutExpired``).
     extra_args : list of str, optional
@@ -364,7 +358,7 @@ def run_host(fmu_path, *, stop: float, step: float, start: float = 0.0,
             command.append("--log")
         command += list(extra_args)
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
-                              env=dict(os.environ) if env is None else env)
+                              env=clean_env() if env is None else env)
         result = read_csv(csv_path, list(outputs))
     run = HostRun(done.returncode, done.stdout, done.stderr, result, command=command)
     match = None

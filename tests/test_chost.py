@@ -1,8 +1,9 @@
 """The project's own C co-simulation host (``fmu_src/c/fmi2_host.c``) and its wrapper.
 
-The FMUs are loaded the way a C host loads them: ``dlopen`` of the FMU's library. An FMU
-built by pythonfmu needs libpython preloaded and the site-packages on ``PYTHONPATH``
-(README, "From a C/C++ host"): :func:`parafmu.fmu_src.chost.libpython_env`.
+The FMUs are loaded the way a C host loads them: ``dlopen`` of the FMU's library, in an
+environment without ``LD_PRELOAD``, ``PYTHONPATH``, ``PYTHONMALLOC`` or ``PYTHONHOME``
+(:func:`parafmu.fmu_src.chost.clean_env`): the FMU's binary loads the libpython it was
+built with, sets its home and adds its site folders by itself.
 """
 
 import os
@@ -11,16 +12,20 @@ import subprocess
 import sys
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
+from fmpy.fmi2 import FMU2Slave
 
 from parafmu.fmu_src import chost
-from parafmu.fmu_src.chost import build_host, libpython_env, run_host
+from parafmu.fmu_src.build import build_fmu
+from parafmu.fmu_src.chost import build_host, clean_env, run_host
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="fmi2_host loads binaries/linux64")
 
 WIND_START = {"base_n": 2.0, "step_n": 3.0, "step_time": 0.5}
+GROUND = {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True}
 
 
 @pytest.fixture(scope="module")
@@ -39,12 +44,55 @@ def wind_fmu(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def capsule_fmu(tmp_path_factory) -> Path:
+    """``CapsuleParachutes.fmu`` with two parachutes, built once for this module."""
+    return build_fmu(tmp_path_factory.mktemp("capsule"), chutes=2, progress=lambda _: None)
+
+
+@pytest.fixture(scope="module")
 def env() -> dict:
-    """Environment for a pythonfmu FMU in a C host: libpython preloaded, site-packages."""
-    env = libpython_env()
-    assert Path(env["LD_PRELOAD"]).is_file(), env["LD_PRELOAD"]
-    assert Path(env["PYTHONPATH"].split(os.pathsep)[0]).is_dir()
+    """A C host's environment: none of the variables that steer a Python."""
+    env = clean_env()
+    assert not {"LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC", "PYTHONHOME"} & set(env)
     return env
+
+
+def fmpy_loop(fmu: Path, stop: float, step: float) -> tuple[list[str], np.ndarray]:
+    """The capsule's Real outputs from an fmpy ``FMU2Slave`` stepped on the host's grid:
+    ``doStep(k*h, h)``, one row at 0 and after every step (time column first)."""
+    md = fmpy.read_model_description(str(fmu))
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    refs = [v.valueReference for v in outputs]
+    unzipped = fmpy.extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="fmpy")
+    try:
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0, stopTime=stop)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        rows = [[0.0, *slave.getReal(refs)]]
+        for k in range(round(stop / step)):
+            slave.doStep(k * step, step)
+            rows.append([(k + 1) * step, *slave.getReal(refs)])
+        slave.terminate()
+        slave.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+    return [v.name for v in outputs], np.array(rows)
+
+
+def as_matrix(result: np.ndarray) -> np.ndarray:
+    return np.column_stack([result[name] for name in result.dtype.names])
+
+
+def test_clean_env_strips_the_python_variables():
+    dirty = {"PATH": "/bin", "LD_PRELOAD": "/x.so", "PYTHONPATH": "/y",
+             "PYTHONMALLOC": "malloc", "PYTHONHOME": "/z"}
+    assert clean_env(dirty) == {"PATH": "/bin"}
+    assert clean_env(dirty, PYTHONMALLOC="debug") == {"PATH": "/bin", "PYTHONMALLOC": "debug"}
+    assert set(chost.PYTHON_VARIABLES) == {"LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC",
+                                           "PYTHONHOME"}
 
 
 def test_host_compiles_once_and_warning_free(host, tmp_path):
@@ -143,6 +191,82 @@ def test_bad_command_line_is_exit_4(host, tmp_path):
         done = subprocess.run([str(host), *args], capture_output=True, text=True,
                               timeout=60)
         assert done.returncode == chost.EXIT_USAGE and "usage:" in done.stderr
+
+
+# ---- the capsule FMU in the C host: no preload, no PYTHONPATH, no PYTHONMALLOC ------
+
+@pytest.fixture(scope="module")
+def capsule_reference(capsule_fmu):
+    """10 s at 0.01 s through fmpy (also compiles the kernels into the cache once)."""
+    return fmpy_loop(capsule_fmu, stop=10.0, step=0.01)
+
+
+def test_capsule_in_c_host_equals_fmpy(host, capsule_fmu, capsule_reference, env):
+    """The C host starts the build's Python itself and gives fmpy's numbers exactly:
+    the same binary, the same compiled step, the same grid (``%.17g`` in the CSV
+    round-trips every double)."""
+    names, reference = capsule_reference
+    run = run_host(capsule_fmu, stop=10.0, step=0.01, env=env, host=host, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.steps == 1000
+    assert run.result.dtype.names == ("time", *names)
+    result = as_matrix(run.result)
+    assert result.shape == reference.shape == (1001, 1 + len(names))
+    assert np.array_equal(result, reference), np.max(np.abs(result - reference))
+    assert np.ptp(run.result["h"]) > 50.0  # a real descent, not constants
+
+
+def test_capsule_refused_parameter_is_exit_2_and_logged_without_log(host, capsule_fmu,
+                                                                    env):
+    run = run_host(capsule_fmu, stop=1.0, step=0.01, start_values={"capsule.mass": -1.0},
+                   env=env, host=host, timeout=300)  # no --log: errors are logged anyway
+    assert run.returncode == chost.EXIT_ERROR, run.stderr
+    logged = [line for line in run.stderr.splitlines()
+              if line.startswith("[CapsuleParachutes] fmi2Error")]
+    assert any("capsule.mass" in line and "> 0 [kg]" in line for line in logged), \
+        run.stderr
+    assert "fmi2_host: fmi2ExitInitializationMode returned fmi2Error" in run.stderr
+    assert run.steps == 0 and len(run.result) == 0
+
+
+def test_capsule_ground_contact_is_exit_1(host, capsule_fmu, env):
+    """fmi2Discard at ground contact; the host still terminates and frees the instance.
+    A discard is no error: its reason is logged only with logging on (``--log``)."""
+    run = run_host(capsule_fmu, stop=10.0, step=0.5, start_values=GROUND, env=env,
+                   log=True, host=host, timeout=300)
+    assert run.returncode == chost.EXIT_DISCARD, run.stderr
+    assert "reach the ground" in run.stderr
+    assert "fmi2_host: fmi2DoStep returned fmi2Discard" in run.stderr
+    assert "logCalls: fmi2Terminate" in run.stderr and "logCalls: fmi2FreeInstance" in \
+        run.stderr
+    assert run.steps == 0 and len(run.result) == 1 and run.result["h"][0] == 5.0
+
+
+def test_capsule_missing_build_python_is_exit_3_and_named(host, capsule_fmu, env, tmp_path):
+    """Without the libpython recorded at build time, fmi2Instantiate fails and says which
+    library it needs (an error: logged with logging off)."""
+    unzipped = Path(fmpy.extract(str(capsule_fmu), unzipdir=str(tmp_path / "fmu")))
+    record = unzipped / "resources" / "parafmu_fmu" / "python.txt"
+    lines = record.read_text().splitlines()
+    assert Path(lines[0]).is_file() and Path(lines[1]).is_dir()  # libpython, home
+    missing = str(tmp_path / "gone" / Path(lines[0]).name)
+    record.write_text("\n".join([missing, *lines[1:]]) + "\n")
+    run = run_host(unzipped, stop=1.0, step=0.1, env=env, host=host, timeout=60)
+    assert run.returncode == chost.EXIT_LOAD, run.stderr
+    assert "fmi2Instantiate returned NULL" in run.stderr
+    assert "needs the Python library it was built with" in run.stderr and missing in \
+        run.stderr
+
+
+@pytest.mark.parametrize("extra", [[], ["--dlclose"]], ids=["loaded", "dlclose"])
+def test_capsule_repeat_in_one_process(host, capsule_fmu, capsule_reference, env, extra):
+    """20 instantiate ... free cycles in one C process (the interpreter is started once
+    and never finalized); every cycle starts afresh: the last gives fmpy's first second."""
+    run = run_host(capsule_fmu, stop=1.0, step=0.01, env=env, repeat=20, host=host,
+                   extra_args=extra, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.steps == 20 * 100
+    assert np.array_equal(as_matrix(run.result), capsule_reference[1][:101])
 
 
 # ---- the host's own status handling, against a scripted FMU written in C -------------

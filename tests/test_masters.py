@@ -4,7 +4,8 @@
   communication steps and agree to 1e-9 relative on the compared outputs;
 * the system wind source FMU → capsule FMU, built in libcosim, in Ecos and loaded from an
   OSP system-structure file, matches the capsule alone driven through fmpy inputs;
-* the Ecos command-line tool (a C++ host) runs the FMU with libpython preloaded;
+* the Ecos command-line tool (a C++ host) runs the FMU with no preload and no Python
+  variables in its environment (the FMU's binary loads the build's libpython itself);
 * the wrappers report what failed instead of crashing or returning a wrong history.
 """
 
@@ -14,7 +15,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -327,27 +327,24 @@ def _ecos_cli(tmp_path) -> Path:
     return tool
 
 
-def _libpython() -> Path:
-    path = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    assert path.is_file(), path
-    return path
-
-
 def _cli_env(tmp_path, **extra):
-    """The test's environment without a preload; the tool's FMU extraction folders go
-    below tmp_path (a crashed tool leaves them behind)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONMALLOC")}
+    """The test's environment without ``LD_PRELOAD``, ``PYTHONPATH``, ``PYTHONMALLOC`` and
+    ``PYTHONHOME``; the tool's FMU extraction folders go below tmp_path (a crashed tool
+    leaves them behind)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC", "PYTHONHOME")}
     (tmp_path / "tmp").mkdir(exist_ok=True)
     env.update(TMPDIR=str(tmp_path / "tmp"), **extra)
     return env
 
 
-def test_ecos_cli_runs_the_fmu_with_libpython_preloaded(fmu, tmp_path):
-    """LD_PRELOAD gives the FMU the interpreter's symbols, PYTHONPATH its packages,
-    PYTHONMALLOC=malloc avoids a heap corruption at the tool's exit (pymalloc)."""
+def test_ecos_cli_runs_the_fmu_without_preload_or_python_variables(fmu, tmp_path):
+    """A C++ host that knows nothing of Python: the FMU's binary dlopens the libpython
+    recorded at build time, sets that Python's home and adds its site folders (numpy,
+    scipy, numba); nothing is preloaded and no Python variable is set."""
     tool = _ecos_cli(tmp_path)
-    env = _cli_env(tmp_path, LD_PRELOAD=str(_libpython()), PYTHONMALLOC="malloc",
-                   PYTHONPATH=sysconfig.get_path("purelib"))
+    env = _cli_env(tmp_path)
+    assert not {"LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC", "PYTHONHOME"} & set(env)
     step, stop = 0.1, 2.0
     run = subprocess.run(  # the tool stops one step short of --stopTime: ask for half more
         [str(tool), "simulate", "--path", str(fmu), "--stopTime", str(stop + step / 2),
@@ -372,13 +369,26 @@ def test_ecos_cli_runs_the_fmu_with_libpython_preloaded(fmu, tmp_path):
     assert moving >= 10   # a real motion, not a comparison of constants
 
 
-def test_ecos_cli_without_libpython_cannot_run_the_fmu(fmu, tmp_path):
-    """The FMU's binary does not link libpython; in a C++ host it must be preloaded."""
+def test_ecos_cli_is_told_which_python_library_is_missing(fmu, tmp_path):
+    """An FMU whose recorded libpython is gone fails fmi2Instantiate with a message naming
+    the library, which reaches the tool's log. (The tool itself ignores the failure and
+    logs FMU errors at its debug level; a run shorter than about ten steps also ends in
+    its own SIGFPE, whatever the FMU: hence 2 s here and no check of its exit status.)"""
+    missing = "/nonexistent/parafmu-test/libpython3.so.1.0"
+    broken = tmp_path / "broken" / fmu.name
+    broken.parent.mkdir()
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(broken, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename.endswith("parafmu_fmu/python.txt"):
+                lines = data.decode().splitlines()
+                data = "\n".join([missing, *lines[1:]]).encode() + b"\n"
+            zout.writestr(info, data)
     tool = _ecos_cli(tmp_path)
     run = subprocess.run(
-        [str(tool), "simulate", "--path", str(fmu), "--stopTime", "0.15", "--stepSize", "0.1",
-         "-l", "err"], cwd=tmp_path, env=_cli_env(tmp_path), capture_output=True, text=True,
-        timeout=300)
-    assert run.returncode != 0
-    assert not (tmp_path / "CapsuleParachutes.csv").exists() or len(
-        (tmp_path / "CapsuleParachutes.csv").read_text().splitlines()) < 3
+        [str(tool), "simulate", "--path", str(broken), "--stopTime", "2.05", "--stepSize",
+         "0.1", "-l", "debug"], cwd=tmp_path, env=_cli_env(tmp_path), capture_output=True,
+        text=True, timeout=300)
+    text = run.stdout + run.stderr
+    assert "fmi2Instantiate" in text and "needs the Python library it was built with" in text
+    assert missing in text, text[-3000:]

@@ -1,7 +1,16 @@
-"""The FMU built here runs in another installed Python, and says what it lacks."""
+"""The FMU built here runs in another installed Python, and says what it lacks.
 
+The FMU's binary uses the interpreter of the Python process that loads it (only
+functions of Python's stable ABI), so an FMU built by this venv's Python runs in a host
+of another minor version. The other Python is found on this machine (``python3.N`` on
+``PATH``, pyenv's versions); the test gets its own venv with fmpy (and later scipy)
+from PyPI.
+"""
+
+import glob
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -9,7 +18,10 @@ from pathlib import Path
 
 import pytest
 
-OTHER = Path("/root/.pyenv/versions/3.12.1/bin/python3")
+#: minor versions the FMU supports (the binary needs Python >= 3.10)
+SUPPORTED = range(10, 16)
+#: what a host process inherits from the test run but must not see
+PYTHON_VARIABLES = ("LD_PRELOAD", "PYTHONPATH", "PYTHONMALLOC", "PYTHONHOME")
 
 HOST = textwrap.dedent("""
     import json, sys, fmpy
@@ -24,46 +36,89 @@ HOST = textwrap.dedent("""
         print(json.dumps({"error": str(exc), "messages": messages, "version": sys.version}))
 """)
 
+_PROBE = "import sys, venv; print(sys.version_info[0], sys.version_info[1], sys.executable)"
 
-def other_python_candidates():
-    found = sorted(Path("/root/.pyenv/versions").glob("3.1[0-9]*/bin/python3"))
-    return [p for p in found if not str(p).startswith(str(Path(sys.base_prefix)))]
+
+def _pyenv_pythons() -> list[str]:
+    roots = [os.environ.get("PYENV_ROOT"), str(Path.home() / ".pyenv")]
+    found = []
+    for root in filter(None, roots):
+        found += sorted(glob.glob(os.path.join(root, "versions", "3.*", "bin", "python3")))
+    return found
+
+
+def other_python_candidates() -> list[tuple[tuple[int, int], str]]:
+    """Other Pythons >= 3.10 with ``venv``: ((major, minor), executable), the nearest
+    minor version to this one first (newer before older), none of this minor version."""
+    here = sys.version_info[:2]
+    paths = [shutil.which(f"python3.{minor}") for minor in SUPPORTED]
+    paths += _pyenv_pythons()
+    found = {}
+    for path in filter(None, paths):
+        try:
+            probe = subprocess.run([path, "-c", _PROBE], capture_output=True, text=True,
+                                   timeout=60, env=_host_env())
+        except (OSError, subprocess.TimeoutExpired):
+            continue
+        if probe.returncode != 0 or not probe.stdout.strip():
+            continue  # e.g. a pyenv shim of an uninstalled version, or no venv module
+        major, minor, executable = probe.stdout.split(maxsplit=2)
+        version = (int(major), int(minor))
+        if version != here and version[0] == 3 and version[1] in SUPPORTED:
+            found.setdefault(version, executable.strip())
+    return sorted(found.items(), key=lambda item: (abs(item[0][1] - here[1]), -item[0][1]))
+
+
+def _host_env() -> dict:
+    return {k: v for k, v in os.environ.items() if k not in PYTHON_VARIABLES}
 
 
 @pytest.fixture(scope="module")
 def other_venv(tmp_path_factory):
     candidates = other_python_candidates()
-    assert candidates, "this machine keeps other Pythons under pyenv"
-    python = OTHER if OTHER in candidates else candidates[-1]
+    if not candidates:
+        pytest.fail(f"no other Python >= 3.10 than {sys.version.split()[0]} with the venv "
+                    "module found (looked for python3.10 ... python3.15 on PATH and under "
+                    "$PYENV_ROOT or ~/.pyenv/versions): install one to run this test, e.g. "
+                    "`pyenv install 3.12` or Debian's python3.N and python3.N-venv")
+    _, python = candidates[0]
     venv = tmp_path_factory.mktemp("otherpy") / "venv"
-    subprocess.run([str(python), "-m", "venv", str(venv)], check=True, timeout=300)
-    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
-    subprocess.run(pip + ["fmpy"], check=True, timeout=900, capture_output=True)
+    subprocess.run([python, "-m", "venv", str(venv)], check=True, timeout=300,
+                   env=_host_env())
+    pip_install(venv / "bin" / "python", "fmpy")
     return venv / "bin" / "python"
 
 
+def pip_install(python, *packages):
+    run = subprocess.run([str(python), "-m", "pip", "install", "-q", *packages],
+                         capture_output=True, text=True, timeout=900, env=_host_env())
+    assert run.returncode == 0, f"pip install {' '.join(packages)} in {python}:\n{run.stderr}"
+
+
 def host(python, fmu, tmp_path):
+    """Run HOST in `python` with none of the Python variables this test run may have
+    (the README's PYTHONMALLOC=malloc included: the FMU needs no allocator setting)."""
     script = tmp_path / "host.py"
     script.write_text(HOST)
-    # PYTHONMALLOC=malloc: pythonfmu 0.7 can crash a host at interpreter exit (after its
-    # work is done) under pymalloc; the README documents the same setting for users
-    env = {**os.environ, "PYTHONMALLOC": "malloc"}
     run = subprocess.run([str(python), str(script), str(fmu)], capture_output=True, text=True,
-                         timeout=900, env=env)
+                         timeout=900, env=_host_env())
     assert run.returncode == 0, run.stderr
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
 def test_fmu_runs_in_another_python_and_names_what_is_missing(fmu, other_venv, tmp_path):
+    built_by = sys.version_info[:2]
     # fmpy brings numpy, but not scipy: the FMU says so instead of failing obscurely
     missing = host(other_venv, fmu, tmp_path)
-    assert "error" in missing and not missing["version"].startswith(sys.version.split()[0])
+    assert "error" in missing, missing
+    other = tuple(int(x) for x in missing["version"].split()[0].split(".")[:2])
+    assert other != built_by and other >= (3, 10), missing["version"]
     assert any("needs scipy" in m and "has no scipy" in m for m in missing["messages"]), missing
     # with scipy (and no numba: the kernels run as plain Python) it gives our results
-    subprocess.run([str(other_venv), "-m", "pip", "install", "-q", "scipy"], check=True,
-                   timeout=900, capture_output=True)
+    pip_install(other_venv, "scipy")
     there = host(other_venv, fmu, tmp_path)
     here = host(sys.executable, fmu, tmp_path)
     assert "h" in there, there
+    assert there["version"] == missing["version"]  # the host's own interpreter ran it
     assert there["h"] == pytest.approx(here["h"], rel=1e-12)
     assert there["h"][-1] == pytest.approx(1524.0 - 10.4219, rel=1e-6)
