@@ -204,11 +204,12 @@ def test_log_categories(unpacked):
     assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard
     assert said(inst, "reach the ground")
     assert all(status == fmi2Discard for status, _ in inst.log), inst.log
-    # logging off: a discard is not reported, an error is
+    # logging off: discards and errors are still reported, other messages are not
     inst.slave.setDebugLogging(False, [])
     del inst.log[:]
-    assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard and not inst.log
+    assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard and said(inst, "reach the ground")
     assert status_of(inst.slave.doStep, 0.0, -1.0) == fmi2Error and said(inst, "communicationStepSize")
+    assert {status for status, _ in inst.log} == {fmi2Discard, fmi2Error}
     inst.close()
 
 

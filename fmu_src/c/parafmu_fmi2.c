@@ -23,8 +23,8 @@
  *    hands over) without entering Python at all, or else calls the slave's do_step;
  *  - turns any Python exception into fmi2Error with its text logged: the instance can
  *    then be reset or freed; fmi2Fatal is never returned;
- *  - passes every message of status error or fatal to the logger whatever the
- *    logging settings, and the others when logging is on for their category.
+ *  - passes every message of status discard, error or fatal to the logger whatever
+ *    the logging settings, and the others when logging is on for their category.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -325,12 +325,13 @@ static int category_index(const char *name) {
     return -1;
 }
 
-/* Errors reach the logger always; the rest with logging on for their category. */
+/* Errors and refused steps reach the logger always (they say why a run cannot go on
+ * as asked); the rest with logging on for their category. */
 static void emit(Instance *inst, fmi2Status status, const char *category, const char *text) {
     if (!inst->logger) return;
     int index = category_index(category);
     int enabled = inst->logging_on && (index < 0 || (inst->categories >> index) & 1u);
-    if (!(status >= fmi2Error || enabled)) return;
+    if (!(status >= fmi2Discard || enabled)) return;
     /* the message is a format string to the host: its own '%' are doubled */
     char escaped[2048];
     size_t k = 0;
