@@ -13,7 +13,6 @@ from pathlib import Path
 from ..model.outputs import output_names
 from ..model.parameters import TABLES, ChuteParameters, Parameters
 from . import packaging
-from .packaging import UNITS  # noqa: F401  (the units table, also used by reports)
 
 HERE = Path(__file__).resolve().parent
 MODEL_DIR = HERE.parent / "model"

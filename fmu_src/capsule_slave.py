@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import math
 import sys
 from pathlib import Path
 
@@ -244,10 +243,8 @@ class CapsuleParachutesSlave(Fmi2Slave):
             raise SlaveError(f"the FMU state holds refused parameters: {exc}") from None
 
     def check_state(self, data):
-        _, _, reals, _, _, arrays, extra = self._decode_state(data)
+        _, _, _, _, _, arrays, extra = self._decode_state(data)
         if extra.get("simulating") and (len(arrays) != 1 or arrays[0].size != 6 * (self.n_chutes + 1)):
             raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
                              f"of {sum(a.size for a in arrays)} values, "
                              f"{6 * (self.n_chutes + 1)} expected")
-        if not all(math.isfinite(v) for v in reals[self._wind[0].index:self._wind[0].index + 3]):
-            raise SlaveError("not a usable FMU state: non-finite wind input")
