@@ -47,39 +47,41 @@ Angle-of-attack definitions (``aero.angle``):
 import math
 
 from .jit import inline
-from .parameters import C, G
-from .tables import AERO, lookup, rows
-from .workspace import W
 
 WIND, GEOMETRIC, SMALL_ANGLE = 0, 1, 2
 _TINY = 1e-12
 
 
 @inline
-def canopy_force(i, work, vn, ve, vd, rho, glob, chutes, tables):
-    """Aerodynamic force on canopy i, written into its row of ``work``.
+def flow(e0, e1, e2, vn, ve, vd, rho, angle, q_fixed):
+    """The flow at a canopy of axis e (unit, load → canopy) moving at (vn, ve, vd)
+    relative to the air [m/s] through air of density rho [kg/m3].
 
-    Reads the axis e (``W.axis_*``, unit, load → canopy) and its rate ė
-    (``W.rate_*``) [1/s]; writes the force (``W.force_*``) [N], ``W.alpha`` [rad] and
-    ``W.q`` [Pa]. (vn, ve, vd) is the canopy velocity relative to the air [m/s] and rho
-    the density at the canopy [kg/m3].
+    Returns
+    -------
+    (moving, alpha, q, sin_a, p0, p1, p2, behind)
+        ``moving``: False when the canopy is at rest in the air (``wind`` and
+        ``small_angle``: no force); alpha [rad]; q [Pa]; sin α and the normal
+        direction unnormalised, p = sin α·n; ``behind``: the air meets the canopy from
+        behind (the axial force opposes it).
     """
-    angle = int(glob[G.aero_angle])
-    q_fixed = glob[G.aero_q_fixed]
-    e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
-    r0, r1, r2 = work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d]
-    speed = math.sqrt(vn * vn + ve * ve + vd * vd)
+    moving = True
     if angle == GEOMETRIC:
         # restoring direction: the vertical (up is -D)
         cos_a = -e2
         p0, p1, p2 = -cos_a * e0, -cos_a * e1, -1.0 - cos_a * e2
-        q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
+        if q_fixed > 0.0:
+            q = q_fixed
+            behind = False
+        else:
+            speed = math.sqrt(vn * vn + ve * ve + vd * vd)
+            q = 0.5 * rho * speed * speed
+            behind = vn * e0 + ve * e1 + vd * e2 > 0.0
     else:
-        if speed < _TINY:
-            work[i, W.force_n] = work[i, W.force_e] = work[i, W.force_d] = 0.0
-            work[i, W.alpha] = work[i, W.q] = 0.0
-            return
-        w0, w1, w2 = -vn / speed, -ve / speed, -vd / speed
+        speed = math.sqrt(vn * vn + ve * ve + vd * vd)
+        moving = speed >= _TINY
+        inverse = 1.0 / speed if moving else 0.0
+        w0, w1, w2 = -vn * inverse, -ve * inverse, -vd * inverse
         cos_a = w0 * e0 + w1 * e1 + w2 * e2
         p0, p1, p2 = w0 - cos_a * e0, w1 - cos_a * e1, w2 - cos_a * e2
         if angle == SMALL_ANGLE:
@@ -87,44 +89,50 @@ def canopy_force(i, work, vn, ve, vd, rho, glob, chutes, tables):
             q = q_fixed if q_fixed > 0.0 else 0.5 * rho * axial_speed * axial_speed
         else:
             q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
+        behind = cos_a < 0.0
     sin_a = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     if angle == SMALL_ANGLE:
         alpha = sin_a / max(abs(cos_a), _TINY)
     else:
         alpha = math.atan2(sin_a, cos_a)
+    if not moving:
+        alpha, q = 0.0, 0.0
+    return moving, alpha, q, sin_a, p0, p1, p2, behind
 
-    qs = q * chutes[i, C.area]
-    v_ref = math.sqrt(2.0 * q / rho) if q > 0.0 else 0.0
-    damping = chutes[i, C.CN_alphadot] * chutes[i, C.ref_length] / (2.0 * v_ref) \
-        if v_ref > 0.0 else 0.0
-    table = tables[AERO]
-    count = rows(table)
-    if count > 0:
-        c_axial = lookup(table, count, alpha, 1)
-        c_normal = lookup(table, count, alpha, 2)
-    else:
-        c_axial = chutes[i, C.CA]
-        c_normal = chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (alpha - chutes[i, C.alpha_trim])
-    if angle == GEOMETRIC:
-        behind = q_fixed <= 0.0 and vn * e0 + ve * e1 + vd * e2 > 0.0
-    else:
-        behind = cos_a < 0.0
-    if behind:  # the air meets the canopy from behind: the axial force opposes it
-        c_axial = -c_axial
-    f0, f1, f2 = qs * c_axial * e0, qs * c_axial * e1, qs * c_axial * e2
-    vector_damping = True
+
+@inline
+def damping_factor(gain, q, rho):
+    """C_Nα̇·ℓ_ref/(2V), V = √(2q/ρ), of gain = C_Nα̇·ℓ_ref (0 when it is 0 or q = 0)."""
+    damping = 0.0
+    if gain != 0.0 and q > 0.0:
+        v_ref = math.sqrt(2.0 * q / rho)
+        if v_ref > 0.0:
+            damping = gain / (2.0 * v_ref)
+    return damping
+
+
+@inline
+def force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs, c_axial, c_normal, damping, angle):
+    """F = q·S·(C_A·e + C_N·n), with the C_Nα̇ term (see the module text) [N]; qs = q·S,
+    (r0, r1, r2) the axis rate ė [1/s]."""
+    axial = qs * c_axial
+    f0, f1, f2 = axial * e0, axial * e1, axial * e2
+    vector_damping = damping != 0.0
     if sin_a > _TINY:
-        n0, n1, n2 = p0 / sin_a, p1 / sin_a, p2 / sin_a
+        inverse = 1.0 / sin_a
+        n0, n1, n2 = p0 * inverse, p1 * inverse, p2 * inverse
         if angle == GEOMETRIC:
             # scalar law in the vertical plane of the riser: alpha-dot = -edot . n
-            c_normal -= damping * (r0 * n0 + r1 * n1 + r2 * n2)
+            if damping != 0.0:
+                c_normal -= damping * (r0 * n0 + r1 * n1 + r2 * n2)
             vector_damping = False
-        f0 += qs * c_normal * n0
-        f1 += qs * c_normal * n1
-        f2 += qs * c_normal * n2
+        normal = qs * c_normal
+        f0 += normal * n0
+        f1 += normal * n1
+        f2 += normal * n2
     if vector_damping:  # the angle-of-attack vector turns at -edot
-        f0 -= qs * damping * r0
-        f1 -= qs * damping * r1
-        f2 -= qs * damping * r2
-    work[i, W.force_n], work[i, W.force_e], work[i, W.force_d] = f0, f1, f2
-    work[i, W.alpha], work[i, W.q] = alpha, q
+        turning = qs * damping
+        f0 -= turning * r0
+        f1 -= turning * r1
+        f2 -= turning * r2
+    return f0, f1, f2

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .jit import inline, kernel
+from .jit import inline
 from .parameters import G0
 
 CONSTANT, EXPONENTIAL, US1976 = 0, 1, 2

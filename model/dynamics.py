@@ -31,11 +31,12 @@ import math
 
 import numpy as np
 
-from .aerodynamics import canopy_force
+from .aerodynamics import damping_factor, flow, force
 from .atmosphere import density
 from .jit import inline, kernel
 from .parameters import G0, C, G
-from .wind import wind_at
+from .tables import AERO, PROFILE, count_rows, interpolate
+from .wind import wind_add_profile, wind_base
 from .workspace import W, workspace
 
 RIGID, ELASTIC, LOCKED = 0, 1, 2
@@ -58,48 +59,80 @@ def norm3(a, b, c):
 
 
 @inline
-def canopy_loads(t, x, u, glob, chutes, tables, work):
-    """External force on each canopy (aerodynamics + weight) and the riser geometry.
+def canopy_loads(t, S, r, u, glob, chutes, tables, work):
+    """External force on each canopy (aerodynamics + weight) and the riser geometry, in
+    the state held in row r of the 2-d array S.
 
     Fills, per canopy i, the row work[i]: force [N], axis e_i, axis rate ė_i [1/s],
-    length |d_i| [m], alpha [rad], q [Pa], rho [kg/m3] (see :mod:`.workspace`).
+    length |d_i| [m], alpha [rad], q [Pa], rho [kg/m3], the air velocity at the canopy
+    [m/s] (see :mod:`.workspace`).
     """
     model = int(glob[G.atmosphere_model])
+    rho0, rho_a, rho_b = glob[G.atmosphere_rho0], glob[G.atmosphere_A], glob[G.atmosphere_B]
+    angle = int(glob[G.aero_angle])
+    q_fixed = glob[G.aero_q_fixed]
+    table_rows = count_rows(tables, AERO)
+    profile_rows = count_rows(tables, PROFILE)
+    base_n, base_e, base_d = wind_base(t, u, glob)
+    x0, x1, x2 = S[r, 0], S[r, 1], S[r, 2]
+    v0, v1, v2 = S[r, 3], S[r, 4], S[r, 5]
     for i in range(chutes.shape[0]):
         b = 6 * (i + 1)
-        d0, d1, d2 = x[b] - x[0], x[b + 1] - x[1], x[b + 2] - x[2]
-        w0, w1, w2 = x[b + 3] - x[3], x[b + 4] - x[4], x[b + 5] - x[5]
+        d0, d1, d2 = S[r, b] - x0, S[r, b + 1] - x1, S[r, b + 2] - x2
+        cn, ce, cd = S[r, b + 3], S[r, b + 4], S[r, b + 5]
+        w0, w1, w2 = cn - v0, ce - v1, cd - v2
         dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
         if dist == 0.0:
             # the canopy on the attach point: its direction is undefined; the limit
             # taken is the axis of an undisturbed descent (up), not turning
-            work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = 0.0, 0.0, -1.0
-            work[i, W.rate_n] = work[i, W.rate_e] = work[i, W.rate_d] = 0.0
+            e0, e1, e2 = 0.0, 0.0, -1.0
+            r0, r1, r2 = 0.0, 0.0, 0.0
         else:
-            e0, e1, e2 = d0 / dist, d1 / dist, d2 / dist
+            inverse = 1.0 / dist
+            e0, e1, e2 = d0 * inverse, d1 * inverse, d2 * inverse
             radial = w0 * e0 + w1 * e1 + w2 * e2
-            work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
-            work[i, W.rate_n] = (w0 - radial * e0) / dist
-            work[i, W.rate_e] = (w1 - radial * e1) / dist
-            work[i, W.rate_d] = (w2 - radial * e2) / dist
-        altitude = -x[b + 2]
-        rho = density(model, altitude, glob[G.atmosphere_rho0],
-                      glob[G.atmosphere_A], glob[G.atmosphere_B])
+            r0 = (w0 - radial * e0) * inverse
+            r1 = (w1 - radial * e1) * inverse
+            r2 = (w2 - radial * e2) * inverse
+        work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
+        work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d] = r0, r1, r2
+        altitude = -S[r, b + 2]
+        rho = density(model, altitude, rho0, rho_a, rho_b)
+        an, ae, ad = base_n, base_e, base_d
+        if profile_rows > 0:
+            an, ae, ad = wind_add_profile(an, ae, ad, altitude, tables, profile_rows)
         work[i, W.rho] = rho
-        an, ae, ad = wind_at(t, altitude, u, glob, tables)
-        canopy_force(i, work, x[b + 3] - an, x[b + 4] - ae, x[b + 5] - ad, rho, glob, chutes,
-                     tables)
-        work[i, W.force_d] += chutes[i, C.mass] * G0
+        work[i, W.wind_n], work[i, W.wind_e], work[i, W.wind_d] = an, ae, ad
+        moving, alpha, q, sin_a, p0, p1, p2, behind = flow(e0, e1, e2, cn - an, ce - ae,
+                                                           cd - ad, rho, angle, q_fixed)
+        f0, f1, f2 = 0.0, 0.0, 0.0
+        if moving:
+            if table_rows > 0:
+                c_axial = interpolate(tables, AERO, table_rows, alpha, 1)
+                c_normal = interpolate(tables, AERO, table_rows, alpha, 2)
+            else:
+                c_axial = chutes[i, C.CA]
+                c_normal = chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (alpha
+                                                                       - chutes[i, C.alpha_trim])
+            if behind:  # the air meets the canopy from behind: the axial force opposes it
+                c_axial = -c_axial
+            damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)
+            f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, q * chutes[i, C.area],
+                               c_axial, c_normal, damping, angle)
+        work[i, W.force_n], work[i, W.force_e] = f0, f1
+        work[i, W.force_d] = f2 + chutes[i, C.mass] * G0
+        work[i, W.alpha], work[i, W.q] = alpha, q
 
 
 @inline
-def _solve(a, b):
-    """Solve a·x = b in place (b becomes x) by Gaussian elimination, partial pivoting.
+def _solve(a, work, column):
+    """Solve a·x = b in place by Gaussian elimination, partial pivoting; b is the
+    column ``column`` of ``work`` (it becomes x).
 
     ``a`` is the n×n matrix stored row by row in a flat array.
     """
-    n = b.shape[0]
+    n = work.shape[0]
     for k in range(n):
         p = k
         for r in range(k + 1, n):
@@ -108,22 +141,23 @@ def _solve(a, b):
         if p != k:
             for c in range(n):
                 a[k * n + c], a[p * n + c] = a[p * n + c], a[k * n + c]
-            b[k], b[p] = b[p], b[k]
+            work[k, column], work[p, column] = work[p, column], work[k, column]
         for r in range(k + 1, n):
             m = a[r * n + k] / a[k * n + k]
             for c in range(k, n):
                 a[r * n + c] -= m * a[k * n + c]
-            b[r] -= m * b[k]
+            work[r, column] -= m * work[k, column]
     for k in range(n - 1, -1, -1):
-        s = b[k]
+        s = work[k, column]
         for c in range(k + 1, n):
-            s -= a[k * n + c] * b[c]
-        b[k] = s / a[k * n + k]
+            s -= a[k * n + c] * work[c, column]
+        work[k, column] = s / a[k * n + k]
 
 
 @inline
-def riser_tensions(x, glob, chutes, work, acc, matrix):
-    """Riser tensions T_i [N] into work[i, W.tension] (see the module text)."""
+def riser_tensions(S, r, glob, chutes, work, matrix):
+    """Riser tensions T_i [N] into work[i, W.tension] (see the module text), in the
+    state held in row r of S."""
     n = chutes.shape[0]
     model = int(glob[G.riser_model])
     m0 = glob[G.capsule_mass]
@@ -134,29 +168,29 @@ def riser_tensions(x, glob, chutes, work, acc, matrix):
                 work[i, W.tension] = 0.0
                 continue
             b = 6 * (i + 1)
-            rate = ((x[b + 3] - x[3]) * work[i, W.axis_n] + (x[b + 4] - x[4]) * work[i, W.axis_e]
-                    + (x[b + 5] - x[5]) * work[i, W.axis_d])
+            rate = ((S[r, b + 3] - S[r, 3]) * work[i, W.axis_n]
+                    + (S[r, b + 4] - S[r, 4]) * work[i, W.axis_e]
+                    + (S[r, b + 5] - S[r, 5]) * work[i, W.axis_d])
             work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
                                      + chutes[i, C.riser_damping] * rate)
     elif model == RIGID:
         beta = CONSTRAINT_RATE
-        rhs_ = work[:, W.tension]
         for i in range(n):
             b = 6 * (i + 1)
             mi = chutes[i, C.mass]
-            d0, d1, d2 = x[b] - x[0], x[b + 1] - x[1], x[b + 2] - x[2]
-            w0, w1, w2 = x[b + 3] - x[3], x[b + 4] - x[4], x[b + 5] - x[5]
+            d0, d1, d2 = S[r, b] - S[r, 0], S[r, b + 1] - S[r, 1], S[r, b + 2] - S[r, 2]
+            w0, w1, w2 = S[r, b + 3] - S[r, 3], S[r, b + 4] - S[r, 4], S[r, b + 5] - S[r, 5]
             gdot = d0 * w0 + d1 * w1 + d2 * w2
             # canopy minus capsule specific force: gravity cancels
             d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
                        + d2 * work[i, W.force_d]) / mi - d2 * G0
             g = 0.5 * (work[i, W.length] ** 2 - chutes[i, C.riser_length] ** 2)
-            rhs_[i] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
+            work[i, W.tension] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
                 + beta * beta * g
             for k in range(n):
                 dot = d0 * work[k, W.axis_n] + d1 * work[k, W.axis_e] + d2 * work[k, W.axis_d]
                 matrix[i * n + k] = dot / m0 + (work[i, W.length] / mi if k == i else 0.0)
-        _solve(matrix, rhs_)
+        _solve(matrix, work, W.tension)
     else:  # LOCKED
         total = m0
         sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
@@ -185,29 +219,46 @@ def accelerations(glob, chutes, work, acc):
             a0 += work[i, W.force_n]
             a1 += work[i, W.force_e]
             a2 += work[i, W.force_d]
+        a0, a1, a2 = a0 / total, a1 / total, a2 / total
         for b in range(n + 1):
-            acc[b, 0], acc[b, 1], acc[b, 2] = a0 / total, a1 / total, a2 / total
+            acc[b, 0], acc[b, 1], acc[b, 2] = a0, a1, a2
         return
-    a0, a1, a2 = 0.0, 0.0, G0
+    p0, p1, p2 = 0.0, 0.0, 0.0   # the riser pulls on the capsule, sum of T_i e_i [N]
     for i in range(n):
-        mi = chutes[i, C.mass]
         t = work[i, W.tension]
-        e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
-        a0 += t * e0 / m0
-        a1 += t * e1 / m0
-        a2 += t * e2 / m0
-        acc[i + 1, 0] = (work[i, W.force_n] - t * e0) / mi
-        acc[i + 1, 1] = (work[i, W.force_e] - t * e1) / mi
-        acc[i + 1, 2] = (work[i, W.force_d] - t * e2) / mi
-    acc[0, 0], acc[0, 1], acc[0, 2] = a0, a1, a2
+        t0, t1, t2 = t * work[i, W.axis_n], t * work[i, W.axis_e], t * work[i, W.axis_d]
+        p0 += t0
+        p1 += t1
+        p2 += t2
+        inverse = 1.0 / chutes[i, C.mass]
+        acc[i + 1, 0] = (work[i, W.force_n] - t0) * inverse
+        acc[i + 1, 1] = (work[i, W.force_e] - t1) * inverse
+        acc[i + 1, 2] = (work[i, W.force_d] - t2) * inverse
+    acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, G0 + p2 / m0
+
+
+@inline
+def evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix):
+    """Loads, tensions and accelerations at (t, S[r], u), into the scratch arrays."""
+    canopy_loads(t, S, r, u, glob, chutes, tables, work)
+    riser_tensions(S, r, glob, chutes, work, matrix)
+    accelerations(glob, chutes, work, acc)
+
+
+@inline
+def rhs_row(t, S, r, out, u, glob, chutes, tables, work, acc, matrix):
+    """The right-hand side f(t, S[r], u), written into row ``out`` of S (≠ r)."""
+    evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix)
+    for b in range(chutes.shape[0] + 1):
+        for j in range(3):
+            S[out, 6 * b + j] = S[r, 6 * b + 3 + j]
+            S[out, 6 * b + 3 + j] = acc[b, j]
 
 
 @inline
 def evaluate(t, x, u, glob, chutes, tables, work, acc, matrix):
     """Loads, tensions and accelerations at (t, x, u), into the scratch arrays."""
-    canopy_loads(t, x, u, glob, chutes, tables, work)
-    riser_tensions(x, glob, chutes, work, acc, matrix)
-    accelerations(glob, chutes, work, acc)
+    evaluate_row(t, x.reshape((1, x.shape[0])), 0, u, glob, chutes, tables, work, acc, matrix)
 
 
 @inline

@@ -6,17 +6,22 @@ discontinuity. The input u is held constant over the step (co-simulation semanti
 Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
 end state or outputs are non-finite, or whose end state is below ground, is undone
 (state and outputs as they were) and reported by its status code.
+
+The outputs at the end of a step need f(t, x, u) there, which is also the first stage
+of the next step: it is kept (rows 5 and 6 of ``stages``) and used when the next step
+starts from exactly that time, state and input — bit for bit the value it would
+compute again, so a run does not depend on it.
 """
 
 import math
 
 import numpy as np
 
-from .dynamics import rhs
-from .jit import kernel
-from .outputs import N_CHUTE, N_GLOBAL, outputs_at
+from .dynamics import rhs_row
+from .jit import inline, kernel
+from .outputs import N_CHUTE, N_GLOBAL, outputs_row
 from .parameters import G
-from .workspace import workspace
+from .workspace import borrow, workspace
 
 OK, NON_FINITE, GROUND = 0, 1, 2
 
@@ -24,38 +29,147 @@ OK, NON_FINITE, GROUND = 0, 1, 2
 _A = (0.0, 0.5, 0.5, 1.0)
 _B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
+#: Rows of ``stages`` (see :func:`stepper_workspace`).
+K, STAGE, INCREMENT, BACKUP, OUTPUTS_BACKUP, CACHE_KEY, CACHE_RATE = range(7)
+
 
 def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     """Scratch (stages, work, acc, matrix) for :func:`advance` with N canopies.
 
-    ``stages`` (5 × max(6·(N+1), N_GLOBAL + N·N_CHUTE)) rows: the stage derivative,
-    the stage state, the accumulated increment, and the backup of the state at the
-    start of the step (each in its first 6·(N+1) columns); the backup of the outputs
-    (the first N_GLOBAL + N·N_CHUTE columns).
+    ``stages`` (7 × max(6·(N+1) + 5, N_GLOBAL + N·N_CHUTE)) rows, each used from its
+    first column:
+
+    0. the stage derivative, 1. the stage state, 2. the accumulated increment,
+       3. the backup of the state at the start of the step (n = 6·(N+1) values each);
+    4. the backup of the outputs (N_GLOBAL + N·N_CHUTE values);
+    5. the key of the derivative kept from the last good step: a flag (1: kept), the
+       time, the input u and the state (5 + n values);
+    6. that derivative, f(t, x, u) at the end of the last good step (n values): the
+       first stage of the next step, when it starts from exactly that key.
+
+    The rows are the integrator's own: a step reads row 5 and 6 only if its (t, x, u)
+    are bit for bit those of the key, with the same parameters (a new workspace for
+    new parameters).
     """
-    width = max(6 * (n_chutes + 1), N_GLOBAL + N_CHUTE * n_chutes)
-    return (np.zeros((5, width)),) + workspace(n_chutes)
+    n = 6 * (n_chutes + 1)
+    width = max(n + 5, N_GLOBAL + N_CHUTE * n_chutes)
+    return (np.zeros((7, width)),) + workspace(n_chutes)
+
+
+@inline
+def _same(a, b):
+    """a and b are the same float: equal, zeros of the same sign (NaN is never)."""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
+@inline
+def _kept(t, x, u, stages):
+    """Whether row CACHE_RATE holds f(t, x, u) (see :func:`stepper_workspace`)."""
+    if stages[CACHE_KEY, 0] != 1.0 or not _same(stages[CACHE_KEY, 1], t):
+        return False
+    for j in range(3):
+        if not _same(stages[CACHE_KEY, 2 + j], u[j]):
+            return False
+    for j in range(x.shape[0]):
+        if not _same(stages[CACHE_KEY, 5 + j], x[j]):
+            return False
+    return True
 
 
 @kernel
-def _rk4(t, x, h, steps, u, glob, chutes, tables, stages, work, acc, matrix):
+def _rk4(t, x, h, steps, kept, u, glob, chutes, tables, stages, work, acc, matrix):
+    """``steps`` RK4 steps of h from t, x in place; ``kept``: the derivative at (t, x)
+    is row CACHE_RATE of stages."""
+    x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
+                                  borrow(tables))
+    stages, work, acc, matrix = borrow(stages), borrow(work), borrow(acc), borrow(matrix)
     n = x.shape[0]
-    k, tmp, inc = stages[0], stages[1], stages[2]
-    t0 = t
     for s in range(steps):
-        ts = t0 + s * h
+        ts = t + s * h
         for j in range(n):
-            tmp[j] = x[j]
-            inc[j] = 0.0
+            stages[STAGE, j] = x[j]
+            stages[INCREMENT, j] = 0.0
         for stage in range(4):
             if stage > 0:
+                step = _A[stage] * h
                 for j in range(n):
-                    tmp[j] = x[j] + _A[stage] * h * k[j]
-            rhs(ts + _A[stage] * h, tmp, u, glob, chutes, tables, k, work, acc, matrix)
+                    stages[STAGE, j] = x[j] + step * stages[K, j]
+            if stage == 0 and s == 0 and kept:
+                for j in range(n):
+                    stages[K, j] = stages[CACHE_RATE, j]
+            else:
+                rhs_row(ts + _A[stage] * h, stages, STAGE, K, u, glob, chutes, tables, work,
+                        acc, matrix)
+            weight = _B[stage]
             for j in range(n):
-                inc[j] += _B[stage] * k[j]
+                stages[INCREMENT, j] += weight * stages[K, j]
         for j in range(n):
-            x[j] += h * inc[j]
+            x[j] += h * stages[INCREMENT, j]
+
+
+@inline
+def _substeps(span, max_step):
+    return max(1, int(math.ceil(span / max_step * (1.0 - 1e-12))))
+
+
+@inline
+def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, Y, row):
+    """:func:`advance`, its outputs into row ``row`` of Y."""
+    x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
+                                  borrow(tables))
+    stages, work, acc, matrix, Y = (borrow(stages), borrow(work), borrow(acc), borrow(matrix),
+                                    borrow(Y))
+    n = x.shape[0]
+    m = N_GLOBAL + N_CHUTE * chutes.shape[0]   # the outputs written (Y[row, :m])
+    kept = _kept(t, x, u, stages)
+    for j in range(n):
+        stages[BACKUP, j] = x[j]
+    t_end = t + dt
+    t_shear = glob[G.windfield_shear_time]
+    if t < t_shear < t_end:
+        first = t_shear - t
+        steps = _substeps(first, max_step)
+        _rk4(t, x, first / steps, steps, kept, u, glob, chutes, tables, stages, work, acc,
+             matrix)
+        t = t_shear
+        kept = False
+    span = t_end - t
+    steps = _substeps(span, max_step)
+    _rk4(t, x, span / steps, steps, kept, u, glob, chutes, tables, stages, work, acc, matrix)
+    status = OK
+    for j in range(n):
+        if not math.isfinite(x[j]):
+            status = NON_FINITE
+    if status == OK and -x[2] <= 0.0:
+        status = GROUND
+    if status == OK:
+        for j in range(m):
+            stages[OUTPUTS_BACKUP, j] = Y[row, j]
+        for j in range(n):
+            stages[STAGE, j] = x[j]
+        outputs_row(t_end, stages, STAGE, u, glob, chutes, tables, work, acc, matrix, Y, row)
+        for j in range(m):
+            if not math.isfinite(Y[row, j]):
+                status = NON_FINITE
+        if status != OK:
+            for j in range(m):
+                Y[row, j] = stages[OUTPUTS_BACKUP, j]
+    if status != OK:
+        for j in range(n):
+            x[j] = stages[BACKUP, j]
+        return status
+    # keep f(t_end, x, u), evaluated for the outputs, for the next step's first stage
+    stages[CACHE_KEY, 0] = 1.0
+    stages[CACHE_KEY, 1] = t_end
+    for j in range(3):
+        stages[CACHE_KEY, 2 + j] = u[j]
+    for b in range(chutes.shape[0] + 1):
+        for j in range(3):
+            stages[CACHE_RATE, 6 * b + j] = x[6 * b + 3 + j]
+            stages[CACHE_RATE, 6 * b + 3 + j] = acc[b, j]
+    for j in range(n):
+        stages[CACHE_KEY, 5 + j] = x[j]
+    return OK
 
 
 @kernel
@@ -68,42 +182,8 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
         OK (0); NON_FINITE (1: a state or an output would be non-finite) or GROUND (2),
         in which case x and y are left as they were.
     """
-    n = x.shape[0]
-    backup = stages[3]
-    for j in range(n):
-        backup[j] = x[j]
-    t_end = t + dt
-    t_shear = glob[G.windfield_shear_time]
-    if t < t_shear < t_end:
-        first = t_shear - t
-        steps = max(1, int(math.ceil(first / max_step * (1.0 - 1e-12))))
-        _rk4(t, x, first / steps, steps, u, glob, chutes, tables, stages, work, acc, matrix)
-        t = t_shear
-    span = t_end - t
-    steps = max(1, int(math.ceil(span / max_step * (1.0 - 1e-12))))
-    _rk4(t, x, span / steps, steps, u, glob, chutes, tables, stages, work, acc, matrix)
-    status = OK
-    for j in range(n):
-        if not math.isfinite(x[j]):
-            status = NON_FINITE
-    if status == OK and -x[2] <= 0.0:
-        status = GROUND
-    if status == OK:
-        m = y.shape[0]
-        y_backup = stages[4]
-        for j in range(m):
-            y_backup[j] = y[j]
-        outputs_at(t_end, x, u, glob, chutes, tables, work, acc, matrix, y)
-        for j in range(m):
-            if not math.isfinite(y[j]):
-                status = NON_FINITE
-        if status != OK:
-            for j in range(m):
-                y[j] = y_backup[j]
-    if status != OK:
-        for j in range(n):
-            x[j] = backup[j]
-    return status
+    return _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
+                 y.reshape((1, y.shape[0])), 0)
 
 
 @kernel
@@ -123,8 +203,8 @@ def run_steps(t0, x, dt, steps, max_step, u, glob, chutes, tables, stages, work,
     t = t0
     for k in range(steps):
         h = (t0 + (k + 1) * dt) - t
-        status = advance(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
-                         matrix, rows[k])
+        status = _step(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
+                       matrix, rows, k)
         if status != OK:
             return k, status
         t += h

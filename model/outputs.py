@@ -18,7 +18,7 @@ Definitions:
 import math
 
 from .atmosphere import density
-from .dynamics import evaluate
+from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel
 from .parameters import G
 from .wind import wind_at
@@ -77,73 +77,89 @@ def _angle_from_vertical(dn, de, dd):
 
 
 @inline
-def outputs_at(t, x, u, glob, chutes, tables, work, acc, matrix, y):
-    """Write every output at (t, x, u) into y (length N_GLOBAL + N·N_CHUTE).
-
-    work, acc, matrix: scratch from :func:`.workspace.workspace`.
-    """
+def outputs_row(t, S, r, u, glob, chutes, tables, work, acc, matrix, Y, k_out):
+    """Write every output at (t, S[r], u) into row ``k_out`` of Y (length N_GLOBAL +
+    N·N_CHUTE). work, acc, matrix: scratch from :func:`.workspace.workspace`; they are
+    left holding the evaluation at (t, S[r], u)."""
     n = chutes.shape[0]
-    evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
-    h = -x[2]
-    air = wind_at(t, h, u, glob, tables)
-    y[0] = h
-    y[1] = work[:, W.q].mean()
-    y[2] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
-                   glob[G.atmosphere_A], glob[G.atmosphere_B])
+    evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix)
+    h = -S[r, 2]
+    air0, air1, air2 = wind_at(t, h, u, glob, tables)
+    Y[k_out, 0] = h
+    q_sum = 0.0
+    for i in range(n):
+        q_sum += work[i, W.q]
+    Y[k_out, 1] = q_sum / n
+    Y[k_out, 2] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
+                          glob[G.atmosphere_A], glob[G.atmosphere_B])
     for j in range(3):
-        y[3 + j] = x[j]
-        y[6 + j] = x[3 + j]
-        y[9 + j] = acc[0, j]
-        y[12 + j] = x[3 + j] - air[j]
+        Y[k_out, 3 + j] = S[r, j]
+        Y[k_out, 6 + j] = S[r, 3 + j]
+        Y[k_out, 9 + j] = acc[0, j]
+    Y[k_out, 12] = S[r, 3] - air0
+    Y[k_out, 13] = S[r, 4] - air1
+    Y[k_out, 14] = S[r, 5] - air2
     mean_n, mean_e, mean_d = 0.0, 0.0, 0.0
     for i in range(n):
-        mean_n += x[6 * (i + 1)] - x[0]
-        mean_e += x[6 * (i + 1) + 1] - x[1]
-        mean_d += x[6 * (i + 1) + 2] - x[2]
-    y[15] = _angle_from_vertical(mean_n, mean_e, mean_d)
+        mean_n += S[r, 6 * (i + 1)] - S[r, 0]
+        mean_e += S[r, 6 * (i + 1) + 1] - S[r, 1]
+        mean_d += S[r, 6 * (i + 1) + 2] - S[r, 2]
+    Y[k_out, 15] = _angle_from_vertical(mean_n, mean_e, mean_d)
     for i in range(n):
         k = 16 + 13 * i
         b = 6 * (i + 1)
         for j in range(6):
-            y[k + j] = x[b + j]
-        dn, de, dd = x[b] - x[0], x[b + 1] - x[1], x[b + 2] - x[2]
-        y[k + 6] = work[i, W.alpha]
-        y[k + 7] = _angle_from_vertical(dn, de, dd)
-        y[k + 8] = math.atan2(de, dn)
-        y[k + 9] = work[i, W.tension]
-        y[k + 10] = work[i, W.q]
+            Y[k_out, k + j] = S[r, b + j]
+        dn, de, dd = S[r, b] - S[r, 0], S[r, b + 1] - S[r, 1], S[r, b + 2] - S[r, 2]
+        Y[k_out, k + 6] = work[i, W.alpha]
+        Y[k_out, k + 7] = _angle_from_vertical(dn, de, dd)
+        Y[k_out, k + 8] = math.atan2(de, dn)
+        Y[k_out, k + 9] = work[i, W.tension]
+        Y[k_out, k + 10] = work[i, W.q]
         # proximity: nearest other canopy, in canopy i's wind axes
         best, other = math.inf, -1
         for m in range(n):
             if m != i:
                 dist = 0.0
                 for j in range(3):
-                    dist += (x[b + j] - x[6 * (m + 1) + j]) ** 2
+                    dist += (S[r, b + j] - S[r, 6 * (m + 1) + j]) ** 2
                 if dist < best:
                     best, other = dist, m
         if other < 0:
-            y[k + 11] = 0.0
-            y[k + 12] = 0.0
+            Y[k_out, k + 11] = 0.0
+            Y[k_out, k + 12] = 0.0
             continue
-        y[k + 11] = math.sqrt(best)
-        air = wind_at(t, -x[b + 2], u, glob, tables)
+        Y[k_out, k + 11] = math.sqrt(best)
+        # the air at the canopy, as its loads saw it
         i0, i1, i2 = -work[i, W.axis_n], -work[i, W.axis_e], -work[i, W.axis_d]
-        v0, v1, v2 = x[b + 3] - air[0], x[b + 4] - air[1], x[b + 5] - air[2]
+        v0 = S[r, b + 3] - work[i, W.wind_n]
+        v1 = S[r, b + 4] - work[i, W.wind_e]
+        v2 = S[r, b + 5] - work[i, W.wind_d]
         # j-hat = -(i-hat x v_rel) / |.|
         j0 = -(i1 * v2 - i2 * v1)
         j1 = -(i2 * v0 - i0 * v2)
         j2 = -(i0 * v1 - i1 * v0)
         jn = math.sqrt(j0 * j0 + j1 * j1 + j2 * j2)
         if jn < 1e-12:
-            y[k + 12] = 0.0
+            Y[k_out, k + 12] = 0.0
             continue
         j0, j1, j2 = j0 / jn, j1 / jn, j2 / jn
         k0 = i1 * j2 - i2 * j1
         k1 = i2 * j0 - i0 * j2
         k2 = i0 * j1 - i1 * j0
         ob = 6 * (other + 1)
-        r0, r1, r2 = x[b] - x[ob], x[b + 1] - x[ob + 1], x[b + 2] - x[ob + 2]
-        y[k + 12] = math.atan2(r0 * j0 + r1 * j1 + r2 * j2, r0 * k0 + r1 * k1 + r2 * k2)
+        r0, r1, r2 = S[r, b] - S[r, ob], S[r, b + 1] - S[r, ob + 1], S[r, b + 2] - S[r, ob + 2]
+        Y[k_out, k + 12] = math.atan2(r0 * j0 + r1 * j1 + r2 * j2, r0 * k0 + r1 * k1 + r2 * k2)
+
+
+@inline
+def outputs_at(t, x, u, glob, chutes, tables, work, acc, matrix, y):
+    """Write every output at (t, x, u) into y (length N_GLOBAL + N·N_CHUTE).
+
+    work, acc, matrix: scratch from :func:`.workspace.workspace`.
+    """
+    outputs_row(t, x.reshape((1, x.shape[0])), 0, u, glob, chutes, tables, work, acc, matrix,
+                y.reshape((1, y.shape[0])), 0)
 
 
 @kernel

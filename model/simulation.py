@@ -8,8 +8,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .initial import initial_state
@@ -93,22 +91,23 @@ class Simulator:
         """
         steps = int(round((stop_time - self.time) / step))
         start = self.time
-        rows = np.empty((steps + 1, len(self.names) + 1))
-        rows[:, 0] = start + step * np.arange(steps + 1)   # the communication points
-        rows[0, 1:] = self.y
-        outputs = np.empty((steps, len(self.names)))
-        done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step, self.u,
-                                 self.glob, self.chutes, self.tables, *self.workspace, outputs)
-        rows[1:, 1:] = outputs
+        width = len(self.names) + 1
+        # the records' memory, written in place: column 0 the time, then the outputs
+        table = np.empty((steps + 1, width))
+        table[:, 0] = start + step * np.arange(steps + 1)   # the communication points
+        table[0, 1:] = self.y
+        done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step,
+                                 self.u, self.glob, self.chutes, self.tables, *self.workspace,
+                                 table[1:, 1:])
         self.time = start + done * step
         if done:
-            self.y[:] = outputs[done - 1]
+            self.y[:] = table[done, 1:]
         if status != OK:
             raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
                               f"{_REASONS[status]}; the state and the outputs are left at "
                               "the start of the step")
-        dtype = [("time", float)] + [(name, float) for name in self.names]
-        return np.rec.fromarrays(rows.T, dtype=dtype)
+        dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
+        return table.view(dtype)[:, 0].view(np.recarray)
 
 
 def domain_violation(x: np.ndarray, y: np.ndarray | None = None,

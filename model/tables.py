@@ -7,7 +7,10 @@ Both live in one array ``tables`` of shape (2, K, 4), rows padded with NaN:
 ``tables[AERO]``
     rows (alpha [rad], C_A, C_N, unused), alpha increasing.
 
-Lookups are linear between rows and held at the end rows outside the table.
+Lookups are linear between rows and held at the end rows outside the table. The
+kernels index the whole array (:func:`count_rows`, :func:`interpolate`): a table taken
+out of it, ``tables[PROFILE]``, would be an array view, which costs a reference count
+in and out each time.
 """
 
 import math
@@ -51,3 +54,27 @@ def lookup(table, count, x, column):
         k += 1
     w = (x - table[k, 0]) / (table[k + 1, 0] - table[k, 0])
     return table[k, column] + w * (table[k + 1, column] - table[k, column])
+
+
+@inline
+def count_rows(tables, which):
+    """Number of rows in use of table ``which`` (PROFILE or AERO) of ``tables``."""
+    n = 0
+    while n < tables.shape[1] and not math.isnan(tables[which, n, 0]):
+        n += 1
+    return n
+
+
+@inline
+def interpolate(tables, which, count, x, column):
+    """:func:`lookup` in table ``which`` of ``tables`` (``count`` rows), without a view."""
+    if x <= tables[which, 0, 0]:
+        return tables[which, 0, column]
+    last = count - 1
+    if x >= tables[which, last, 0]:
+        return tables[which, last, column]
+    k = 0
+    while tables[which, k + 1, 0] <= x:
+        k += 1
+    w = (x - tables[which, k, 0]) / (tables[which, k + 1, 0] - tables[which, k, 0])
+    return tables[which, k, column] + w * (tables[which, k + 1, column] - tables[which, k, column])

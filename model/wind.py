@@ -6,14 +6,14 @@ W_profile is linear in h between the table's rows and held at the end rows outsi
 u is the external wind (the FMU's ``wind.n|e|d`` inputs), held over a step.
 """
 
-from .jit import inline, kernel
+from .jit import inline
 from .parameters import G
-from .tables import PROFILE, lookup, rows
+from .tables import PROFILE, count_rows, interpolate
 
 
 @inline
-def wind_at(t, h, u, glob, tables):
-    """Air velocity (N, E, D) [m/s] at time t [s] and altitude h [m], as a tuple."""
+def wind_base(t, u, glob):
+    """The part of the wind that does not depend on altitude: W_const + shear + u."""
     wn = glob[G.windfield_n] + u[0]
     we = glob[G.windfield_e] + u[1]
     wd = glob[G.windfield_d] + u[2]
@@ -21,10 +21,21 @@ def wind_at(t, h, u, glob, tables):
         wn += glob[G.windfield_shear_n]
         we += glob[G.windfield_shear_e]
         wd += glob[G.windfield_shear_d]
-    profile = tables[PROFILE]
-    count = rows(profile)
-    if count > 0:
-        wn += lookup(profile, count, h, 1)
-        we += lookup(profile, count, h, 2)
-        wd += lookup(profile, count, h, 3)
     return wn, we, wd
+
+
+@inline
+def wind_add_profile(wn, we, wd, h, tables, count):
+    """(wn, we, wd) plus the profile wind at altitude h (``count`` profile rows)."""
+    if count > 0:
+        wn += interpolate(tables, PROFILE, count, h, 1)
+        we += interpolate(tables, PROFILE, count, h, 2)
+        wd += interpolate(tables, PROFILE, count, h, 3)
+    return wn, we, wd
+
+
+@inline
+def wind_at(t, h, u, glob, tables):
+    """Air velocity (N, E, D) [m/s] at time t [s] and altitude h [m], as a tuple."""
+    wn, we, wd = wind_base(t, u, glob)
+    return wind_add_profile(wn, we, wd, h, tables, count_rows(tables, PROFILE))

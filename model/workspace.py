@@ -6,23 +6,55 @@ an array view, costs more than a canopy's whole force computation):
 ``work`` (N × len(W))
     one row per canopy, its columns named by :data:`W`: the external force on the
     canopy (aerodynamics + weight), the riser axis e and its rate ė, the riser
-    length, the angle of attack, dynamic pressure, density and riser tension.
+    length, the angle of attack, dynamic pressure, density, riser tension and the
+    air velocity at the canopy.
 ``acc`` ((N+1) × 3)
     body accelerations, capsule first.
 ``matrix`` (N·N)
     the rigid-riser system, row by row.
+
+Inside a step the kernels work on :func:`borrow`-ed arrays: numba counts the
+references of every array it passes to an inlined function, with an atomic increment
+and decrement each time (at each canopy of each stage, most of the cost of a step
+before). A borrowed array is the same memory without a reference count: it is valid
+while the caller holds the array, which is the whole kernel call, and is never kept.
 """
 
 from enum import IntEnum
 
 import numpy as np
 
+from .jit import JIT
+
 W = IntEnum("W", {name: k for k, name in enumerate((
     "force_n", "force_e", "force_d", "axis_n", "axis_e", "axis_d",
-    "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension"))})
+    "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension",
+    "wind_n", "wind_e", "wind_d"))})
 
 
 def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The scratch arrays (work, acc, matrix) for N canopies."""
     return (np.zeros((n_chutes, len(W))), np.zeros((n_chutes + 1, 3)),
             np.zeros(n_chutes * n_chutes))
+
+
+if JIT:
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def borrow(typingctx, array):
+        """The array, its memory borrowed: no reference count (see the module text)."""
+        def codegen(context, builder, signature, args):
+            source = context.make_array(signature.args[0])(context, builder, value=args[0])
+            view = context.make_array(signature.return_type)(context, builder)
+            for name in ("nitems", "itemsize", "data", "shape", "strides"):
+                setattr(view, name, getattr(source, name))
+            view.meminfo = cgutils.get_null_value(source.meminfo.type)
+            view.parent = cgutils.get_null_value(source.parent.type)
+            return view._getvalue()
+        return array(array), codegen
+else:
+    def borrow(array):
+        """The array itself (no compiler: nothing is counted)."""
+        return array

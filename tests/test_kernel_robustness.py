@@ -175,10 +175,11 @@ def test_the_same_state_in_a_run_stops_it_with_the_outputs_of_the_last_good_step
 
 
 def test_stepper_workspace_holds_the_outputs_backup():
+    from parafmu.model.integrator import OUTPUTS_BACKUP
     from parafmu.model.outputs import output_names
     for n in (1, 2, 5):
         stages = stepper_workspace(n)[0]
-        assert stages.shape[0] == 5
+        assert stages.shape[0] > OUTPUTS_BACKUP == 4
         assert stages.shape[1] >= max(6 * (n + 1), len(output_names(n)))
 
 
