@@ -5,7 +5,11 @@ canopy), away from the load, and a normal force along n ⟂ e::
 
     F = q·S·(C_A·e + C_N·n),   C_N = C_N0 + C_Nα·(α − α_trim) + C_Nα̇·α̇·ℓ_ref/(2V)
 
-or, with ``aero.table``, C_A(α) and the static C_N(α) interpolated from the table
+or, with ``aero.table``, C_A(α) and the static C_N(α) interpolated from the table.
+The kernels here take numbers only — :func:`flow` (α, q and the normal direction),
+:func:`damping_factor` (ℓ_ref/(2V) times C_Nα̇) and :func:`force` — and the caller
+(:func:`.dynamics.canopy_loads`) picks the coefficients, from the law or the table,
+in between.
 
 A positive C_N turns the axis toward the direction it is restored to (the relative
 wind, or the vertical), so C_Nα > 0 is statically stable and C_Nα̇ > 0 damps.
