@@ -64,12 +64,13 @@ class HostRun:
         Structured array with the field ``time`` and one field per output name, one
         row at the start time and one after every step; None when no CSV was written.
     realtime_factor : float or None
-        Simulated time over the wall time of the stepping loops, from the host's last
-        line (None when it did not print it).
+        Simulated time over the wall time of the FMU's calls in the stepping loops
+        (fmi2DoStep and fmi2GetReal, not the CSV writing), from the host's last line
+        (None when it did not print it).
     steps : int or None
         Number of successful ``fmi2DoStep`` calls, over all repeats.
     wall_s : float or None
-        Wall time of the stepping loops [s], over all repeats.
+        Wall time of the FMU's calls in the stepping loops [s], over all repeats.
     command : list of str
         The command line that was run.
     """

@@ -29,7 +29,8 @@
  *
  * Last line on stdout (unless --quiet):
  *   steps=<n> wall_s=<s> realtime_factor=<simulated s / wall s>
- * summed over all runs; the wall time covers the stepping loops only (CLOCK_MONOTONIC).
+ * summed over all runs; the wall time covers the FMU's calls in the stepping loops
+ * (fmi2DoStep and fmi2GetReal, CLOCK_MONOTONIC), not the writing of the CSV.
  * --quiet also drops the FMU's log messages of status fmi2OK (the logger prints
  * "[instance] status category: message" to stderr); --log sets loggingOn.
  *
@@ -571,22 +572,25 @@ static int run_once(const Api *api, const Options *o, const char *resources,
     if (csv != NULL)
         write_row(csv, t, values, o->n_outputs);
 
-    wall0 = monotonic_s();
     for (k = 0; k < n_steps; ++k) {
+        fmi2Status got = fmi2OK;
         t = o->start + (double)k * o->step;
-        if (!check(api->DoStep(c, t, o->step, fmi2True), "fmi2DoStep", t, &rc, &fatal))
+        /* timed: the FMU's calls of the step, not the host's CSV writing */
+        wall0 = monotonic_s();
+        fmi2Status stepped = api->DoStep(c, t, o->step, fmi2True);
+        if (stepped <= fmi2Warning && o->n_outputs > 0)
+            got = api->GetReal(c, o->outputs, o->n_outputs, values);
+        totals->wall_s += monotonic_s() - wall0;
+        if (!check(stepped, "fmi2DoStep", t, &rc, &fatal))
             break;
         t = o->start + (double)(k + 1) * o->step;
         totals->steps += 1;
         totals->simulated_s += o->step;
-        if (o->n_outputs > 0
-            && !check(api->GetReal(c, o->outputs, o->n_outputs, values), "fmi2GetReal", t,
-                      &rc, &fatal))
+        if (o->n_outputs > 0 && !check(got, "fmi2GetReal", t, &rc, &fatal))
             break;
         if (csv != NULL)
             write_row(csv, t, values, o->n_outputs);
     }
-    totals->wall_s += monotonic_s() - wall0;
 
 end:
     if (fatal)
