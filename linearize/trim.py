@@ -1,22 +1,35 @@
 """Trim: equilibrium descents, glides, flyout equilibria and maypole orbits.
 
-A descent is never an equilibrium of position, so a trim holds the velocities and the
-relative (swing, flyout, riser stretch) states constant and leaves position free: the
-capsule's position is fixed where it starts and ``control.find_operating_point``
-solves for the rest, with
+A descent is never an equilibrium of position, so a trim holds the capsule's position
+where it starts (``init.h``) and solves for a state in which every body moves with one
+common velocity (no canopy moves relative to the capsule) and no body accelerates.
+The unknowns are that common velocity (the components a kind leaves free) and each
+canopy's position relative to the capsule (its riser's direction and, for elastic
+risers, its stretch; held where they start with locked risers). The conditions are
+the accelerations of every body, the capsule's included, each divided by its force
+scale S_b = (Σ |forces on body b|)/m_b ≥ g, solved by least squares
+(Levenberg–Marquardt) on the model's own right-hand side (:mod:`.system`).
 
-* **free speed** (aerodynamics from the air speed): every acceleration zero
-  (``deriv_indices`` of the velocity states) and every canopy at rest relative to the
-  capsule (outputs ``chute[i].dv_*`` = 0); the given components of the capsule's
-  velocity are held (vertical descent: North and East = 0; glide: North = 0);
-* **held speed** (``aero.q_fixed`` set: the speed does not enter the aerodynamics,
-  and the prescribed q∞ need not balance the weight exactly): the velocities are
-  held at the start values and the canopies' accelerations relative to the capsule
-  (outputs ``chute[i].da_*``) vanish.
+* **q free** (``aero.q_fixed`` = 0, the aerodynamics from the air speed): every body's
+  acceleration vanishes, and the descent speed is solved. ``descent``, ``flyout`` and
+  ``maypole`` hold the horizontal velocity at 0 (vertical descent; for the maypole in
+  the frame turning with the orbit); ``glide`` holds North at 0 and solves East and
+  Down.
+* **q fixed** (``aero.q_fixed`` > 0: the speed does not enter the aerodynamics, and
+  the prescribed q∞ need not balance the weight): every velocity is held at
+  ``init.v_*``, the accelerations of the canopies relative to the capsule vanish,
+  and the common acceleration that the prescribed q leaves (nothing can balance it)
+  is reported as ``Trim.common_acceleration``, not hidden in the residual.
 
-The maypole is the held-speed trim in a frame turning at the orbit rate (see
-:mod:`.system`). Every trim reports its residual; a trim whose residual exceeds
-``tolerance`` raises :class:`TrimError`.
+First guesses: the canopies at their ``chute[i].init_*`` angles (``flyout``: a canopy
+at zero flyout starts at its trim angle, and canopies that start on one another are
+spread evenly in azimuth), and, where no ``init.v_*`` is given, the closed-form
+terminal velocity :func:`terminal_velocity` (Σ q_i S_i C_A,i = weight, q_i at the
+density of canopy i's altitude; along the glide angle α_trim for a glide).
+
+The residual is the largest |a_b|/S_b (relative to the canopy's own force scale, so
+that a 300 lb canopy carrying 7000 lb is held to the same relative accuracy as the
+capsule); a trim whose residual exceeds ``tolerance`` raises :class:`TrimError`.
 """
 
 from __future__ import annotations
@@ -25,16 +38,19 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
+from scipy.optimize import least_squares
 
+from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
-from parafmu.model.parameters import FT, LBF
+from parafmu.model.parameters import FT, G0, LBF
 
-from .system import (derivatives, inertial_to_turning, nonlinear_system, output_list,
-                     state_names, turning_to_inertial)
+from .system import derivatives, nonlinear_system, output_list, outputs, turning_to_inertial
 
 KINDS = ("descent", "glide", "flyout", "maypole")
+#: Default largest accepted residual, relative to each body's force scale.
+TOLERANCE = 1e-9
+_LOCKED = 2
 
 
 class TrimError(RuntimeError):
@@ -54,10 +70,20 @@ class Trim:
     rate : float
         Turning rate of the state's frame [rad/s] (maypole), else 0.
     residual : float
-        Largest remaining acceleration of the solved conditions [m/s2] or relative
-        velocity [m/s].
+        Largest remaining acceleration of the solved conditions, relative to the force
+        scale of its body (see the module text).
     system : control.NonlinearIOSystem
         The system the trim belongs to.
+    accelerations : ndarray, shape (N+1, 3)
+        Every body's acceleration at the trim [m/s2] (capsule first; in the turning
+        frame for a maypole).
+    scales : ndarray, shape (N+1,)
+        Each body's force scale S_b [m/s2].
+    common_acceleration : ndarray, shape (3,)
+        The capsule's acceleration when q is fixed (the prescribed q does not balance
+        the weight exactly; every body shares it at the trim); zeros when q is free.
+    tolerance : float
+        The accepted residual.
     """
 
     kind: str
@@ -67,11 +93,29 @@ class Trim:
     rate: float
     residual: float
     system: object = field(repr=False)
+    accelerations: np.ndarray = field(default=None, repr=False)
+    scales: np.ndarray = field(default=None, repr=False)
+    common_acceleration: np.ndarray = field(default=None, repr=False)
+    tolerance: float = TOLERANCE
+
+    @property
+    def q_fixed(self) -> bool:
+        return self.params.aero.q_fixed > 0.0
 
     def outputs(self) -> dict[str, float]:
         """Every output at the trim, by name (SI)."""
         y = self.system.output(0.0, self.state, self.inputs)
         return dict(zip(output_list(self.params.n_chutes), y))
+
+    def residual_accelerations(self) -> np.ndarray:
+        """The acceleration each body keeps at the trim [m/s2], shape (N+1, 3): every
+        acceleration when q is free; relative to the capsule (and the capsule's own
+        common acceleration) when q is fixed."""
+        if not self.q_fixed:
+            return self.accelerations.copy()
+        out = self.accelerations - self.accelerations[0]
+        out[0] = self.accelerations[0]
+        return out
 
     def table(self):
         """The trim's key figures as a DataFrame: SI value, report value and unit."""
@@ -80,9 +124,9 @@ class Trim:
         y = self.outputs()
         x = turning_to_inertial(self.state, self.rate)
         speed = float(np.linalg.norm(x[3:6]))
+        path = math.atan2(math.hypot(x[3], x[4]), x[5])
         rows = [("descent speed", speed, "m/s", speed / FT, "ft/s"),
-                ("flight-path angle from vertical", math.atan2(math.hypot(x[3], x[4]), x[5]),
-                 "rad", math.degrees(math.atan2(math.hypot(x[3], x[4]), x[5])), "deg"),
+                ("flight-path angle from vertical", path, "rad", math.degrees(path), "deg"),
                 ("mean dynamic pressure", y["q"], "Pa", y["q"] / (LBF / FT**2), "psf")]
         for i in range(1, self.params.n_chutes + 1):
             rows += [(f"chute[{i}] flyout", y[f"chute[{i}].flyout"], "rad",
@@ -93,25 +137,190 @@ class Trim:
                       y[f"chute[{i}].tension"] / LBF, "lbf")]
         if self.rate:
             rows.append(("orbit rate", self.rate, "rad/s", math.degrees(self.rate), "deg/s"))
-        rows.append(("trim residual", self.residual, "SI", self.residual, "SI"))
+        left = self.residual_accelerations()
+        for b, name in enumerate(["capsule"] + [f"chute[{i}]" for i in
+                                                range(1, self.params.n_chutes + 1)]):
+            a = float(np.linalg.norm(left[b]))
+            if b == 0 and self.q_fixed:
+                label = "common acceleration (q prescribed: not balanced)"
+            elif self.q_fixed:
+                label = f"{name} residual acceleration (relative to the capsule)"
+            else:
+                label = f"{name} residual acceleration"
+            rows.append((label, a, "m/s2", a / G0, "g"))
+        rows.append(("trim residual (relative to the body's forces)", self.residual, "1",
+                     self.residual, "1"))
+        rows.append(("trim tolerance", self.tolerance, "1", self.tolerance, "1"))
         return pd.DataFrame(rows, columns=["quantity", "SI", "SI unit", "report", "report unit"])
 
 
-def trim(params, kind: str = "descent", rate: float | None = None, tolerance: float = 1e-8) -> Trim:
+def _axial_coefficient(params, chute) -> float:
+    table = params.aero.table
+    if table:
+        alphas = [row[0] for row in table]
+        return float(np.interp(0.0, alphas, [row[1] for row in table]))
+    return chute.CA
+
+
+def terminal_velocity(params, flyouts=None) -> float:
+    """The closed-form terminal speed [m/s]: Σ ½ρ_i·V²·S_i·C_A,i = W, ρ_i the density at
+    canopy i's altitude h + ℓ_i·cos φ_i (φ_i = ``flyouts`` or the start angles).
+    With ``aero.q_fixed`` the speed of that q at the canopies' density. ``nan`` when
+    no canopy has drag."""
+    atm = params.atmosphere
+    if flyouts is None:
+        flyouts = [c.init_flyout for c in params.chutes]
+    rho = [density(int(atm.model), params.init.h + c.riser_length * math.cos(phi),
+                   atm.rho0, atm.A, atm.B) for c, phi in zip(params.chutes, flyouts)]
+    if params.aero.q_fixed > 0.0:
+        return math.sqrt(2.0 * params.aero.q_fixed / float(np.mean(rho)))
+    drag = sum(r * c.area * _axial_coefficient(params, c) for r, c in zip(rho, params.chutes))
+    if not drag > 0.0:
+        return math.nan
+    return math.sqrt(2.0 * params.total_mass * G0 / drag)
+
+
+def _guess_angles(params, kind):
+    """(flyout, azimuth) of each canopy for the first guess."""
+    angles = [(c.init_flyout, c.init_azimuth) for c in params.chutes]
+    if kind != "flyout":
+        return angles
+    n = params.n_chutes
+    angles = [(phi if phi > 0.0 else max(c.alpha_trim, 0.0), chi)
+              for (phi, chi), c in zip(angles, params.chutes)]
+    azimuths = [chi % (2 * math.pi) for _, chi in angles]
+    if n > 1 and np.ptp(azimuths) < 1e-9 and max(phi for phi, _ in angles) > 0.0:
+        angles = [(phi, azimuths[0] + 2 * math.pi * k / n) for k, (phi, _) in enumerate(angles)]
+    return angles
+
+
+def _guess_velocity(params, kind, angles) -> np.ndarray:
+    given = np.array([params.init.v_n, params.init.v_e, params.init.v_d])
+    if kind == "glide":
+        if np.any(given[1:] != 0.0):
+            return np.array([0.0, given[1], given[2]])
+    elif params.aero.q_fixed > 0.0:
+        if np.any(given != 0.0):
+            return given
+    elif given[2] != 0.0:
+        return np.array([0.0, 0.0, given[2]])
+    speed = terminal_velocity(params, [phi for phi, _ in angles])
+    if not math.isfinite(speed):
+        speed = 10.0      # no drag: no terminal speed; the solve will say so
+    if kind == "glide":
+        gamma = params.chutes[0].alpha_trim
+        return np.array([0.0, speed * math.sin(gamma), speed * math.cos(gamma)])
+    return np.array([0.0, 0.0, speed])
+
+
+class _Problem:
+    """The unknowns z → state map and the scaled conditions of one trim."""
+
+    def __init__(self, params, kind, rate, start):
+        self.params, self.kind, self.rate = params, kind, rate
+        self.n = params.n_chutes
+        self.q_fixed = params.aero.q_fixed > 0.0
+        self.start = start                      # state: capsule position, guesses
+        if self.q_fixed:
+            self.free_velocity = []
+        else:
+            self.free_velocity = [1, 2] if kind == "glide" else [2]
+        self.move_canopies = params.riser.model != _LOCKED
+        self.u = np.zeros(3)
+        self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes])
+        self.scales = np.ones(self.n + 1)
+        # the canopies' horizontal tangents at the guess: a canopy's azimuth is neutral
+        # (no force turns it), so the first solve pins it where it starts
+        self.pin = 0.0
+        self.tangents = []
+        for i in range(1, self.n + 1):
+            d = start[6 * i:6 * i + 3] - start[0:3]
+            horizontal = math.hypot(d[0], d[1])
+            self.tangents.append(np.array([-d[1], d[0], 0.0]) / horizontal ** 2
+                                 if horizontal > 1e-9 * np.linalg.norm(d) else np.zeros(3))
+
+    def z0(self):
+        z = [self.start[3 + j] for j in self.free_velocity]
+        if self.move_canopies:
+            for i in range(1, self.n + 1):
+                z.extend(self.start[6 * i:6 * i + 3] - self.start[0:3])
+        return np.array(z, dtype=float)
+
+    def state(self, z):
+        x = self.start.copy()
+        v = x[3:6].copy()
+        k = len(self.free_velocity)
+        v[self.free_velocity] = z[:k]
+        for b in range(self.n + 1):
+            x[6 * b + 3:6 * b + 6] = v
+            if b and self.move_canopies:
+                x[6 * b:6 * b + 3] = x[0:3] + z[k + 3 * (b - 1):k + 3 * b]
+        return x
+
+    def accelerations(self, x):
+        xdot = derivatives(0.0, x, self.u, self.params, self.rate)
+        return np.array([xdot[6 * b + 3:6 * b + 6] for b in range(self.n + 1)])
+
+    def force_scales(self, x, acc):
+        """S_b = (Σ |forces on body b|)/m_b: weight, riser tensions, aerodynamic force."""
+        y = outputs(0.0, x, self.u, self.params, self.rate)
+        names = output_list(self.n)
+        xi = turning_to_inertial(x, self.rate) if self.rate else x
+        scales = np.empty(self.n + 1)
+        capsule = self.masses[0] * G0
+        for i in range(1, self.n + 1):
+            tension = y[names.index(f"chute[{i}].tension")]
+            d = xi[6 * i:6 * i + 3] - xi[0:3]
+            e = d / (np.linalg.norm(d) or 1.0)
+            m = self.masses[i]
+            aero = m * (acc[i] - np.array([0.0, 0.0, G0])) + tension * e
+            scales[i] = (m * G0 + abs(tension) + np.linalg.norm(aero)) / m
+            capsule += abs(tension)
+        scales[0] = capsule / self.masses[0]
+        return scales
+
+    def conditions(self, acc):
+        """The scaled conditions: every acceleration (q free), or the canopies'
+        accelerations relative to the capsule (q fixed)."""
+        scaled = self.residual_matrix(acc)
+        return (scaled[1:] if self.q_fixed else scaled).ravel()
+
+    def residual(self, z):
+        main = self.conditions(self.accelerations(self.state(z)))
+        if not (self.pin and self.move_canopies):
+            return main
+        k = len(self.free_velocity)
+        turns = [t @ (z[k + 3 * i:k + 3 * i + 3] - self.z_start[k + 3 * i:k + 3 * i + 3])
+                 for i, t in enumerate(self.tangents)]
+        return np.concatenate([main, self.pin * np.array(turns)])
+
+    def residual_matrix(self, acc):
+        """Per body, the scaled acceleration the conditions leave (capsule first)."""
+        if self.q_fixed:
+            out = np.zeros_like(acc)
+            out[1:] = (acc[1:] - acc[0]) / self.scales[1:, None]
+            return out
+        return acc / self.scales[:, None]
+
+
+def trim(params, kind: str = "descent", rate: float | None = None,
+         tolerance: float = TOLERANCE) -> Trim:
     """Find the trim of ``kind`` near the parameters' initial state.
 
     Parameters
     ----------
     params : Parameters
         The model; its ``init.*`` and ``chute[i].init_*`` values are the first guess
-        (and the held velocity when q is fixed).
+        (and the held velocity when q is fixed); ``init.h`` is the capsule's altitude.
     kind : {"descent", "glide", "flyout", "maypole"}
         ``descent``: vertical (capsule North and East velocity held at 0);
-        ``glide``: the capsule's North velocity held at 0, the East velocity free;
-        ``flyout``: canopies at their flyout equilibrium; ``maypole``: canopies
-        orbiting at ``rate`` (default ``chute[1].init_azimuth_rate``).
+        ``glide``: North velocity held at 0, East and Down solved;
+        ``flyout``: vertical, the canopies started flown out (see the module text);
+        ``maypole``: canopies orbiting at ``rate`` (default
+        ``chute[1].init_azimuth_rate``), solved in the turning frame.
     tolerance : float
-        Largest accepted residual (SI).
+        Largest accepted residual, relative to each body's force scale (default
+        :data:`TOLERANCE`).
 
     Raises
     ------
@@ -120,6 +329,8 @@ def trim(params, kind: str = "descent", rate: float | None = None, tolerance: fl
     """
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r}: accepted {', '.join(KINDS)}")
+    if not tolerance > 0.0:
+        raise ValueError(f"tolerance = {tolerance!r}: a positive number")
     n = params.n_chutes
     if kind == "maypole":
         rate = params.chutes[0].init_azimuth_rate if rate is None else float(rate)
@@ -127,52 +338,76 @@ def trim(params, kind: str = "descent", rate: float | None = None, tolerance: fl
             raise ValueError("maypole trim: rate (or chute[1].init_azimuth_rate) must be nonzero")
     else:
         rate = 0.0
-    # the first guess: the start angles, every body moving with the centre of mass
-    at_rest = {f"chute[{i}].{rate_}": 0.0 for i in range(1, n + 1)
-               for rate_ in ("init_flyout_rate", "init_azimuth_rate")}
-    guess = initial_state(params.with_values({"init.equilibrium": False, **at_rest}))
-    if rate:
-        # the guess orbits: in the turning frame every body moves with the capsule
-        guess = inertial_to_turning(guess, rate)
-        for b in range(1, n + 1):
-            guess[6 * b + 3:6 * b + 6] = guess[3:6]
-    system = nonlinear_system(params, rate=rate)
-    names = state_names(n)
-    outputs = output_list(n)
-    capsule_position = [0, 1, 2]
-    velocities = [6 * b + j for b in range(n + 1) for j in (3, 4, 5)]
-    held_speed = params.aero.q_fixed > 0.0 or kind in ("flyout", "maypole")
-    derivs = np.zeros(len(names))
-    if held_speed:
-        fixed = capsule_position + velocities
-        # find_operating_point needs at least one derivative condition: the capsule's
-        # North position rate, which is its (held) North velocity, holds trivially
-        deriv_rows = [0]
-        derivs[0] = guess[3]
-        conditions = [outputs.index(f"chute[{i}].da_{a}") for i in range(1, n + 1) for a in "ned"]
-    else:
-        held = {"descent": [3, 4], "glide": [3]}[kind]
-        fixed = capsule_position + held
-        deriv_rows = velocities
-        conditions = [outputs.index(f"chute[{i}].dv_{a}") for i in range(1, n + 1) for a in "ned"]
-    y0 = np.zeros(len(outputs))
-    with warnings.catch_warnings():
-        # the conditions outnumber the free states on purpose (least squares, "lm")
-        warnings.filterwarnings("ignore", message="number of constraints")
-        point = _operating_point(system, guess, y0, fixed, conditions, deriv_rows, derivs)
-    x = np.asarray(point.states, dtype=float)
-    y = system.output(0.0, x, np.zeros(3))
-    xdot = derivatives(0.0, x, np.zeros(3), params, rate)
-    residual = max([abs(y[k]) for k in conditions] + [abs(xdot[k] - derivs[k]) for k in deriv_rows])
+    angles = _guess_angles(params, kind)
+    values = {"init.equilibrium": False}
+    for i, (phi, chi) in enumerate(angles, start=1):
+        values.update({f"chute[{i}].init_flyout": phi, f"chute[{i}].init_azimuth": chi,
+                       f"chute[{i}].init_flyout_rate": 0.0,
+                       f"chute[{i}].init_azimuth_rate": 0.0})
+    starts = [_guess_velocity(params, kind, angles)]
+    if not params.aero.q_fixed > 0.0:
+        # a given speed that leads nowhere: try the closed-form terminal speed too
+        closed = _guess_velocity(params.with_values(
+            {"init.v_n": 0.0, "init.v_e": 0.0, "init.v_d": 0.0}), kind, angles)
+        if not np.allclose(closed, starts[0]):
+            starts.append(closed)
+    best = None
+    for v in starts:
+        start = initial_state(params.with_values({
+            **values, "init.v_n": v[0], "init.v_e": v[1], "init.v_d": v[2]}))
+        # every body moves with the common velocity (in the turning frame if turning)
+        for b in range(n + 1):
+            start[6 * b + 3:6 * b + 6] = v
+        found = _solve(_Problem(params, kind, rate, start), tolerance)
+        if best is None or not best[1] <= found[1]:
+            best = found
+        if found[1] <= tolerance:
+            break
+    problem, residual, x, acc, worst = best
     if not np.isfinite(residual) or residual > tolerance:
-        raise TrimError(f"{kind} trim not found: residual {residual:.3g} (SI) after the solve "
-                        f"(tolerance {tolerance:g})")
-    return Trim(kind, params, x, np.zeros(3), rate, float(residual), system)
+        body = "capsule" if worst == 0 else f"chute[{worst}]"
+        raise TrimError(
+            f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
+            f"largest at the {body}, {np.linalg.norm(acc[worst]):.3g} m/s2) after the "
+            f"solve (tolerance {tolerance:g})")
+    common = acc[0].copy() if problem.q_fixed else np.zeros(3)
+    return Trim(kind, params, x, np.zeros(3), rate, float(residual),
+                nonlinear_system(params, rate=rate), acc, problem.scales.copy(), common,
+                float(tolerance))
 
 
-def _operating_point(system, guess, y0, fixed, conditions, deriv_rows, derivs):
-    return control.find_operating_point(
-        system, guess, np.zeros(3), y0, state_indices=fixed, input_indices=[0, 1, 2],
-        output_indices=conditions, deriv_indices=deriv_rows, derivs=derivs,
-        root_method="lm", root_kwargs={"options": {"xtol": 1e-15, "ftol": 1e-15}},
-        return_result=True)
+def _solve(problem, tolerance):
+    """Solve one trim problem; (problem, residual, state, accelerations, worst body)."""
+    z0 = problem.z0()
+    problem.z_start = z0.copy()
+    x = problem.state(z0)
+    problem.scales = problem.force_scales(x, problem.accelerations(x))
+    if z0.size:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # first with the azimuths pinned (weakly: 1e-3 per radian, against conditions
+            # of order one per riser length), then free, from there
+            for pin in (1e-3, 1e-3, 0.0):
+                problem.pin = pin
+                try:
+                    sol = least_squares(problem.residual, z0, method="lm", x_scale="jac",
+                                        xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                                        max_nfev=200 * (z0.size + 1))
+                except ValueError:   # non-finite residual at the guess
+                    break
+                z0 = sol.x
+                x = problem.state(z0)
+                # the force scales at the solution: solve again if they moved
+                scales = problem.force_scales(x, problem.accelerations(x))
+                moved = np.max(np.abs(scales / problem.scales - 1.0))
+                problem.scales = scales
+                if pin and moved < 1e-6 and np.max(np.abs(problem.residual_matrix(
+                        problem.accelerations(x)))) <= 1e-3 * tolerance:
+                    break    # converged with the azimuths where they started
+            problem.pin = 0.0
+    x = problem.state(z0)
+    acc = problem.accelerations(x)
+    problem.scales = problem.force_scales(x, acc)
+    per_body = np.linalg.norm(problem.residual_matrix(acc), axis=1)
+    worst = int(np.argmax(per_body))
+    return problem, float(np.max(per_body)), x, acc, worst
