@@ -10,15 +10,20 @@ import numpy as np
 
 
 def default_kind(params) -> str:
-    """The trim a case suggests: maypole (orbit rate), flyout (geometric trim angle),
-    glide (wind-angle trim angle), else vertical descent."""
+    """The trim a case suggests: maypole (orbit rate), flyout (geometric trim angle, or
+    a wind-angle trim angle with canopies that start apart), glide (a wind-angle trim
+    angle with one canopy or canopies on one another), else vertical descent."""
     chute = params.chutes[0]
     if chute.init_azimuth_rate:
         return "maypole"
     if chute.alpha_trim and params.aero.angle == 1:
         return "flyout"
     if chute.alpha_trim:
-        return "glide"
+        apart = params.n_chutes > 1 and (
+            any(c.init_flyout > 0.0 for c in params.chutes)
+            and len({round(math.fmod(c.init_azimuth, 2 * math.pi), 9)
+                     for c in params.chutes}) > 1)
+        return "flyout" if apart else "glide"
     return "descent"
 
 
@@ -34,6 +39,9 @@ def add_parsers(sub) -> None:
         p.add_argument("--kind", choices=("descent", "glide", "flyout", "maypole"),
                        help="trim kind (default: from the case)")
         p.add_argument("--json", action="store_true", help="machine-readable output")
+        p.add_argument("--tolerance", type=float, default=None,
+                       help="largest accepted trim residual, relative to each body's "
+                            "force scale (default 1e-9)")
         if name == "linearize":
             p.add_argument("--out", help="write A, B, C, D and the signal names (.npz)")
         if name == "sweep":
@@ -70,34 +78,46 @@ def _run(args) -> int:
     from parafmu.model.cases import load_case
 
     from .modes import linearize, modes, modes_table
-    from .trim import trim
+    from .trim import TOLERANCE, trim
 
     case = load_case(args.case)
     kind = args.kind or default_kind(case.params)
+    tolerance = TOLERANCE if args.tolerance is None else args.tolerance
     if args.command == "sweep":
-        from .sweep import neutral_cn_alphadot, sweep, sweep_figure
+        from .sweep import find_neutral, sweep, sweep_figure
         start, stop, count = args.values.split(":")
-        table = sweep(case.params, np.linspace(float(start), float(stop), int(count)), kind)
-        neutral = neutral_cn_alphadot(case.params, kind)
+        table = sweep(case.params, np.linspace(float(start), float(stop), int(count)), kind,
+                      tolerance=tolerance)
         if args.figure:
             sweep_figure(table, args.figure)
-        _print(table, args.json, {"neutral_CN_alphadot": neutral})
+        try:
+            neutral = find_neutral(case.params, kind, tolerance=tolerance)
+            extra = {"neutral_CN_alphadot": neutral.value, "neutral_mode": neutral.mode,
+                     "unstable": f"{neutral.unstable_side} the neutral value"}
+        except ValueError as exc:
+            extra = {"neutral_CN_alphadot": None, "neutral_search": str(exc)}
+        _print(table.drop(columns=["pattern"]), args.json, extra)
         return 0
     if args.command == "margins":
         import pandas as pd
         from .margins import margins
-        m = margins(case.params, kind)
+        m = margins(case.params, kind, tolerance=tolerance)
         frame = pd.DataFrame([
             ("gain margin on aerodynamic stiffness", m.gain_margin, "factor"),
             ("phase margin", m.phase_margin, "deg"),
             ("crossover frequency", m.crossover, "rad/s"),
             ("delay margin (tolerable aerodynamic lag)", m.delay_margin, "s"),
             ("C_N_alpha limit (swing unstable below)", m.cn_alpha_limit, "1/rad"),
-            ("C_N_alphadot limit (swing unstable below)", m.cn_alphadot_limit, "1")],
+            ("C_N_alphadot limit (a mode unstable beyond)", m.cn_alphadot_limit, "1")],
             columns=["margin", "value", "unit"])
-        _print(frame, args.json, {"case": case.id, "kind": kind})
+        extra = {"case": case.id, "kind": kind}
+        if m.cn_alphadot_mode:
+            extra["C_N_alphadot limit mode"] = m.cn_alphadot_mode
+        if m.failures:
+            extra["not found"] = m.failures
+        _print(frame, args.json, extra)
         return 0
-    point = trim(case.params, kind)
+    point = trim(case.params, kind, tolerance=tolerance)
     if args.command == "trim":
         _print(point.table(), args.json, {"case": case.id, "kind": kind})
     elif args.command == "modes":

@@ -19,14 +19,18 @@ functions the loop transfer function is
 b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). ``control.stability_margins``
 of L (its exact frequency response on 10⁻³…10³ rad/s) gives the gain margin on the aerodynamic stiffness, the phase margin and its
 crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates.
-The parameter margins are the distances from C_Nα and C_Nα̇ to the values where the
-least-damped swing mode of the full model turns unstable (root finding).
+The parameter margins are the values of C_Nα and C_Nα̇ where the full model turns
+unstable: C_Nα where the least-damped swing mode's ζ changes sign (root finding),
+C_Nα̇ where any mode first crosses into the right half-plane
+(:func:`.sweep.find_neutral`, which names it). Each is searched on its own after the
+loop's margins: a search that fails leaves its margin NaN and says why in
+``Margins.failures``, and what was computed before it is kept.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control
 import numpy as np
@@ -35,9 +39,9 @@ from scipy.optimize import brentq
 from parafmu.model.atmosphere import density
 
 from .modes import linearize
-from .sweep import least_damped_swing, neutral_cn_alphadot
+from .sweep import find_neutral, least_damped_swing
 from .system import turning_to_inertial
-from .trim import trim
+from .trim import TOLERANCE, trim
 
 
 @dataclass(frozen=True)
@@ -49,14 +53,17 @@ class Margins:
     phase_margin: float        # deg
     crossover: float           # rad/s, where |L| = 1
     delay_margin: float        # s
-    cn_alpha_limit: float      # C_Nα below which a swing mode is unstable
-    cn_alphadot_limit: float   # C_Nα̇ below which a swing mode is unstable
+    cn_alpha_limit: float      # C_Nα below which a swing mode is unstable (NaN: not found)
+    cn_alphadot_limit: float   # C_Nα̇ at which a mode turns unstable (NaN: not found)
+    cn_alphadot_mode: str = ""  # the mode that turns unstable there
+    failures: dict = field(default_factory=dict)   # margin name -> why it is NaN
 
 
-def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0)):
+def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
+                           tolerance=TOLERANCE):
     """The loop transfer function L(s) at the trim of ``kind`` (see the module text)."""
     plane = np.asarray(plane, dtype=float)
-    point = trim(params, kind)
+    point = trim(params, kind, tolerance=tolerance)
     y = point.outputs()
     n = params.n_chutes
     frozen = params.with_values({
@@ -64,7 +71,7 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0)):
         **{f"chute[{i}].CN_alphadot": 0.0 for i in range(1, n + 1)},
         **{f"chute[{i}].CN0": params.chutes[i - 1].CN0 + params.chutes[i - 1].CN_alpha
            * (y[f"chute[{i}].alpha"] - params.chutes[i - 1].alpha_trim) for i in range(1, n + 1)}})
-    plant = trim(frozen, kind)
+    plant = trim(frozen, kind, tolerance=tolerance)
     A = linearize(plant).A
     x0 = turning_to_inertial(plant.state, plant.rate)
     B = np.zeros((A.shape[0], 1))
@@ -106,25 +113,46 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0)):
     return control.ss(A, B, -gains @ C, 0.0), point
 
 
-def margins(params, kind="descent", plane=(0.0, 1.0, 0.0)) -> Margins:
-    """Gain, phase and delay margins of the aerodynamic loop, and parameter margins."""
-    loop, _ = loop_transfer_function(params, kind, plane)
+def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE) -> Margins:
+    """Gain, phase and delay margins of the aerodynamic loop, and parameter margins.
+
+    The loop's margins come first (a failed trim there raises); the parameter margins
+    are searched after, each on its own: one that fails is NaN, its reason in
+    ``failures``, and the others are kept.
+    """
+    loop, _ = loop_transfer_function(params, kind, plane, tolerance)
     omega = np.logspace(-3, 3, 40001)
     gm, pm, _, wcg, wcp, _ = control.stability_margins(control.frd(loop, omega))
     gm = float(gm) if gm is not None and np.isfinite(gm) else math.inf
     delay = math.radians(pm) / wcp if wcp and np.isfinite(wcp) and wcp > 0 else math.inf
+    failures = {}
 
-    def zeta(value, field):
-        p = params.with_values({f"chute[{i}].{field}": value
+    def zeta(value, field_):
+        p = params.with_values({f"chute[{i}].{field_}": value
                                 for i in range(1, params.n_chutes + 1)})
-        return least_damped_swing(p, kind).zeta
+        return least_damped_swing(p, kind, tolerance).zeta
 
-    chute = params.chutes[0]
-    low, high = -abs(chute.CN_alpha), abs(chute.CN_alpha)
-    cna_limit = brentq(lambda v: zeta(v, "CN_alpha"), low, high, xtol=1e-10) \
-        if zeta(low, "CN_alpha") * zeta(high, "CN_alpha") < 0 else math.nan
+    cna_limit = math.nan
+    try:
+        chute = params.chutes[0]
+        low, high = -abs(chute.CN_alpha), abs(chute.CN_alpha)
+        z_low, z_high = zeta(low, "CN_alpha"), zeta(high, "CN_alpha")
+        if z_low * z_high < 0:
+            cna_limit = brentq(lambda v: zeta(v, "CN_alpha"), low, high, xtol=1e-10)
+        else:
+            failures["cn_alpha_limit"] = (
+                f"zeta of the least-damped swing mode keeps its sign for C_N_alpha within "
+                f"±{high:g} ({z_low:.3g} at {low:g}, {z_high:.3g} at {high:g})")
+    except Exception as exc:      # a trim or a search failed: say so, keep the rest
+        failures["cn_alpha_limit"] = f"{type(exc).__name__}: {exc}"
+    cnad_limit, cnad_mode = math.nan, ""
+    try:
+        neutral = find_neutral(params, kind, tolerance=tolerance)
+        cnad_limit, cnad_mode = neutral.value, neutral.mode
+    except Exception as exc:
+        failures["cn_alphadot_limit"] = f"{type(exc).__name__}: {exc}"
     return Margins(loop, gm, float(pm), float(wcp), delay, float(cna_limit),
-                   float(neutral_cn_alphadot(params, kind)))
+                   float(cnad_limit), cnad_mode, failures)
 
 
 def delayed_loop_poles(loop, delay: float, order: int = 8) -> np.ndarray:

@@ -45,9 +45,11 @@ the member ``a``/``b`` of a degenerate pair, 0 < m < N/2):
 * canopies on one vertical: ``pendulum`` when they move together, ``scissors
   (North-Down)`` / ``(East-Down)`` when opposed.
 
-Left out: the integrator-like poles of the position states (|λ| < 1e-3 rad/s with a
-shape that is almost all position: the common translation, and the slow altitude
-drift of density), and, with rigid risers, the constraint's own stabilisation poles
+Left out: the poles slower than 1e-3 rad/s (time constants beyond 1000 s, longer than
+a descent lasts): the zero eigenvalues of the model's symmetries — the common
+translation, the heading of a glide, the azimuths of a cone's canopies (no force
+turns them) — which round-off splits into noise of up to 3e-4 rad/s of either sign,
+and the slow altitude drift of density; and, with rigid risers, the constraint's own stabilisation poles
 at λ = −β (Baumgarte rate), which are numerical, not physical. For each mode: ω_n = |λ|,
 ζ = −Re λ/|λ|, damped period 2π/|Im λ|, time to half (Re λ < 0) or double amplitude
 ln 2/|Re λ|. An eigenvalue with |Im λ| ≤ 1e-6·|λ| (or below the round-off
@@ -65,8 +67,10 @@ import numpy as np
 
 from parafmu.model.dynamics import CONSTRAINT_RATE, RIGID
 
-from .system import turning_to_inertial
+from .system import derivatives, outputs, turning_to_inertial
 
+#: Poles slower than this [rad/s] are left out (see the module text).
+SLOW = 1e-3
 #: |Im λ| ≤ REAL·|λ|: a real eigenvalue.
 REAL = 1e-6
 #: Eigenvalues within DEGENERATE·|λ| of each other form one degenerate set.
@@ -79,9 +83,36 @@ SWING_FAMILY = "swing"
 
 
 def linearize(trim) -> control.StateSpace:
-    """The linear model at ``trim`` (states, inputs and outputs named)."""
-    return control.linearize(trim.system, trim.state, trim.inputs, name="linear",
-                             copy_names=True)
+    """The linear model at ``trim`` (states, inputs and outputs named as the nonlinear
+    system's).
+
+    Central differences of the model's right-hand side and outputs, the step of each
+    state 1e-5·max(1, |x_j|) (python-control's own ``linearize`` takes forward steps
+    of 1e-6: its error of ~1e-6 splits the symmetry's zero eigenvalues, the
+    translations and the heading of a glide, into noise of 1e-3 rad/s, where a slow
+    mode would be)."""
+    sys_ = trim.system
+    x0 = np.asarray(trim.state, dtype=float)
+    u0 = np.asarray(trim.inputs, dtype=float)
+    rhs = lambda x, u: derivatives(0.0, x, u, trim.params, trim.rate)
+    out = lambda x, u: outputs(0.0, x, u, trim.params, trim.rate)
+
+    def jacobian(fun, z0, other, first):
+        columns = []
+        for j in range(len(z0)):
+            h = 1e-5 * max(1.0, abs(z0[j]))
+            up, down = z0.copy(), z0.copy()
+            up[j] += h
+            down[j] -= h
+            a, b = (fun(up, other), fun(down, other)) if first else \
+                (fun(other, up), fun(other, down))
+            columns.append((a - b) / (2.0 * h))
+        return np.column_stack(columns)
+
+    A, C = jacobian(rhs, x0, u0, True), jacobian(out, x0, u0, True)
+    B, D = jacobian(rhs, u0, x0, False), jacobian(out, u0, x0, False)
+    return control.ss(A, B, C, D, states=sys_.state_labels, inputs=sys_.input_labels,
+                      outputs=sys_.output_labels, name="linear")
 
 
 @dataclass(frozen=True)
@@ -411,10 +442,8 @@ def _split(group, geo, A, tol):
 
 
 def _is_integrator(lam, vector, n):
-    """An integrator-like pole of the position states."""
-    pos = np.concatenate([vector[6 * b:6 * b + 3] for b in range(n + 1)])
-    share = np.linalg.norm(pos) ** 2 / (np.linalg.norm(vector) ** 2 or 1.0)
-    return abs(lam) < 1e-3 and share > 0.99
+    """A pole slower than SLOW: the symmetry's zero eigenvalues and the density drift."""
+    return abs(lam) < SLOW
 
 
 def _normalised(v):

@@ -1,30 +1,45 @@
 """Damping from C_Nα̇: sweeps of the modes and the neutral value of C_Nα̇.
 
 :func:`sweep` re-trims and re-linearises for each value of C_Nα̇ (set on every canopy)
-and tabulates ω_n and ζ of every mode; :func:`neutral_cn_alphadot` finds by root
-finding (Brent) the C_Nα̇ at which the least-damped swing mode has ζ = 0.
+and tabulates ω_n and ζ of every mode. Each mode is followed from one value to the next
+by continuity — of its eigenvalue and of its eigenvector (the modal assurance
+criterion |v₁ᴴv₂|², the vectors unit) — not by its name: the rows of one mode carry
+one ``track`` number, and the figure joins a track's points.
+
+:func:`find_neutral` scans C_Nα̇ outward from ``center`` (0 by default) in both
+directions, following every mode, oscillatory or real, and returns the first value at
+which any of them crosses into the right half-plane (Re λ from ≤ 0 to > 0, refined by
+Brent's method on that mode), with the mode's name; :func:`neutral_cn_alphadot` is
+its value.
 
 With the prescribed (geometric) aerodynamics the only damping of the swing is the
 C_Nα̇ term (2ζω_n = Q·C_Nα̇·D0/(2V∞·m_B·L)), so the neutral value is 0. With the
-wind-angle (physical) aerodynamics the canopy's own swing relative to the flow (the
-weathercock mode at ω ≈ √(Q·C_Nα/(m_B·L)), the geometric model's pendulum) also
-changes its angle of attack through its own velocity (α ≈ θ + L·θ̇/V), which damps
-through C_Nα with 2ζω ∝ C_Nα·L/V; the C_Nα̇ term adds C_Nα̇·D0/(2V). The neutral value
-is therefore negative, near −2·C_Nα·L/D0 (−2.13 for the report's system with rigid
-150 ft risers, against −2·0.85·150/116 = −2.20 from that estimate, which leaves out
-the capsule's motion). The system pendulum (ω → √(g/L)) draws its damping from drag,
-not from C_Nα̇, and stays damped.
+wind-angle (physical) aerodynamics a canopy swinging relative to the flow at angular
+rate θ̇ also changes its own angle of attack through its velocity, α ≈ θ + L·θ̇/V,
+which damps through C_Nα (2ζω ∝ C_Nα·L/V); the C_Nα̇ term adds C_Nα̇·D0/(2V). For a
+canopy whose riser is on the flow (zero trim angle: the merged canopies of the
+report's system) the two cancel at about C_Nα̇ = −2·C_Nα·L/D0 (−2.13 for that system
+with rigid 150 ft risers, against −2.20 from the estimate, which leaves out the
+capsule's motion). That rule needs the canopy to swing about the flow direction: at a
+trim angle the cluster's canopies sit in a cone, their tangential (yaw and scissors)
+motions are damped by C_Nα̇ but not restored, and the first mode to go unstable can be
+one of those, far nearer zero (see the README).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, linear_sum_assignment
 
-from .modes import modes
-from .trim import trim
+from .modes import SWING_FAMILY, modes
+from .trim import TOLERANCE, trim
 
-SWING = ("pendulum", "scissors", "yaw")
+#: A mode counts as unstable when Re λ > UNSTABLE·max(1, |λ|) (round-off of a neutral
+#: mode's real part is far below).
+UNSTABLE = 1e-9
 
 
 def _with_cn_alphadot(params, value):
@@ -32,66 +47,200 @@ def _with_cn_alphadot(params, value):
                                for i in range(1, params.n_chutes + 1)})
 
 
-def least_damped_swing(params, kind="descent"):
-    """The least-damped swing mode (pendulum, scissors or yaw; a real pole counts
-    with ζ = ±1)."""
-    found = [m for m in modes(trim(params, kind)) if m.name.startswith(SWING)]
+def least_damped_swing(params, kind="descent", tolerance=TOLERANCE):
+    """The least-damped swing mode (of the canopies' angles: pendulum, breathing,
+    scissors, yaw; a real pole counts with ζ = ±1)."""
+    found = [m for m in modes(trim(params, kind, tolerance=tolerance))
+             if m.family == SWING_FAMILY]
     if not found:
         raise ValueError("no swing mode at this trim")
     return min(found, key=lambda m: m.zeta)
 
 
-def sweep(params, values, kind="descent"):
-    """Modes for each C_Nα̇ in ``values``: a DataFrame with one row per mode."""
+def match(previous, current):
+    """Pairs (i, j) of modes of ``previous`` and ``current`` that are one mode: an
+    assignment minimising the eigenvalues' relative distance plus 1 − the modal
+    assurance criterion; a pair costing more than 1 is no match."""
+    if not previous or not current:
+        return []
+    cost = np.empty((len(previous), len(current)))
+    for i, a in enumerate(previous):
+        for j, b in enumerate(current):
+            mac = abs(np.vdot(a.vector, b.vector)) ** 2
+            distance = abs(a.eigenvalue - b.eigenvalue) / (abs(a.eigenvalue)
+                                                            + abs(b.eigenvalue) + 1e-9)
+            cost[i, j] = distance + (1.0 - mac)
+    rows, cols = linear_sum_assignment(cost)
+    return [(i, j) for i, j in zip(rows, cols) if cost[i, j] <= 1.0]
+
+
+def track(mode_lists):
+    """Track numbers for the modes of consecutive parameter values: a list (per value)
+    of lists (per mode) of integers; a mode without a match starts a new track."""
+    out, next_id, previous, previous_ids = [], 0, [], []
+    for current in mode_lists:
+        ids = [None] * len(current)
+        for i, j in match(previous, current):
+            ids[j] = previous_ids[i]
+        for j in range(len(current)):
+            if ids[j] is None:
+                ids[j], next_id = next_id, next_id + 1
+        out.append(ids)
+        previous, previous_ids = current, ids
+    return out
+
+
+def sweep(params, values, kind="descent", tolerance=TOLERANCE):
+    """Modes for each C_Nα̇ in ``values``: a DataFrame with one row per mode, its
+    ``track`` (the same mode across the values, by continuity) and name."""
     import pandas as pd
+    values = [float(v) for v in values]
+    found = [modes(trim(_with_cn_alphadot(params, v), kind, tolerance=tolerance))
+             for v in values]
     rows = []
-    for value in values:
-        for m in modes(trim(_with_cn_alphadot(params, value), kind)):
-            rows.append({"CN_alphadot": float(value), "mode": m.name,
-                         "eigenvalue": m.eigenvalue, "omega_n [rad/s]": m.omega_n,
-                         "zeta": m.zeta})
+    for value, current, ids in zip(values, found, track(found)):
+        for m, k in zip(current, ids):
+            rows.append({"CN_alphadot": value, "track": k, "mode": m.name,
+                         "pattern": m.pattern, "eigenvalue": m.eigenvalue,
+                         "omega_n [rad/s]": m.omega_n, "zeta": m.zeta})
     return pd.DataFrame(rows)
 
 
-def neutral_cn_alphadot(params, kind="descent", limit=5.0, step=0.25, xtol=1e-12):
-    """C_Nα̇ nearest 0 at which the least-damped swing mode is neutral (ζ = 0).
+@dataclass(frozen=True)
+class Neutral:
+    """Where a mode first crosses into the right half-plane as C_Nα̇ moves from the
+    centre of the search."""
 
-    The values 0, ±step, ±2·step … up to ±limit are scanned for a change of sign of ζ,
-    which Brent's method then refines.
+    value: float          # C_Nα̇ at the crossing
+    mode: str             # the mode's name there
+    eigenvalue: complex   # its eigenvalue there (Re λ = 0)
+    unstable_side: str    # "below" or "above": where the mode is unstable
+
+    def __float__(self):
+        return self.value
+
+
+def _limit(m):
+    return UNSTABLE * max(1.0, abs(m.eigenvalue))
+
+
+def _carry(previous, flags, current):
+    """Flags (unstable since the centre) carried to ``current`` by :func:`match`; a
+    mode without a match is not flagged."""
+    out = [False] * len(current)
+    for i, j in match(previous, current):
+        out[j] = flags[i]
+    return out
+
+
+def _growth(found, flags):
+    """The largest Re λ − threshold of the modes not flagged, and that mode."""
+    best = None
+    for m, flag in zip(found, flags):
+        if not flag and (best is None or m.eigenvalue.real - _limit(m)
+                         > best.eigenvalue.real - _limit(best)):
+            best = m
+    return (-math.inf, None) if best is None else (best.eigenvalue.real - _limit(best), best)
+
+
+def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center=0.0,
+                 tolerance=TOLERANCE) -> Neutral:
+    """The C_Nα̇ nearest ``center`` at which any mode crosses into the right half-plane.
+
+    Every mode, oscillatory or real, is followed from ``center`` outward (center ±
+    step, ± 2·step … up to ± limit, both sides) by :func:`match`; those already
+    unstable at the centre are set aside (followed, but not watched). Where a watched
+    mode is stable (or not yet listed) at one scanned value and unstable at the next,
+    Brent's method finds the root of its Re λ, the mode followed through all the
+    model's eigenvalues by its eigenvector; the crossing nearest the centre is
+    returned, with the mode's name. A mode neutral at the centre and unstable at the
+    first step gives the centre itself. A mode that turns unstable and stable again
+    within one step is not seen: make ``step`` smaller.
 
     Raises
     ------
     ValueError
-        ζ does not change sign within ±limit.
+        No mode crosses within ±limit (the message says what was seen).
     """
-    def zeta(value):
-        return least_damped_swing(_with_cn_alphadot(params, value), kind).zeta
+    def at(value):
+        return modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
 
-    z0 = zeta(0.0)
-    if z0 == 0.0:
-        return 0.0
+    start = at(center)
+    start_flags = [m.eigenvalue.real > _limit(m) for m in start]
+    sides = {-1: (center, start, start_flags), 1: (center, start, start_flags)}
+    brackets = []
     for k in range(1, int(round(limit / step)) + 1):
-        for a, b in ((-(k - 1) * step, -k * step), ((k - 1) * step, k * step)):
-            za, zb = zeta(a), zeta(b)
-            if za == 0.0:
-                return a
-            if za * zb < 0.0:
-                return brentq(zeta, min(a, b), max(a, b), xtol=xtol)
-    raise ValueError(f"zeta of the least-damped swing mode keeps its sign ({z0:.3g} at 0) "
-                     f"for C_N_alphadot within ±{limit:g}")
+        for sign in (-1, 1):
+            near_value, near, near_flags = sides[sign]
+            far_value = center + sign * k * step
+            far = at(far_value)
+            far_flags = _carry(near, near_flags, far)
+            if _growth(near, near_flags)[0] <= 0.0 < _growth(far, far_flags)[0]:
+                brackets.append((near_value, near, near_flags, far_value, far, far_flags))
+            sides[sign] = (far_value, far, far_flags)
+        if brackets:
+            break
+    if not brackets:
+        unstable = [m.name for m, flag in zip(start, start_flags) if flag]
+        raise ValueError(
+            f"no mode crosses into the right half-plane for C_N_alphadot within "
+            f"{center:g} ± {limit:g}" + (f" (unstable throughout: {', '.join(unstable)})"
+                                         if unstable else ""))
+    results = []
+    for near_value, near, near_flags, far_value, far, far_flags in brackets:
+        for culprit, flag in zip(far, far_flags):
+            if flag or not culprit.eigenvalue.real > _limit(culprit):
+                continue
+            value, lam = _refine(params, kind, tolerance, culprit, near_value, far_value, xtol)
+            results.append(Neutral(float(value), culprit.name, lam,
+                                   "below" if far_value < near_value else "above"))
+    return min(results, key=lambda r: (abs(r.value - center), -r.eigenvalue.imag))
+
+
+def _refine(params, kind, tolerance, culprit, near_value, far_value, xtol):
+    """Where ``culprit`` (unstable at ``far_value``) has Re λ = 0, followed through
+    every eigenvalue of the linear model (also those too slow to be listed, so that a
+    mode whose λ passes through zero is followed there) by its eigenvector."""
+    from .modes import linearize
+
+    def eigenvalue(value):
+        point = trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance)
+        values, vectors = np.linalg.eig(np.asarray(linearize(point).A))
+        unit = vectors / np.linalg.norm(vectors, axis=0)
+        mac = np.abs(culprit.vector.conj() @ unit) ** 2
+        return complex(values[int(np.argmax(mac))])
+
+    near = eigenvalue(near_value).real
+    if near >= 0.0:          # neutral to round-off where the scan left it
+        return near_value, eigenvalue(near_value)
+    a, b = sorted((near_value, far_value))
+    value = brentq(lambda v: eigenvalue(v).real, a, b, xtol=xtol)
+    return value, eigenvalue(value)
+
+
+def neutral_cn_alphadot(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12,
+                        center=0.0, tolerance=TOLERANCE) -> float:
+    """C_Nα̇ nearest ``center`` at which any mode turns unstable (see
+    :func:`find_neutral`, which also names the mode)."""
+    return find_neutral(params, kind, limit, step, xtol, center, tolerance).value
 
 
 def sweep_figure(table, path):
-    """ζ of each mode against C_Nα̇, and the root locus, to ``path`` (PNG)."""
+    """ζ of each mode against C_Nα̇, and the root locus, to ``path`` (PNG); each line
+    is one mode followed by continuity (``track``), labelled by its name where it
+    starts."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for name, group in table.groupby("mode"):
-        ax1.plot(group["CN_alphadot"], group["zeta"], "o-", ms=3, label=name)
+    groups = table.groupby("track") if "track" in table else table.groupby("mode")
+    for _, group in groups:
+        group = group.sort_values("CN_alphadot")
+        label = group["mode"].iloc[0]
+        line, = ax1.plot(group["CN_alphadot"], group["zeta"], "o-", ms=3, label=label)
         lam = np.asarray(group["eigenvalue"].tolist())
-        ax2.plot(lam.real, lam.imag, "o-", ms=3, label=name)
+        ax2.plot(lam.real, lam.imag, "o-", ms=3, color=line.get_color())
     ax1.axhline(0.0, color="k", lw=0.8)
     ax1.set_xlabel("C_N_alphadot")
     ax1.set_ylabel("damping ratio zeta")
@@ -102,7 +251,7 @@ def sweep_figure(table, path):
     ax2.set_title("root locus as C_N_alphadot varies")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+    ax1.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
