@@ -45,6 +45,10 @@ the member ``a``/``b`` of a degenerate pair, 0 < m < N/2):
 * canopies on one vertical: ``pendulum`` when they move together, ``scissors
   (North-Down)`` / ``(East-Down)`` when opposed.
 
+A class holds as many modes as it has states (the system pendulum, the canopies'
+own swing relative to the flow, their overdamped companions): after the first,
+modes of one name are numbered ``#2``, ``#3`` …, oscillatory before real, slower first.
+
 Left out: the poles slower than 1e-3 rad/s (time constants beyond 1000 s, longer than
 a descent lasts): the zero eigenvalues of the model's symmetries — the common
 translation, the heading of a glide, the azimuths of a cone's canopies (no force
@@ -495,7 +499,20 @@ def modes(trim, linear=None) -> list[Mode]:
                              and 0 < m_ < n / 2 and not (family == "swing" and m_ == 1)) else ""
             name, pattern = _name(family, m_, component, vec, geo, paired)
             found.append(_mode(name, lam_, shape, pattern, family, m_, paired, vec))
-    return sorted(found, key=lambda m: (m.zeta, m.omega_n))
+    return sorted(_numbered(found), key=lambda m: (m.zeta, m.omega_n))
+
+
+def _numbered(found):
+    """Modes sharing a name (one symmetry class has as many modes as its states allow)
+    numbered ``#2``, ``#3`` … after the first: oscillatory before real, slower first."""
+    from dataclasses import replace
+    out, groups = [], {}
+    for m in found:
+        groups.setdefault(m.name, []).append(m)
+    for name, group in groups.items():
+        group.sort(key=lambda m: (not m.oscillatory, m.omega_n))
+        out += [replace(m, name=f"{name} #{k + 1}") if k else m for k, m in enumerate(group)]
+    return out
 
 
 def _mode(name, lam, shape, pattern, family, m, pair, vector):
