@@ -3,8 +3,10 @@
 :func:`sweep` re-trims and re-linearises for each value of C_Nα̇ (set on every canopy)
 and tabulates ω_n and ζ of every mode. Each mode is followed from one value to the next
 by continuity — of its eigenvalue and of its eigenvector (the modal assurance
-criterion |v₁ᴴv₂|², the vectors unit) — not by its name: the rows of one mode carry
-one ``track`` number, and the figure joins a track's points.
+criterion |v₁ᴴv₂|², the vectors unit) — not by its name: where a step is too coarse
+for a certain match (the slow modes of a cluster reorganise within 0.1 of C_Nα̇), it
+is halved and followed through the midpoint (:func:`follow`). The rows of one mode
+carry one ``track`` number, and the figure joins a track's points.
 
 :func:`find_neutral` scans C_Nα̇ outward from ``center`` (0 by default) in both
 directions, following every mode, oscillatory or real, and returns the first value at
@@ -57,12 +59,11 @@ def least_damped_swing(params, kind="descent", tolerance=TOLERANCE):
     return min(found, key=lambda m: m.zeta)
 
 
-def match(previous, current):
-    """Pairs (i, j) of modes of ``previous`` and ``current`` that are one mode: an
-    assignment minimising the eigenvalues' relative distance plus 1 − the modal
-    assurance criterion; a pair costing more than 1 is no match."""
-    if not previous or not current:
-        return []
+#: A match costing at most this is certain; a step with a less certain match is halved.
+CERTAIN = 0.2
+
+
+def _costs(previous, current):
     cost = np.empty((len(previous), len(current)))
     for i, a in enumerate(previous):
         for j, b in enumerate(current):
@@ -70,39 +71,76 @@ def match(previous, current):
             distance = abs(a.eigenvalue - b.eigenvalue) / (abs(a.eigenvalue)
                                                             + abs(b.eigenvalue) + 1e-9)
             cost[i, j] = distance + (1.0 - mac)
+    return cost
+
+
+def match(previous, current):
+    """Pairs (i, j) of modes of ``previous`` and ``current`` that are one mode: an
+    assignment minimising the eigenvalues' relative distance plus 1 − the modal
+    assurance criterion; a pair costing more than 1 is no match."""
+    if not previous or not current:
+        return []
+    cost = _costs(previous, current)
     rows, cols = linear_sum_assignment(cost)
     return [(i, j) for i, j in zip(rows, cols) if cost[i, j] <= 1.0]
 
 
-def track(mode_lists):
-    """Track numbers for the modes of consecutive parameter values: a list (per value)
-    of lists (per mode) of integers; a mode without a match starts a new track."""
-    out, next_id, previous, previous_ids = [], 0, [], []
-    for current in mode_lists:
-        ids = [None] * len(current)
-        for i, j in match(previous, current):
-            ids[j] = previous_ids[i]
-        for j in range(len(current)):
-            if ids[j] is None:
-                ids[j], next_id = next_id, next_id + 1
-        out.append(ids)
-        previous, previous_ids = current, ids
-    return out
+def _certain(previous, current):
+    if len(previous) != len(current):
+        return False
+    if not previous:
+        return True
+    cost = _costs(previous, current)
+    rows, cols = linear_sum_assignment(cost)
+    return bool(np.all(cost[rows, cols] <= CERTAIN))
+
+
+def follow(at, a, found_a, b, found_b=None, depth=6):
+    """The modes at ``b`` and, for each, the index of the same mode at ``a`` (None: a
+    mode that has no counterpart, e.g. where two real roots meet and turn complex).
+    ``at(value)`` gives the modes at a value; a step whose match is not certain is
+    halved (down to 2^-depth of it) and followed through the midpoint."""
+    found_b = at(b) if found_b is None else found_b
+    if depth == 0 or _certain(found_a, found_b):
+        mapping = [None] * len(found_b)
+        for i, j in match(found_a, found_b):
+            mapping[j] = i
+        return found_b, mapping
+    mid = 0.5 * (a + b)
+    found_m, to_a = follow(at, a, found_a, mid, None, depth - 1)
+    found_b, to_m = follow(at, mid, found_m, b, found_b, depth - 1)
+    return found_b, [None if k is None else to_a[k] for k in to_m]
 
 
 def sweep(params, values, kind="descent", tolerance=TOLERANCE):
     """Modes for each C_Nα̇ in ``values``: a DataFrame with one row per mode, its
-    ``track`` (the same mode across the values, by continuity) and name."""
+    ``track`` (the same mode across the values, followed by continuity through
+    intermediate values where a step is too coarse to be certain) and name."""
     import pandas as pd
+
+    def at(value):
+        return modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
+
     values = [float(v) for v in values]
-    found = [modes(trim(_with_cn_alphadot(params, v), kind, tolerance=tolerance))
-             for v in values]
-    rows = []
-    for value, current, ids in zip(values, found, track(found)):
-        for m, k in zip(current, ids):
-            rows.append({"CN_alphadot": value, "track": k, "mode": m.name,
+    rows, previous, previous_ids, next_id = [], None, [], 0
+    for k, value in enumerate(values):
+        if previous is None:
+            current, mapping = at(value), None
+        else:
+            current, mapping = follow(at, values[k - 1], previous, value)
+        ids = []
+        for j in range(len(current)):
+            i = None if mapping is None else mapping[j]
+            if i is None:
+                ids.append(next_id)
+                next_id += 1
+            else:
+                ids.append(previous_ids[i])
+        for m, track_id in zip(current, ids):
+            rows.append({"CN_alphadot": value, "track": track_id, "mode": m.name,
                          "pattern": m.pattern, "eigenvalue": m.eigenvalue,
                          "omega_n [rad/s]": m.omega_n, "zeta": m.zeta})
+        previous, previous_ids = current, ids
     return pd.DataFrame(rows)
 
 
@@ -124,13 +162,10 @@ def _limit(m):
     return UNSTABLE * max(1.0, abs(m.eigenvalue))
 
 
-def _carry(previous, flags, current):
-    """Flags (unstable since the centre) carried to ``current`` by :func:`match`; a
-    mode without a match is not flagged."""
-    out = [False] * len(current)
-    for i, j in match(previous, current):
-        out[j] = flags[i]
-    return out
+def _carry(flags, mapping):
+    """Flags (unstable since the centre) carried along a :func:`follow` mapping; a mode
+    without a counterpart is not flagged."""
+    return [False if i is None else flags[i] for i in mapping]
 
 
 def _growth(found, flags):
@@ -148,7 +183,7 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
     """The C_Nα̇ nearest ``center`` at which any mode crosses into the right half-plane.
 
     Every mode, oscillatory or real, is followed from ``center`` outward (center ±
-    step, ± 2·step … up to ± limit, both sides) by :func:`match`; those already
+    step, ± 2·step … up to ± limit, both sides) by :func:`follow`; those already
     unstable at the centre are set aside (followed, but not watched). Where a watched
     mode is stable (or not yet listed) at one scanned value and unstable at the next,
     Brent's method finds the root of its Re λ, the mode followed through all the
@@ -173,8 +208,8 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
         for sign in (-1, 1):
             near_value, near, near_flags = sides[sign]
             far_value = center + sign * k * step
-            far = at(far_value)
-            far_flags = _carry(near, near_flags, far)
+            far, mapping = follow(at, near_value, near, far_value)
+            far_flags = _carry(near_flags, mapping)
             if _growth(near, near_flags)[0] <= 0.0 < _growth(far, far_flags)[0]:
                 brackets.append((near_value, near, near_flags, far_value, far, far_flags))
             sides[sign] = (far_value, far, far_flags)
@@ -192,7 +227,11 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
             if flag or not culprit.eigenvalue.real > _limit(culprit):
                 continue
             value, lam = _refine(params, kind, tolerance, culprit, near_value, far_value, xtol)
-            results.append(Neutral(float(value), culprit.name, lam,
+            # named where it crosses (the listed mode nearest in shape)
+            there = modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
+            name = max(there, key=lambda m: abs(np.vdot(culprit.vector, m.vector)) ** 2
+                       - abs(m.eigenvalue - lam)).name if there else culprit.name
+            results.append(Neutral(float(value), name, lam,
                                    "below" if far_value < near_value else "above"))
     return min(results, key=lambda r: (abs(r.value - center), -r.eigenvalue.imag))
 
