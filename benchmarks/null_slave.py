@@ -25,6 +25,16 @@ class NullSlave(Fmi2Slave):
                          initial="calculated")
 
     def exit_initialization_mode(self):
+        step = _compiled_step()
+        self.set_compiled_step(step.address, np.zeros(1, dtype=np.int64), [self.clock])
+
+
+_STEP = []
+
+
+def _compiled_step():
+    """The do-nothing step, compiled once per process (as the capsule's is)."""
+    if not _STEP:
         from numba import cfunc, types
 
         @cfunc(types.int32(types.CPointer(types.CPointer(types.float64)),
@@ -33,5 +43,5 @@ class NullSlave(Fmi2Slave):
             buffers[0][0] = t + h
             return 0
 
-        self._compiled = step     # kept alive with the instance
-        self.set_compiled_step(step.address, np.zeros(1, dtype=np.int64), [self.clock])
+        _STEP.append(step)
+    return _STEP[0]
