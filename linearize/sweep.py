@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
-from .modes import SWING_FAMILY, modes
+from .modes import DEGENERATE, NOISE, SWING_FAMILY, modes
 from .trim import TOLERANCE, trim
 
 #: A mode counts as unstable when Re λ > UNSTABLE·max(1, |λ|) (round-off of a neutral
@@ -63,15 +63,37 @@ def least_damped_swing(params, kind="descent", tolerance=TOLERANCE):
 CERTAIN = 0.2
 
 
+def _groups(found):
+    """For each mode, the indices of the modes degenerate with it (itself included)."""
+    scale = max((abs(m.eigenvalue) for m in found), default=0.0)
+    out = []
+    for m in found:
+        tol = max(DEGENERATE * abs(m.eigenvalue), NOISE * scale)
+        out.append([k for k, o in enumerate(found) if abs(o.eigenvalue - m.eigenvalue) <= tol])
+    return out
+
+
 def _costs(previous, current):
+    """(assignment cost, certainty cost) of each pair: the eigenvalues' relative distance
+    plus 1 − the modal assurance criterion, the latter against the span of the current
+    mode's degenerate set for certainty (its members are any basis of it), and the
+    member's own as a tie-breaker for the assignment."""
+    groups = _groups(current)
+    bases = []
+    for group in groups:
+        q, _ = np.linalg.qr(np.column_stack([current[k].vector for k in group]))
+        bases.append(q)
     cost = np.empty((len(previous), len(current)))
+    certain = np.empty_like(cost)
     for i, a in enumerate(previous):
         for j, b in enumerate(current):
-            mac = abs(np.vdot(a.vector, b.vector)) ** 2
+            own = abs(np.vdot(a.vector, b.vector)) ** 2
+            span = float(np.linalg.norm(bases[j].conj().T @ a.vector) ** 2)
             distance = abs(a.eigenvalue - b.eigenvalue) / (abs(a.eigenvalue)
                                                             + abs(b.eigenvalue) + 1e-9)
-            cost[i, j] = distance + (1.0 - mac)
-    return cost
+            certain[i, j] = distance + (1.0 - span)
+            cost[i, j] = certain[i, j] + 0.1 * (1.0 - own)
+    return cost, certain
 
 
 def match(previous, current):
@@ -80,9 +102,9 @@ def match(previous, current):
     assurance criterion; a pair costing more than 1 is no match."""
     if not previous or not current:
         return []
-    cost = _costs(previous, current)
+    cost, certain = _costs(previous, current)
     rows, cols = linear_sum_assignment(cost)
-    return [(i, j) for i, j in zip(rows, cols) if cost[i, j] <= 1.0]
+    return [(i, j) for i, j in zip(rows, cols) if certain[i, j] <= 1.0]
 
 
 def _certain(previous, current):
@@ -90,9 +112,9 @@ def _certain(previous, current):
         return False
     if not previous:
         return True
-    cost = _costs(previous, current)
+    cost, certain = _costs(previous, current)
     rows, cols = linear_sum_assignment(cost)
-    return bool(np.all(cost[rows, cols] <= CERTAIN))
+    return bool(np.all(certain[rows, cols] <= CERTAIN))
 
 
 def follow(at, a, found_a, b, found_b=None, depth=6):
