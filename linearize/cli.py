@@ -75,6 +75,15 @@ def _print(frame, as_json, extra=None):
 
 
 def _run(args) -> int:
+    from .trim import TrimError
+    try:
+        return _command(args)
+    except TrimError as exc:       # no trim within the tolerance: said, exit status 1
+        print(f"parafmu {args.command}: {exc}", file=sys.stderr)
+        return 1
+
+
+def _command(args) -> int:
     from parafmu.model.cases import load_case
 
     from .modes import linearize, modes, modes_table

@@ -366,10 +366,12 @@ def trim(params, kind: str = "descent", rate: float | None = None,
     problem, residual, x, acc, worst = best
     if not np.isfinite(residual) or residual > tolerance:
         body = "capsule" if worst == 0 else f"chute[{worst}]"
+        left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
         raise TrimError(
             f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
-            f"largest at the {body}, {np.linalg.norm(acc[worst]):.3g} m/s2) after the "
-            f"solve (tolerance {tolerance:g})")
+            f"largest at the {body}, {left:.3g} m/s2"
+            + (" relative to the capsule" if problem.q_fixed else "")
+            + f") after the solve (tolerance {tolerance:g})")
     common = acc[0].copy() if problem.q_fixed else np.zeros(3)
     return Trim(kind, params, x, np.zeros(3), rate, float(residual),
                 nonlinear_system(params, rate=rate), acc, problem.scales.copy(), common,

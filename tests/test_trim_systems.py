@@ -237,3 +237,15 @@ def test_fmu_run_from_the_trim_holds_it(fmu_factory, n):
         # the FMU's start: the trim's canopy positions relative to the capsule
         start = np.array([r[f"chute[{i}].r_{a}"][0] - r[f"capsule.r_{a}"][0] for a in "ned"])
         assert np.max(np.abs(start - (t.state[6 * i:6 * i + 3] - t.state[0:3]))) <= 1e-6
+
+
+def test_cli_takes_the_tolerance(capsys):
+    from parafmu.app.cli import main
+    from conftest import CASES
+    case07 = str(CASES / "case07_flyout.toml")
+    assert main(["trim", case07, "--tolerance", "1e-12"]) == 0
+    out = capsys.readouterr().out
+    assert "trim tolerance" in out and "common acceleration (q prescribed: not balanced)" in out
+    assert main(["modes", case07, "--tolerance", "1e-30"]) == 1
+    err = capsys.readouterr().err
+    assert "flyout trim not found: residual" in err and "(tolerance 1e-30)" in err
