@@ -52,7 +52,7 @@ def _maypole_cn(r, p):
     rate = np.polyfit(r["time"], np.unwrap(r["chute[1].azimuth"]), 1)[0]
     radius = chute.riser_length * math.sin(phi)
     q = float(np.mean(r["chute[1].q"]))
-    return chute.mass * (G0 * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.area)
+    return chute.mass * (G0 * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.reference_area)
 
 
 #: name → (function(result, params) → SI value, SI unit, meaning)

@@ -81,7 +81,7 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
         theta = math.atan2(e @ plane, -e[2])
         de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
         chute = params.chutes[i - 1]
-        B[6 * i + 3:6 * i + 6, 0] = -y[f"chute[{i}].q"] * chute.area * de_dtheta / chute.mass
+        B[6 * i + 3:6 * i + 6, 0] = -y[f"chute[{i}].q"] * chute.reference_area * de_dtheta / chute.mass
 
     def signals(x):
         d, w = x[6:9] - x[0:3], x[9:12] - x[3:6]
@@ -106,7 +106,7 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
     rho = density(int(params.atmosphere.model), -x0[8], params.atmosphere.rho0,
                   params.atmosphere.A, params.atmosphere.B)
     v_ref = math.sqrt(2 * y["chute[1].q"] / rho)     # V = sqrt(2q/rho) at canopy 1
-    gains = np.array([[chute.CN_alpha, chute.CN_alphadot * (chute.ref_length or chute.D0)
+    gains = np.array([[chute.CN_alpha, chute.CN_alphadot * chute.damping_length
                        / (2 * v_ref)]])
     # kept as a state space: its frequency response is exact, where a transfer
     # function of this order would drown in cancelling near-zero coefficients

@@ -174,7 +174,7 @@ def terminal_velocity(params, flyouts=None) -> float:
                    atm.rho0, atm.A, atm.B) for c, phi in zip(params.chutes, flyouts)]
     if params.aero.q_fixed > 0.0:
         return math.sqrt(2.0 * params.aero.q_fixed / float(np.mean(rho)))
-    drag = sum(r * c.area * _axial_coefficient(params, c) for r, c in zip(rho, params.chutes))
+    drag = sum(r * c.reference_area * _axial_coefficient(params, c) for r, c in zip(rho, params.chutes))
     if not drag > 0.0:
         return math.nan
     return math.sqrt(2.0 * params.total_mass * G0 / drag)

@@ -15,7 +15,9 @@ A case file has these tables (every key optional unless said):
     a list of rows ``["h", "n", "e", "d"]`` with units, ``aero.table`` a list of rows
     ``["alpha", C_A, C_N]``.
 ``[chute]``, ``[chute.1]``, ``[chute.2]`` …
-    Per-parachute parameters: ``[chute]`` applies to all, ``[chute.<i>]`` to one.
+    Per-parachute parameters: ``[chute]`` applies to all, ``[chute.<i>]`` to one. A
+    canopy's size is ``area`` (S0) or ``D0`` (D0 = sqrt(4 S0/pi)): give either; both
+    must agree to 0.1 %.
 ``[run]`` (required)
     ``stop_time``, ``step`` (the communication step).
 ``[reference]``
@@ -174,7 +176,10 @@ def _build(path: Path, data: dict) -> Case:
     chutes = []
     for i in range(1, n + 1):
         own = _group_values(f"{path.name}: [chute.{i}]", per_chute.pop(str(i), {}), ChuteParameters)
-        chutes.append(ChuteParameters(**{**common, **own}))
+        values = {**common, **own}
+        if "D0" in values and "area" not in values:   # the size given by its diameter
+            values["area"] = 0.0
+        chutes.append(ChuteParameters(**values))
     if per_chute:
         raise CaseError(f"{path.name}: [chute.{sorted(per_chute)[0]}]: no such parachute "
                         f"(the case has {n})")

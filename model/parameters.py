@@ -229,12 +229,11 @@ class ChuteParameters(_Group):
     mass: float = real(328.087 * LBM, "kg", "canopy particle mass",
                        low=0.0, low_open=True, valid=(0.01, 1e5),
                        why="a canopy with its included air weighs 10 g to 100 t")
-    area: float = real(10562.9 * FT**2, "m2", "canopy reference area S",
-                       low=0.0, low_open=True, valid=(1e-3, 1e5),
-                       why="canopies of 10 cm2 to 0.1 km2")
-    D0: float = real(math.sqrt(4 * 10562.9 / math.pi) * FT, "m",
-                     "nominal diameter D0 = sqrt(4 S / pi)", low=0.0, low_open=True,
-                     valid=(0.01, 1000.0), why="canopies of 1 cm to 1 km across")
+    area: float = real(10562.9 * FT**2, "m2",
+                       "canopy reference area S0 (0: from D0, S0 = pi D0^2 / 4)",
+                       low=0.0, valid=(0.0, 1e5), why="canopies of 10 cm2 to 0.1 km2")
+    D0: float = real(0.0, "m", "nominal diameter D0 = sqrt(4 S0 / pi) (0: from the area)",
+                     low=0.0, valid=(0.0, 1000.0), why="canopies of 1 cm to 1 km across")
     CA: float = real(0.85, "1", "axial force coefficient C_A (along the canopy axis, away from the load)",
                      valid=(0.0, 10.0),
                      why="a drag coefficient: parachutes have 0.3 to 1.5; a negative one would "
@@ -271,6 +270,24 @@ class ChuteParameters(_Group):
                                    valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
     init_azimuth_rate: float = real(0.0, "rad/s", "initial rate of the azimuth angle",
                                     valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
+
+    # The canopy's size is one fact, S0 = pi D0^2 / 4: either field may be given (the
+    # other 0), and every consumer reads these derived values (checked by
+    # :func:`_check_geometry`).
+    @property
+    def reference_area(self) -> float:
+        """Reference area S0 [m2]: ``area``, or pi D0^2 / 4 when ``area`` is 0."""
+        return self.area if self.area > 0.0 else math.pi * self.D0 ** 2 / 4.0
+
+    @property
+    def nominal_diameter(self) -> float:
+        """Nominal diameter D0 [m]: ``D0``, or sqrt(4 S0 / pi) when ``D0`` is 0."""
+        return self.D0 if self.D0 > 0.0 else math.sqrt(4.0 * self.area / math.pi)
+
+    @property
+    def damping_length(self) -> float:
+        """Reference length of the C_N_alphadot term [m]: ``ref_length``, else D0."""
+        return self.ref_length if self.ref_length > 0.0 else self.nominal_diameter
 
 
 @dataclass(frozen=True)
@@ -399,6 +416,29 @@ RULES = (
 )
 
 
+#: Relative disagreement of a given area and D0 accepted (rounded figures).
+GEOMETRY_RTOL = 1e-3
+
+
+def _check_geometry(prefix: str, chute: "ChuteParameters") -> None:
+    """The canopy's size: ``area`` or ``D0`` (the other 0), or both in agreement."""
+    area, d0 = chute.area, chute.D0
+    if area == 0.0 and d0 == 0.0:
+        raise ParameterError(f"{prefix}.area", area,
+                             f"> 0 [m2], or {prefix}.D0 > 0 [m]: the canopy needs a size")
+    if area > 0.0 and d0 > 0.0:
+        derived = math.sqrt(4.0 * area / math.pi)
+        if abs(d0 - derived) > GEOMETRY_RTOL * derived:
+            raise ParameterError(
+                f"{prefix}.D0", d0,
+                f"D0 = sqrt(4 S0 / pi) = {derived:.6g} m for {prefix}.area = {area:.6g} m2 "
+                f"(to {GEOMETRY_RTOL:.1%}): give one of area and D0 and set the other to 0")
+    if not 1e-3 <= chute.reference_area <= 1e5:
+        name = f"{prefix}.area" if area > 0.0 else f"{prefix}.D0"
+        raise ParameterError(name, area if area > 0.0 else d0,
+                             "a canopy of 1e-3 .. 1e5 m2 reference area (D0 of 3.6 cm to 357 m)")
+
+
 def _value(params: "Parameters", name: str) -> Any:
     prefix, key = name.split(".")
     return getattr(getattr(params, prefix), key)
@@ -442,6 +482,8 @@ class Parameters:
             raise ParameterError("chutes", len(chutes), "at least one parachute")
         set_ = object.__setattr__
         set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
+        for i, chute in enumerate(self.chutes):
+            _check_geometry(f"chute[{i + 1}]", chute)
         for prefix in GROUPS:
             set_(self, prefix, getattr(self, prefix)._validated(prefix))
         for name in TABLES:
@@ -573,14 +615,16 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     glob : ndarray, shape (len(G),)
         Global scalars, indexed by :data:`G` (enumerations and flags as floats).
     chutes : ndarray, shape (N, len(C))
-        Per-chute scalars, indexed by :data:`C`; ``ref_length`` is resolved (0 → D0).
+        Per-chute scalars, indexed by :data:`C`; ``area``, ``D0`` and
+        ``ref_length`` are the derived values (see :class:`ChuteParameters`).
     tables : ndarray, shape (2, K, 4)
         The wind profile and the aerodynamic table, NaN-padded (see :mod:`.tables`).
     """
     glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
     chutes = np.array([[float(getattr(c, n)) for n, _, _ in ChuteParameters.declared()]
                        for c in params.chutes])
-    for row in chutes:
-        if row[C.ref_length] == 0.0:
-            row[C.ref_length] = row[C.D0]
+    for row, chute in zip(chutes, params.chutes):   # the derived geometry
+        row[C.area] = chute.reference_area
+        row[C.D0] = chute.nominal_diameter
+        row[C.ref_length] = chute.damping_length
     return glob, chutes, pack_tables(params.windfield.profile, params.aero.table)

@@ -24,7 +24,7 @@ def test_pendulum_mode_matches_the_closed_form(name, zeta):
     q, area, m_b = p.aero.q_fixed, 2 * chute.area, 2 * chute.mass
     omega = math.sqrt(q * area * chute.CN_alpha / (m_b * chute.riser_length))
     v_inf = math.sqrt(2 * q / p.atmosphere.rho0)
-    two_zeta_omega = q * area * chute.CN_alphadot * chute.D0 / (2 * v_inf * m_b * chute.riser_length)
+    two_zeta_omega = q * area * chute.CN_alphadot * chute.nominal_diameter / (2 * v_inf * m_b * chute.riser_length)
     pendulum = named(modes(trim(p, "descent")), "pendulum")
     assert len(pendulum) == 2   # North-Down and East-Down, the canopies swinging together
     for m in pendulum:
@@ -136,7 +136,7 @@ def test_neutral_cn_alphadot_of_the_physical_model():
     p = case("case01").params.with_values({"riser.model": "rigid"})
     value = neutral_cn_alphadot(p)
     chute = p.chutes[0]
-    estimate = -2 * chute.CN_alpha * chute.riser_length / chute.D0
+    estimate = -2 * chute.CN_alpha * chute.riser_length / chute.nominal_diameter
     assert value == pytest.approx(estimate, rel=0.05) and value < 0
     at = least_damped_swing(_with_cn_alphadot(p, value))
     assert abs(at.zeta) < 1e-8
@@ -164,7 +164,7 @@ def test_margins_of_the_damped_geometric_pendulum_match_the_closed_form():
     q, area, m_b = p.aero.q_fixed, 2 * chute.area, 2 * chute.mass
     w2 = q * area * chute.CN_alpha / (m_b * chute.riser_length)
     v_inf = math.sqrt(2 * q / p.atmosphere.rho0)
-    two_zw = q * area * chute.CN_alphadot * chute.D0 / (2 * v_inf * m_b * chute.riser_length)
+    two_zw = q * area * chute.CN_alphadot * chute.nominal_diameter / (2 * v_inf * m_b * chute.riser_length)
     wc = math.sqrt((two_zw**2 + math.sqrt(two_zw**4 + 4 * w2**2)) / 2)
     pm = math.degrees(math.atan2(two_zw * wc, w2))
     assert m.crossover == pytest.approx(wc, rel=1e-6)

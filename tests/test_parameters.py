@@ -14,7 +14,7 @@ from parafmu.model.parameters import (C, G, AtmosphereParameters, CapsuleParamet
     ({"capsule.mass": -1.0}, "capsule.mass", "> 0 [kg]"),
     ({"chute[2].mass": 0.0}, "chute[2].mass", "> 0 [kg]"),
     ({"chute[1].area": 0.0}, "chute[1].area", "> 0 [m2]"),
-    ({"chute[1].area": math.nan}, "chute[1].area", "a finite number > 0 [m2]"),
+    ({"chute[1].area": math.nan}, "chute[1].area", "a finite number >= 0 [m2]"),
     ({"chute[2].riser_length": 0.0}, "chute[2].riser_length", "> 0 [m]"),
     ({"chute[1].riser_stiffness": math.inf}, "chute[1].riser_stiffness", "> 0 [N/m]"),
     ({"atmosphere.model": 7}, "atmosphere.model", "0 (constant), 1 (exponential), 2 (us1976)"),
@@ -46,7 +46,7 @@ def test_defaults_are_the_reports_system():
     assert p.capsule.mass == pytest.approx(20862.9 * lbm, rel=1e-12)
     assert p.chutes[0].mass == pytest.approx(328.087 * lbm, rel=1e-12)
     assert p.chutes[0].area == pytest.approx(10562.9 * ft**2, rel=1e-12)
-    assert p.chutes[0].D0 == pytest.approx(116.0 * ft, rel=2e-3)
+    assert p.chutes[0].nominal_diameter == pytest.approx(116.0 * ft, rel=2e-3)
     assert p.chutes[0].riser_length == pytest.approx(150 * ft)
     assert p.atmosphere.rho0 == pytest.approx(2.05e-3 * 515.3788184, rel=1e-9)
     assert p.riser.model == 1  # elastic
@@ -63,7 +63,7 @@ def test_packed_arrays_follow_the_declarations():
     glob, chutes, tables = pack(p)
     assert glob[G.capsule_mass] == 123.0
     assert chutes[:, C.area].tolist() == [10.0, 20.0]
-    assert chutes[0, C.ref_length] == p.chutes[0].D0 and chutes[1, C.ref_length] == 3.0
+    assert chutes[0, C.ref_length] == p.chutes[0].nominal_diameter and chutes[1, C.ref_length] == 3.0
     assert tables.shape == (2, 1, 4) and np.isnan(tables).all()   # no rows in use
 
 

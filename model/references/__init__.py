@@ -18,7 +18,7 @@ def _cluster(p: Parameters) -> dict:
     """The fixed-system view of the parameters the descent references need."""
     chute = p.chutes[0]
     return dict(mass=p.total_mass, weight=p.total_mass * G0,
-                area=sum(c.area for c in p.chutes), cz=chute.CA)
+                area=sum(c.reference_area for c in p.chutes), cz=chute.CA)
 
 
 def histories(case, t) -> dict[str, np.ndarray]:
@@ -69,8 +69,8 @@ def _pendulum_args(p: Parameters) -> dict:
     chute = p.chutes[0]
     return dict(mass_load=p.capsule.mass, mass_canopies=sum(c.mass for c in p.chutes),
                 riser_length=chute.riser_length, q_inf=p.aero.q_fixed,
-                area_total=sum(c.area for c in p.chutes), CA=chute.CA,
-                CN_alpha=chute.CN_alpha, CN_alphadot=chute.CN_alphadot, D0=chute.D0,
+                area_total=sum(c.reference_area for c in p.chutes), CA=chute.CA,
+                CN_alpha=chute.CN_alpha, CN_alphadot=chute.CN_alphadot, D0=chute.damping_length,
                 rho=p.atmosphere.rho0, theta0=chute.init_flyout,
                 theta_dot0=chute.init_flyout_rate)
 
@@ -78,7 +78,7 @@ def _pendulum_args(p: Parameters) -> dict:
 def _flyout_args(p: Parameters) -> dict:
     chute = p.chutes[0]
     return dict(mass_load=p.capsule.mass, mass_canopy=chute.mass,
-                riser_length=chute.riser_length, q_inf=p.aero.q_fixed, area=chute.area,
+                riser_length=chute.riser_length, q_inf=p.aero.q_fixed, area=chute.reference_area,
                 CA=chute.CA, CN_alpha=chute.CN_alpha, alpha_trim=chute.alpha_trim,
                 phi0=chute.init_flyout, phi_dot0=chute.init_flyout_rate,
                 v_load_d0=p.init.v_d)
@@ -105,7 +105,7 @@ def _maypole(p: Parameters, t) -> dict:
     r = swing.maypole_orbit(t, mass_load=p.capsule.mass, mass_canopy=chute.mass,
                             riser_length=chute.riser_length,
                             radius=chute.riser_length * np.sin(chute.init_flyout),
-                            rate=chute.init_azimuth_rate, area=chute.area, CA=chute.CA,
+                            rate=chute.init_azimuth_rate, area=chute.reference_area, CA=chute.CA,
                             CN_alpha=chute.CN_alpha, rho=p.atmosphere.rho0,
                             chi0=tuple(c.init_azimuth for c in p.chutes))
     out = {f"chute[{i + 1}].azimuth_unwrapped": r["chi_unwrapped"][:, i]
