@@ -346,6 +346,8 @@ def run_scenario(name, params, fmu, floor, null, repeat):
     print(f"{'solve_ivp, compiled f':44s}: {t_ivp_jit * 1e3:8.1f} ms")
     print(f"ratio (FMU - do-nothing FMU) / direct: 3 outputs {added_3:5.2f}, all outputs "
           f"{added_all:5.2f}   bar <= 1.3: {_verdict(added_3 <= 1.3)}")
+    print(f"ratio (FMU - do-nothing FMU) / direct in the C host: "
+          f"{(t_host - null_host) / t_direct:5.2f} (the same step without fmpy's Python around it)")
     print(f"ratio FMU / do-nothing pythonfmu FMU, same FMU2Slave loop: {loop_ratio:5.2f}   "
           f"bar <= 1.2: {_verdict(loop_ratio <= 1.2)}")
     print(f"ratio FMU (all outputs) / direct : {t_fmu_all / t_direct:6.2f}")
