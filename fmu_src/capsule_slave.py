@@ -170,8 +170,8 @@ class CapsuleParachutesSlave(Fmi2Slave):
     def calculate_values(self):
         self._attach(self._build(self.start_time))
 
-    def exit_initialization_mode(self):
-        self._attach(self._build(self.start_time))
+    #: the outputs at the start, from the values set (a refused one raises SlaveError)
+    exit_initialization_mode = calculate_values
 
     def reset(self):
         super().reset()

@@ -29,11 +29,10 @@ from .parameters import G
 MAX_SUBSTEPS = 1e7
 BAD_INPUT = 10
 TOO_MANY_SUBSTEPS = 11
-#: The arrays the step reads and writes, in pointer order.
-BUFFERS = ("x", "u", "glob", "chutes", "tables", "stages", "work", "acc", "matrix", "y",
-           "clock")
-#: Number of dimensions of each of them (their shapes follow each other in ``dims``).
-_NDIM = (1, 1, 1, 2, 3, 2, 2, 2, 1, 1, 1)
+#: The arrays the step reads and writes, in pointer order, with their number of
+#: dimensions (their shapes follow each other in ``dims``).
+BUFFERS = (("x", 1), ("u", 1), ("glob", 1), ("chutes", 2), ("tables", 3), ("stages", 2),
+           ("work", 2), ("acc", 2), ("matrix", 1), ("y", 1), ("clock", 1))
 
 
 if JIT:
@@ -84,7 +83,7 @@ def step_function():
 def pack(arrays: dict) -> tuple[np.ndarray, list[np.ndarray]]:
     """``dims`` (int64) and the buffer list of the named arrays (see :data:`BUFFERS`)."""
     buffers, dims = [], []
-    for name, ndim in zip(BUFFERS, _NDIM):
+    for name, ndim in BUFFERS:
         a = arrays[name]
         if a.dtype != np.float64 or a.ndim != ndim or not a.flags.c_contiguous:
             raise ValueError(f"compiled step: {name} must be a contiguous {ndim}-d float64 array")
