@@ -255,6 +255,16 @@ def mini_package(folder: Path, scale: float = 3.0) -> Path:
     return folder
 
 
+def edit_source(path: Path, text: str) -> None:
+    """Rewrite a source as an editor would, a later modification time included:
+    Python's bytecode cache trusts the size and the mtime in whole seconds, and the
+    edit keeps the size (scale 3.0 -> 5.0), so an edit within the same second would run
+    the old bytecode whatever the kernel cache does."""
+    before = path.stat().st_mtime
+    path.write_text(text)
+    os.utime(path, (before + 2.0, before + 2.0))
+
+
 def expected(scale: float = 3.0) -> list[float]:
     """What the child computes for one kind of array: total, then the six shares."""
     weights = [scale * x + 1.0 for x in range(6)]
@@ -341,7 +351,7 @@ def test_read_only_stale_cache_is_not_used(child):
     old = child.run(env, package, fmu=False)
     assert old["misses"] > 0 and old["result"] == pytest.approx(expected(3.0))
     assert all(under(p, package / "__pycache__") for p in old["paths"])
-    (package / "helpers.py").write_text(HELPERS.format(scale=5.0))  # kernels.py unchanged
+    edit_source(package / "helpers.py", HELPERS.format(scale=5.0))  # kernels.py unchanged
     child.readonly(package)
     new = child.run(env, package, fmu=False)
     assert new["result"] == pytest.approx(expected(5.0)), "the stale cache was used"
@@ -357,7 +367,7 @@ def test_writable_stale_cache_is_replaced(child):
     env = child.env(child.readonly(child.base / "home"), child.writable(child.base / "tmp"))
     assert child.run(env, package, fmu=False)["result"] == pytest.approx(expected(3.0))
     old_files = {p.name for p in (package / "__pycache__").glob("*.nb[ic]")}
-    (package / "helpers.py").write_text(HELPERS.format(scale=5.0))
+    edit_source(package / "helpers.py", HELPERS.format(scale=5.0))
     new = child.run(env, package, fmu=False)
     assert new["result"] == pytest.approx(expected(5.0)) and new["hits"] == 0
     assert all(under(p, package / "__pycache__") for p in new["paths"])
