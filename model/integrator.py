@@ -19,7 +19,7 @@ import numpy as np
 
 from .dynamics import rhs_row
 from .jit import inline, kernel
-from .outputs import N_CHUTE, N_GLOBAL, outputs_row
+from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import G
 from .workspace import borrow, workspace
 
@@ -77,34 +77,52 @@ def _kept(t, x, u, stages):
 
 
 @kernel
-def _rk4(t, x, h, steps, kept, u, glob, chutes, tables, stages, work, acc, matrix):
+def _rk4(t, x, h, steps, kept, t_final, u, glob, chutes, tables, stages, work, acc, matrix):
     """``steps`` RK4 steps of h from t, x in place; ``kept``: the derivative at (t, x)
-    is row CACHE_RATE of stages."""
+    is row CACHE_RATE of stages. If the end state is finite, the loads are then
+    evaluated at (t_final, x) into work and acc (for the outputs), at the same call of
+    the right-hand side as the stages: the model's code is in the compiled step once,
+    and a step's time, when a host runs between steps, is mostly its instructions
+    reaching the cache."""
     x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
                                   borrow(tables))
     stages, work, acc, matrix = borrow(stages), borrow(work), borrow(acc), borrow(matrix)
     n = x.shape[0]
-    for s in range(steps):
-        ts = t + s * h
-        for j in range(n):
-            stages[STAGE, j] = x[j]
-            stages[INCREMENT, j] = 0.0
-        for stage in range(4):
-            if stage > 0:
+    for e in range(4 * steps + 1):
+        s, stage = e // 4, e % 4
+        final = e == 4 * steps
+        if final:
+            for j in range(n):
+                if not math.isfinite(x[j]):
+                    return
+                stages[STAGE, j] = x[j]
+            te = t_final
+        else:
+            if stage == 0:
+                for j in range(n):
+                    stages[STAGE, j] = x[j]
+                    stages[INCREMENT, j] = 0.0
+            else:
                 step = _A[stage] * h
                 for j in range(n):
                     stages[STAGE, j] = x[j] + step * stages[K, j]
+            te = (t + s * h) + _A[stage] * h
             if stage == 0 and s == 0 and kept:
                 for j in range(n):
                     stages[K, j] = stages[CACHE_RATE, j]
-            else:
-                rhs_row(ts + _A[stage] * h, stages, STAGE, K, u, glob, chutes, tables, work,
-                        acc, matrix)
-            weight = _B[stage]
-            for j in range(n):
-                stages[INCREMENT, j] += weight * stages[K, j]
+                weight = _B[0]
+                for j in range(n):
+                    stages[INCREMENT, j] += weight * stages[K, j]
+                continue
+        rhs_row(te, stages, STAGE, K, u, glob, chutes, tables, work, acc, matrix)
+        if final:
+            return
+        weight = _B[stage]
         for j in range(n):
-            x[j] += h * stages[INCREMENT, j]
+            stages[INCREMENT, j] += weight * stages[K, j]
+        if stage == 3:
+            for j in range(n):
+                x[j] += h * stages[INCREMENT, j]
 
 
 @inline
@@ -129,13 +147,14 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
     if t < t_shear < t_end:
         first = t_shear - t
         steps = _substeps(first, max_step)
-        _rk4(t, x, first / steps, steps, kept, u, glob, chutes, tables, stages, work, acc,
-             matrix)
+        _rk4(t, x, first / steps, steps, kept, t_shear, u, glob, chutes, tables, stages, work,
+             acc, matrix)
         t = t_shear
         kept = False
     span = t_end - t
     steps = _substeps(span, max_step)
-    _rk4(t, x, span / steps, steps, kept, u, glob, chutes, tables, stages, work, acc, matrix)
+    _rk4(t, x, span / steps, steps, kept, t_end, u, glob, chutes, tables, stages, work, acc,
+         matrix)
     status = OK
     for j in range(n):
         if not math.isfinite(x[j]):
@@ -147,7 +166,7 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
             stages[OUTPUTS_BACKUP, j] = Y[row, j]
         for j in range(n):
             stages[STAGE, j] = x[j]
-        outputs_row(t_end, stages, STAGE, u, glob, chutes, tables, work, acc, matrix, Y, row)
+        write_outputs(t_end, stages, STAGE, u, glob, chutes, tables, work, acc, Y, row)
         for j in range(m):
             if not math.isfinite(Y[row, j]):
                 status = NON_FINITE

@@ -81,8 +81,15 @@ def outputs_row(t, S, r, u, glob, chutes, tables, work, acc, matrix, Y, k_out):
     """Write every output at (t, S[r], u) into row ``k_out`` of Y (length N_GLOBAL +
     N·N_CHUTE). work, acc, matrix: scratch from :func:`.workspace.workspace`; they are
     left holding the evaluation at (t, S[r], u)."""
-    n = chutes.shape[0]
     evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix)
+    write_outputs(t, S, r, u, glob, chutes, tables, work, acc, Y, k_out)
+
+
+@inline
+def write_outputs(t, S, r, u, glob, chutes, tables, work, acc, Y, k_out):
+    """:func:`outputs_row` from an evaluation at (t, S[r], u) already in work and acc
+    (the integrator's last one, so that a step's code holds the model's loads once)."""
+    n = chutes.shape[0]
     h = -S[r, 2]
     air0, air1, air2 = wind_at(t, h, u, glob, tables)
     Y[k_out, 0] = h
