@@ -32,11 +32,12 @@ STOP, STEP = 100.0, 0.01
 def scenarios():
     """(name, parameters) of the timed runs (the same as ``benchmarks/bench.py``)."""
     from parafmu.model.cases import load_case
+    from parafmu.model.choices import RiserModel
     from parafmu.model.parameters import Parameters
     descent = Parameters().with_values({"init.h": 30000.0, "init.v_d": 10.42,
-                                        "riser.model": 1, "init.equilibrium": True})
+                                        "riser.model": RiserModel.ELASTIC, "init.equilibrium": True})
     flyout = load_case(ROOT / "cases" / "case07_flyout.toml")
-    flyout = flyout.params.with_values({"riser.model": 1, "init.h": 30000.0})
+    flyout = flyout.params.with_values({"riser.model": RiserModel.ELASTIC, "init.h": 30000.0})
     return [("descent", descent), ("flyout", flyout)]
 
 

@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from parafmu.model.choices import RiserModel
+
 
 def reduced_coordinates(x, params) -> np.ndarray:
     """z of a model state x (inertial), see the module text."""
@@ -71,7 +73,7 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
 
     from parafmu.app.runner import Instance, start_values
 
-    if params.riser.model != 0:
+    if params.riser.model != RiserModel.RIGID:
         raise ValueError("riser.model: the black-box coordinates need rigid risers (0)")
     description = read_model_description(str(fmu))
     folder = extract(str(fmu))

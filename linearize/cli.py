@@ -8,6 +8,8 @@ import sys
 
 import numpy as np
 
+from parafmu.model.choices import AeroAngle
+
 
 def default_kind(params) -> str:
     """The trim a case suggests: maypole (orbit rate), flyout (geometric trim angle, or
@@ -16,7 +18,7 @@ def default_kind(params) -> str:
     chute = params.chutes[0]
     if chute.init_azimuth_rate:
         return "maypole"
-    if chute.alpha_trim and params.aero.angle == 1:
+    if chute.alpha_trim and params.aero.angle == AeroAngle.GEOMETRIC:
         return "flyout"
     if chute.alpha_trim:
         apart = params.n_chutes > 1 and (

@@ -36,6 +36,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
+from parafmu.model.choices import AeroAngle
 from parafmu.model.atmosphere import density
 
 from .modes import linearize
@@ -89,7 +90,7 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
         length = math.sqrt(d @ d)
         de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
         theta_dot = (w @ de_dtheta) / length
-        if params.aero.angle == 1:      # geometric: alpha is the riser angle itself
+        if params.aero.angle == AeroAngle.GEOMETRIC:   # alpha is the riser angle itself
             return np.array([theta, theta_dot])
         v = x[9:12]                      # no wind at the trims: flow = -v
         beta = math.atan2(-v @ plane, v[2])

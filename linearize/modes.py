@@ -69,7 +69,8 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from parafmu.model.dynamics import CONSTRAINT_RATE, RIGID
+from parafmu.model.choices import RiserModel
+from parafmu.model.dynamics import CONSTRAINT_RATE
 
 from .system import derivatives, outputs, turning_to_inertial
 
@@ -475,7 +476,7 @@ def modes(trim, linear=None) -> list[Mode]:
             continue   # the conjugate stands for the pair
         if _is_integrator(lam, vectors[:, k], n):
             continue
-        if trim.params.riser.model == RIGID and abs(lam + CONSTRAINT_RATE) < 1e-2:
+        if trim.params.riser.model == RiserModel.RIGID and abs(lam + CONSTRAINT_RATE) < 1e-2:
             continue
         v = vectors[:, k]
         if real:      # the real eigenvector (its largest component made real)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from parafmu.model.choices import RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
 from parafmu.model.parameters import FT, G0, LBF
@@ -50,7 +51,6 @@ from .system import derivatives, nonlinear_system, output_list, outputs, turning
 KINDS = ("descent", "glide", "flyout", "maypole")
 #: Default largest accepted residual, relative to each body's force scale.
 TOLERANCE = 1e-9
-_LOCKED = 2
 
 
 class TrimError(RuntimeError):
@@ -225,7 +225,7 @@ class _Problem:
             self.free_velocity = []
         else:
             self.free_velocity = [1, 2] if kind == "glide" else [2]
-        self.move_canopies = params.riser.model != _LOCKED
+        self.move_canopies = params.riser.model != RiserModel.LOCKED
         self.u = np.zeros(3)
         self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes])
         self.scales = np.ones(self.n + 1)

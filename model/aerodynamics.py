@@ -50,9 +50,9 @@ Angle-of-attack definitions (``aero.angle``):
 
 import math
 
+from .choices import AeroAngle
 from .jit import inline
 
-WIND, GEOMETRIC, SMALL_ANGLE = 0, 1, 2
 _TINY = 1e-12
 
 
@@ -70,7 +70,7 @@ def flow(e0, e1, e2, vn, ve, vd, rho, angle, q_fixed):
         behind (the axial force opposes it).
     """
     moving = True
-    if angle == GEOMETRIC:
+    if angle == AeroAngle.GEOMETRIC:
         # restoring direction: the vertical (up is -D)
         cos_a = -e2
         p0, p1, p2 = -cos_a * e0, -cos_a * e1, -1.0 - cos_a * e2
@@ -88,14 +88,14 @@ def flow(e0, e1, e2, vn, ve, vd, rho, angle, q_fixed):
         w0, w1, w2 = -vn * inverse, -ve * inverse, -vd * inverse
         cos_a = w0 * e0 + w1 * e1 + w2 * e2
         p0, p1, p2 = w0 - cos_a * e0, w1 - cos_a * e1, w2 - cos_a * e2
-        if angle == SMALL_ANGLE:
+        if angle == AeroAngle.SMALL_ANGLE:
             axial_speed = speed * cos_a
             q = q_fixed if q_fixed > 0.0 else 0.5 * rho * axial_speed * axial_speed
         else:
             q = q_fixed if q_fixed > 0.0 else 0.5 * rho * speed * speed
         behind = cos_a < 0.0
     sin_a = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-    if angle == SMALL_ANGLE:
+    if angle == AeroAngle.SMALL_ANGLE:
         alpha = sin_a / max(abs(cos_a), _TINY)
     else:
         alpha = math.atan2(sin_a, cos_a)
@@ -125,7 +125,7 @@ def force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs, c_axial, c_normal, damp
     if sin_a > _TINY:
         inverse = 1.0 / sin_a
         n0, n1, n2 = p0 * inverse, p1 * inverse, p2 * inverse
-        if angle == GEOMETRIC:
+        if angle == AeroAngle.GEOMETRIC:
             # scalar law in the vertical plane of the riser: alpha-dot = -edot . n
             if damping != 0.0:
                 c_normal -= damping * (r0 * n0 + r1 * n1 + r2 * n2)

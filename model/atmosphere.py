@@ -19,10 +19,10 @@ import math
 
 import numpy as np
 
+from .choices import AtmosphereModel
 from .jit import inline
 from .parameters import G0
 
-CONSTANT, EXPONENTIAL, US1976 = 0, 1, 2
 
 EARTH_RADIUS = 6356766.0          # r0 [m], US1976
 GAS_CONSTANT = 8.31432            # R* [N m / (mol K)], US1976
@@ -72,8 +72,8 @@ def us1976(h):
 @inline
 def density(model, h, rho0, a, b):
     """Air density [kg/m3] at altitude h [m] for the model code (0, 1, 2)."""
-    if model == CONSTANT:
+    if model == AtmosphereModel.CONSTANT:
         return rho0
-    if model == EXPONENTIAL:
+    if model == AtmosphereModel.EXPONENTIAL:
         return a * math.exp(-b * h)
     return us1976(h)[0]

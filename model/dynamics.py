@@ -33,13 +33,13 @@ import numpy as np
 
 from .aerodynamics import damping_factor, flow, force
 from .atmosphere import density
+from .choices import RiserModel
 from .jit import inline, kernel
 from .parameters import G0, C, G
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base
 from .workspace import W, workspace
 
-RIGID, ELASTIC, LOCKED = 0, 1, 2
 #: Baumgarte rate of the rigid-riser constraint [1/s]: drift decays at this rate,
 #: slow enough for RK4 steps up to 0.1 s to resolve it.
 CONSTRAINT_RATE = 5.0
@@ -161,7 +161,7 @@ def riser_tensions(S, r, glob, chutes, work, matrix):
     n = chutes.shape[0]
     model = int(glob[G.riser_model])
     m0 = glob[G.capsule_mass]
-    if model == ELASTIC:
+    if model == RiserModel.ELASTIC:
         for i in range(n):
             stretch = work[i, W.length] - chutes[i, C.riser_length]
             if stretch <= 0.0:
@@ -173,7 +173,7 @@ def riser_tensions(S, r, glob, chutes, work, matrix):
                     + (S[r, b + 5] - S[r, 5]) * work[i, W.axis_d])
             work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
                                      + chutes[i, C.riser_damping] * rate)
-    elif model == RIGID:
+    elif model == RiserModel.RIGID:
         beta = CONSTRAINT_RATE
         for i in range(n):
             b = 6 * (i + 1)
@@ -191,7 +191,7 @@ def riser_tensions(S, r, glob, chutes, work, matrix):
                 dot = d0 * work[k, W.axis_n] + d1 * work[k, W.axis_e] + d2 * work[k, W.axis_d]
                 matrix[i * n + k] = dot / m0 + (work[i, W.length] / mi if k == i else 0.0)
         _solve(matrix, work, W.tension)
-    else:  # LOCKED
+    else:  # RiserModel.LOCKED
         total = m0
         sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
         for i in range(n):
@@ -211,7 +211,7 @@ def accelerations(glob, chutes, work, acc):
     """Body accelerations acc[b] (b = 0 capsule, 1..N canopies) [m/s2]."""
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
-    if int(glob[G.riser_model]) == LOCKED:
+    if int(glob[G.riser_model]) == RiserModel.LOCKED:
         total = m0
         a0, a1, a2 = 0.0, 0.0, m0 * G0
         for i in range(n):

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .dynamics import ELASTIC, LOCKED, RIGID
+from .choices import RiserModel
 from .outputs import evaluate_kernel
 from .workspace import W, workspace
 from .parameters import G, ParameterError, Parameters
@@ -76,10 +76,10 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
         rates.append(c.riser_length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
     model = params.riser.model
     u = np.asarray(u, dtype=float)
-    if params.init.equilibrium and model != LOCKED:
+    if params.init.equilibrium and model != RiserModel.LOCKED:
         return _equilibrium(params, u, t, axes, lengths)
     x = _assemble(params, axes, lengths, rates)
-    if model == ELASTIC:
+    if model == RiserModel.ELASTIC:
         x = _assemble(params, axes, _carrying_lengths(params, x, u, t), rates)
     return x
 
@@ -88,7 +88,7 @@ def _rigid_tensions(params, x, u, t) -> np.ndarray:
     """Riser tensions rigid risers would carry in state x."""
     glob, chutes, tables = params.packed
     rigid = glob.copy()
-    rigid[G.riser_model] = RIGID
+    rigid[G.riser_model] = RiserModel.RIGID
     work, acc, matrix = workspace(params.n_chutes)
     evaluate_kernel(t, x, u, rigid, chutes, tables, work, acc, matrix)
     return work[:, W.tension].copy()
@@ -108,7 +108,7 @@ def _equilibrium(params, u, t, axes, lengths):
 
     n = params.n_chutes
     glob, chutes, tables = params.packed
-    elastic = params.riser.model == ELASTIC
+    elastic = params.riser.model == RiserModel.ELASTIC
     per = 3 if elastic else 2
     zero = [np.zeros(3)] * n
     work, acc, matrix = workspace(n)

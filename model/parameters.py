@@ -24,6 +24,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from .choices import AeroAngle, AtmosphereModel, RiserModel, names
+
 #: Standard gravity [m/s2] (flat, non-rotating Earth).
 G0 = 9.80665
 #: International foot [m], pound-force [N]: the report's units, used for defaults.
@@ -88,10 +90,12 @@ def real(default: float, unit: str, description: str, *, low: float = -math.inf,
         valid_low=float(valid[0]), valid_high=float(valid[1]), why=why))
 
 
-def choice(default: str, description: str, choices: tuple[str, ...]):
-    """Declare an enumeration, stored as its integer code (FMI Integer)."""
-    return field(default=choices.index(default), metadata=dict(
-        kind="enum", unit="", description=description, choices=choices))
+def choice(default: IntEnum, description: str):
+    """Declare an enumeration (one of :mod:`.choices`), stored as its integer code (FMI
+    Integer); its case-file spellings are its members' lower-case names."""
+    enum = type(default)
+    return field(default=int(default), metadata=dict(
+        kind="enum", unit="", description=description, enum=enum, choices=names(enum)))
 
 
 def flag(default: bool, description: str):
@@ -294,8 +298,7 @@ class ChuteParameters(_Group):
 class AtmosphereParameters(_Group):
     """Air density model."""
 
-    model: int = choice("constant", "atmosphere model",
-                        ("constant", "exponential", "us1976"))
+    model: int = choice(AtmosphereModel.CONSTANT, "atmosphere model")
     rho0: float = real(2.05e-3 * SLUG_PER_FT3, "kg/m3", "density of the constant model",
                        low=0.0, low_open=True, valid=_DENSITY, why=_DENSITY_WHY)
     A: float = real(0.002377 * SLUG_PER_FT3, "kg/m3",
@@ -313,8 +316,7 @@ class AtmosphereParameters(_Group):
 class AeroParameters(_Group):
     """How the canopy angle of attack and dynamic pressure are defined."""
 
-    angle: int = choice("wind", "angle-of-attack definition",
-                        ("wind", "geometric", "small_angle"))
+    angle: int = choice(AeroAngle.WIND, "angle-of-attack definition")
     q_fixed: float = real(0.0, "Pa", "fixed dynamic pressure q_inf (0: computed from the air speed)",
                           low=0.0, valid=(0.0, 1e6),
                           why="parachutes open below 1e5 Pa; 1e6 Pa is 1.3 km/s at sea level")
@@ -328,7 +330,7 @@ class AeroParameters(_Group):
 class RiserParameters(_Group):
     """Riser formulation shared by all canopies."""
 
-    model: int = choice("elastic", "riser model", ("rigid", "elastic", "locked"))
+    model: int = choice(RiserModel.ELASTIC, "riser model")
 
 
 @dataclass(frozen=True)

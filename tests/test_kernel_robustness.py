@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from parafmu.model.atmosphere import US1976, density, us1976
+from parafmu.model.atmosphere import density, us1976
+from parafmu.model.choices import AtmosphereModel
 from parafmu.model.integrator import NON_FINITE, advance, stepper_workspace
 from parafmu.model.parameters import (GROUPS, TABLE_VALID, TABLES, US1976_TOP, G,
                                       ChuteParameters, ParameterError, Parameters)
@@ -126,7 +127,7 @@ def test_us1976_below_its_top_runs_and_its_density_is_never_nan():
         rho, temp, press = us1976(h)
         assert math.isfinite(rho) and 0.0 <= rho < previous or rho == 0.0
         assert temp == pytest.approx(186.946, abs=1e-3) and press >= 0.0
-        assert density(US1976, h, 0.0, 0.0, 0.0) == rho
+        assert density(AtmosphereModel.US1976, h, 0.0, 0.0, 0.0) == rho
         previous = rho
     # 5.5 km scale height in the isothermal extension
     ratio = us1976(100000.0)[0] / us1976(105500.0)[0]

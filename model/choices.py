@@ -1,0 +1,39 @@
+"""The enumerated parameters' values, declared once.
+
+Each enumeration is an :class:`~enum.IntEnum`: its values are the FMI Integer codes of
+the parameter, its members' lower-case names the case-file spellings
+(``[riser] model = "elastic"``). The parameter declarations take the class
+(:func:`.parameters.choice`), the kernels compare with its members (numba folds them to
+constants), and nothing else writes a code by hand.
+"""
+
+from enum import IntEnum
+
+
+class AtmosphereModel(IntEnum):
+    """``atmosphere.model``: the density law (:mod:`.atmosphere`)."""
+
+    CONSTANT = 0      #: ρ = rho0
+    EXPONENTIAL = 1   #: ρ = A·exp(−B·h)
+    US1976 = 2        #: U.S. Standard Atmosphere 1976, to 86 km
+
+
+class AeroAngle(IntEnum):
+    """``aero.angle``: how the canopy's angle of attack is defined (:mod:`.aerodynamics`)."""
+
+    WIND = 0          #: between the riser axis and the canopy's velocity relative to the air
+    GEOMETRIC = 1     #: the riser's angle from the vertical (Appendix F–H's pendulum)
+    SMALL_ANGLE = 2   #: the wind definition, linearised in the angle
+
+
+class RiserModel(IntEnum):
+    """``riser.model``: how the risers carry load (:mod:`.dynamics`)."""
+
+    RIGID = 0         #: inextensible, tensions from the constraint
+    ELASTIC = 1       #: spring–damper, slack in compression
+    LOCKED = 2        #: the appendices' fixed system: every body moves together
+
+
+def names(enum: type[IntEnum]) -> tuple[str, ...]:
+    """The case-file spellings of an enumeration's members, in code order."""
+    return tuple(member.name.lower() for member in sorted(enum))
