@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from ..model.interface import WIND_INPUTS, table_cells
 from ..model.outputs import output_names
 from ..model.parameters import TABLES, ChuteParameters, Parameters
 from . import packaging
@@ -28,10 +29,9 @@ def variable_units(n_chutes: int) -> dict[str, str]:
     defaults = Parameters(chutes=(ChuteParameters(),) * n_chutes)
     units = {name: meta["unit"] for name, meta, _ in defaults.named_values()
              if meta["kind"] == "real"}
-    for name, (capacity, columns) in TABLES.items():
-        units.update({f"{name}[{k}].{column}": unit for k in range(1, capacity + 1)
-                      for column, unit, _ in columns})
-    units.update({f"wind.{a}": "m/s" for a in "ned"})
+    for table in TABLES:
+        units.update({name: unit for name, unit, _ in table_cells(table)})
+    units.update({name: unit for name, unit, _ in WIND_INPUTS})
     units.update({name: unit for name, unit, _ in output_names(n_chutes)})
     return units
 

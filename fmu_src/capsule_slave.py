@@ -82,10 +82,10 @@ class CapsuleParachutesSlave(Fmi2Slave):
             self._parameters.append(self._declare_parameter(name, meta, value))
         self._tables = {prefix: self._declare_table(prefix, capacity, columns)
                         for prefix, (capacity, columns) in pm.TABLES.items()}
-        self._wind = [self.declare(
-            f"wind.{axis}", "Real", "input", "continuous", 0.0,
-            f"external wind (air velocity), {word} [m/s]", unit="m/s")
-            for axis, word in zip("ned", ("North", "East", "Down"))]
+        interface = importlib.import_module(core.__name__ + ".interface")
+        self._wind = [self.declare(name, "Real", "input", "continuous", 0.0,
+                                   f"{text} [{unit}]", unit=unit)
+                      for name, unit, text in interface.WIND_INPUTS]
         self._outputs = [self.declare(name, "Real", "output", "continuous", None,
                                       f"{text} [{unit}]", unit=unit, initial="calculated")
                          for name, unit, text in outputs.output_names(self.n_chutes)]
@@ -104,10 +104,12 @@ class CapsuleParachutesSlave(Fmi2Slave):
         return self.declare(name, "Boolean", "parameter", "fixed", value, text)
 
     def _declare_table(self, prefix, capacity, columns):
-        """Parameters ``<prefix>_points`` and ``<prefix>[k].<column>`` for a table."""
-        points = self.declare(f"{prefix}_points", "Integer", "parameter", "fixed", 0,
+        """The count and cell parameters of a table (named by :mod:`.parameters`' rule)."""
+        pm = self._pm
+        points = self.declare(pm.table_points_name(prefix), "Integer", "parameter", "fixed", 0,
                               f"number of rows of {prefix} in use (0..{capacity})")
-        cells = [[self.declare(f"{prefix}[{k + 1}].{field}", "Real", "parameter", "fixed", 0.0,
+        cells = [[self.declare(pm.table_cell_name(prefix, k + 1, field), "Real", "parameter",
+                               "fixed", 0.0,
                                f"{prefix} row {k + 1}: {text} [{unit}]", unit=unit)
                   for field, unit, text in columns] for k in range(capacity)]
         return points, cells
@@ -160,7 +162,8 @@ class CapsuleParachutesSlave(Fmi2Slave):
         try:
             params = self._current_parameters()
             if not np.all(np.isfinite(wind)):
-                raise pm.ParameterError("wind.n|e|d", wind.tolist(), "finite numbers [m/s]")
+                raise pm.ParameterError("|".join(v.name for v in self._wind), wind.tolist(),
+                                        "finite numbers [m/s]")
             return self._sim_mod.Simulator(params, start_time=start_time, wind=wind.copy())
         except (pm.ParameterError, self._sim_mod.DomainError) as exc:
             raise SlaveError(f"initialisation failed: {exc}") from None

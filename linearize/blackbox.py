@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 
 
@@ -27,11 +28,12 @@ def reduced_coordinates(x, params) -> np.ndarray:
     """z of a model state x (inertial), see the module text."""
     n = params.n_chutes
     masses = [params.capsule.mass] + [c.mass for c in params.chutes]
-    v_cm = sum(m * x[6 * b + 3:6 * b + 6] for b, m in enumerate(masses)) / sum(masses)
+    r, v = layout.positions(x), layout.velocities(x)
+    v_cm = sum(m * v[b] for b, m in enumerate(masses)) / sum(masses)
     z = list(v_cm)
     for i in range(1, n + 1):
         length = params.chutes[i - 1].riser_length
-        d, w = x[6 * i:6 * i + 3] - x[0:3], x[6 * i + 3:6 * i + 6] - x[3:6]
+        d, w = r[i] - r[0], v[i] - v[0]
         z += [d[0] / length, d[1] / length, w[0] / length, w[1] / length]
     return np.array(z)
 

@@ -15,7 +15,10 @@ functions the loop transfer function is
 
     L(s) = −[C_Nα·G_α(s) + C_Nα̇·(ℓ_ref/2V)·G_θ̇(s)]
 
-(unity negative feedback; for the rigid geometric pendulum G_α = −b/s² with
+(unity negative feedback). With N canopies each has its own α_i and θ̇_i, and the
+coefficient fed back is their mean, u = −(1/N)·Σ_i [C_Nα,i·α_i + C_Nα̇,i·(ℓ_ref,i/2V_i)·θ̇_i]
+(V_i from canopy i's dynamic pressure and density): for a cluster swinging as one it
+is each canopy's own law (for the rigid geometric pendulum G_α = −b/s² with
 b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). ``control.stability_margins``
 of L (its exact frequency response on 10⁻³…10³ rad/s) gives the gain margin on the aerodynamic stiffness, the phase margin and its
 crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates.
@@ -37,6 +40,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from parafmu.model.choices import AeroAngle
+from parafmu.model import layout
 from parafmu.model.atmosphere import density
 
 from .modes import linearize
@@ -75,40 +79,52 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
     plant = trim(frozen, kind, tolerance=tolerance)
     A = linearize(plant).A
     x0 = turning_to_inertial(plant.state, plant.rate)
-    B = np.zeros((A.shape[0], 1))
-    for i in range(1, n + 1):
-        d = x0[6 * i:6 * i + 3] - x0[0:3]
-        e = d / np.linalg.norm(d)
-        theta = math.atan2(e @ plane, -e[2])
-        de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
-        chute = params.chutes[i - 1]
-        B[6 * i + 3:6 * i + 6, 0] = -y[f"chute[{i}].q"] * chute.reference_area * de_dtheta / chute.mass
+    up = np.array([0.0, 0.0, 1.0])
+
+    def riser_angle(d):
+        return math.atan2(d @ plane, -d[2])
+
+    def angle_derivative(theta):   # ∂e/∂θ of a riser at θ in the plane
+        return math.cos(theta) * plane + math.sin(theta) * up
+
+    r0 = layout.positions(x0)
+    column = np.zeros(A.shape[0])
+    for i, chute in enumerate(params.chutes, 1):
+        force = -y[f"chute[{i}].q"] * chute.reference_area * angle_derivative(
+            riser_angle(r0[i] - r0[0]))
+        layout.velocities(column)[i] = force / chute.mass
+    B = column[:, np.newaxis]
 
     def signals(x):
-        d, w = x[6:9] - x[0:3], x[9:12] - x[3:6]
-        theta = math.atan2(d @ plane, -d[2])
-        length = math.sqrt(d @ d)
-        de_dtheta = math.cos(theta) * plane + math.sin(theta) * np.array([0.0, 0.0, 1.0])
-        theta_dot = (w @ de_dtheta) / length
-        if params.aero.angle == AeroAngle.GEOMETRIC:   # alpha is the riser angle itself
-            return np.array([theta, theta_dot])
-        v = x[9:12]                      # no wind at the trims: flow = -v
-        beta = math.atan2(-v @ plane, v[2])
-        return np.array([theta - beta, theta_dot])
+        """α_i and θ̇_i of every canopy (see the module text)."""
+        r, v = layout.positions(x), layout.velocities(x)
+        out = []
+        for i in range(1, n + 1):
+            d, w = r[i] - r[0], v[i] - v[0]
+            theta = riser_angle(d)
+            theta_dot = (w @ angle_derivative(theta)) / math.sqrt(d @ d)
+            if params.aero.angle == AeroAngle.GEOMETRIC:   # alpha is the riser angle itself
+                out += [theta, theta_dot]
+            else:                                         # no wind at the trims: flow = -v
+                out += [theta - math.atan2(-v[i] @ plane, v[i][2]), theta_dot]
+        return np.array(out)
 
-    C = np.zeros((2, A.shape[0]))
+    C = np.zeros((2 * n, A.shape[0]))
     for k in range(A.shape[0]):
         step = 1e-6 * max(1.0, abs(x0[k]))
-        up, down = x0.copy(), x0.copy()
-        up[k] += step
-        down[k] -= step
-        C[:, k] = (signals(up) - signals(down)) / (2 * step)
-    chute = params.chutes[0]
-    rho = density(int(params.atmosphere.model), -x0[8], params.atmosphere.rho0,
-                  params.atmosphere.A, params.atmosphere.B)
-    v_ref = math.sqrt(2 * y["chute[1].q"] / rho)     # V = sqrt(2q/rho) at canopy 1
-    gains = np.array([[chute.CN_alpha, chute.CN_alphadot * chute.damping_length
-                       / (2 * v_ref)]])
+        up_x, down_x = x0.copy(), x0.copy()
+        up_x[k] += step
+        down_x[k] -= step
+        C[:, k] = (signals(up_x) - signals(down_x)) / (2 * step)
+    # the common coefficient fed back: the canopies' mean normal-force coefficient
+    gains = np.zeros((1, 2 * n))
+    for i, chute in enumerate(params.chutes, 1):
+        altitude = -r0[i][2]
+        rho = density(int(params.atmosphere.model), altitude, params.atmosphere.rho0,
+                      params.atmosphere.A, params.atmosphere.B)
+        v_ref = math.sqrt(2 * y[f"chute[{i}].q"] / rho)     # V = sqrt(2q/rho) at canopy i
+        gains[0, 2 * (i - 1):2 * i] = np.array(
+            [chute.CN_alpha, chute.CN_alphadot * chute.damping_length / (2 * v_ref)]) / n
     # kept as a state space: its frequency response is exact, where a transfer
     # function of this order would drown in cancelling near-zero coefficients
     return control.ss(A, B, -gains @ C, 0.0), point

@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 from parafmu.model.dynamics import CONSTRAINT_RATE
 
@@ -167,8 +168,8 @@ class _Geometry:
         n = self.n = params.n_chutes
         self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes])
         self.frames, self.azimuths, self.flyouts = [], [], []
-        for i in range(1, n + 1):
-            d = x[6 * i:6 * i + 3] - x[0:3]
+        relative = layout.positions(x)[1:] - layout.positions(x)[0]   # d_i, per canopy
+        for d in relative:
             e = d / np.linalg.norm(d)
             horizontal = math.hypot(e[0], e[1])
             self.flyouts.append(math.atan2(horizontal, -e[2]))
@@ -180,7 +181,7 @@ class _Geometry:
                 cone = np.cross(tangent, e)      # outward and down, in the riser's plane
             self.frames.append((e, cone, tangent))
             self.azimuths.append(chi)
-        positions = np.array([x[6 * i:6 * i + 3] - x[0:3] for i in range(1, n + 1)])
+        positions = relative
         size = max(np.max(np.linalg.norm(positions, axis=1)), 1e-9)
         apart = n > 1 and min(np.linalg.norm(positions[a] - positions[b])
                               for a in range(n) for b in range(a)) > 1e-6 * size
@@ -190,7 +191,7 @@ class _Geometry:
         same = all(all(math.isclose(getattr(c, f), getattr(params.chutes[0], f),
                                     rel_tol=1e-12, abs_tol=1e-15) for f in _CHUTE_FIELDS)
                    for c in params.chutes)
-        v = x[3:6]
+        v = layout.velocities(x)[0]
         level = math.hypot(v[0], v[1]) <= 1e-9 * max(np.linalg.norm(v), 1e-12)
         self.mirror_ok = rate == 0.0       # a turning frame's Coriolis force has a sense
         if self.layout == "cone":
@@ -207,11 +208,10 @@ class _Geometry:
     # -- symmetry operators on eigenvectors -------------------------------------
     def _apply(self, v, rot, perm):
         w = np.empty_like(v)
-        w[0:3], w[3:6] = rot @ v[0:3], rot @ v[3:6]
-        for k in range(self.n):
-            t = perm[k]
-            w[6 * (t + 1):6 * (t + 1) + 3] = rot @ v[6 * (k + 1):6 * (k + 1) + 3]
-            w[6 * (t + 1) + 3:6 * (t + 1) + 6] = rot @ v[6 * (k + 1) + 3:6 * (k + 1) + 6]
+        source, target = layout.bodies(v), layout.bodies(w)
+        for b_from, b_to in [(0, 0)] + [(k + 1, perm[k] + 1) for k in range(self.n)]:
+            for part in range(2):       # position, velocity
+                target[b_to, part] = rot @ source[b_from, part]
         return w
 
     def rotate(self, v):
@@ -273,8 +273,14 @@ class _Geometry:
 
 
 def _relative(vector, n):
-    vel = lambda b: vector[6 * b + 3:6 * b + 6]
-    return [vel(i) - vel(0) for i in range(1, n + 1)]
+    """Each canopy's velocity relative to the capsule in a state (or mode) vector."""
+    velocity = layout.velocities(vector)
+    return [velocity[i] - velocity[0] for i in range(1, n + 1)]
+
+
+def _centre_of_mass_velocity(vector, masses):
+    velocity = layout.velocities(vector)
+    return sum(m * velocity[b] for b, m in enumerate(masses)) / sum(masses)
 
 
 def _shape(vector, geo):
@@ -285,7 +291,7 @@ def _shape(vector, geo):
     mean = sum(rel) / n
     relative = sum(np.linalg.norm(r) ** 2 for r in rel) or 1.0
     masses = geo.masses
-    v_cm = sum(m * vector[6 * b + 3:6 * b + 6] for b, m in enumerate(masses)) / masses.sum()
+    v_cm = _centre_of_mass_velocity(vector, masses)
     down, level = abs(v_cm[2]) ** 2, abs(v_cm[0]) ** 2 + abs(v_cm[1]) ** 2
     per_canopy = sum(np.linalg.norm(r) ** 2 for r in rel) / n
     return {"cm_down": down, "cm_level": level, "per_canopy": per_canopy,
@@ -347,7 +353,7 @@ def _name(family, m, component, vector, geo, pair):
     if family == "heave":
         return "heave", "the centre of mass's Down motion, the risers stretching with it"
     if family == "drift":
-        v_cm = sum(m * vector[6 * b + 3:6 * b + 6] for b, m in enumerate(geo.masses))
+        v_cm = _centre_of_mass_velocity(vector, geo.masses)
         way = "North" if abs(v_cm[0]) >= abs(v_cm[1]) else "East"
         return (f"drift ({way})", f"the whole system moving {way} (relative to the "
                 "frame), the canopies with it: their relative motion below 3 % of the "

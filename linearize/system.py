@@ -28,22 +28,24 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from parafmu.model import layout
 from parafmu.model.dynamics import f
+from parafmu.model.interface import INPUT_NAMES
+from parafmu.model.layout import body_name
 from parafmu.model.outputs import compute_outputs, output_names
 from parafmu.model.workspace import workspace
 
-INPUTS = ["wind.n", "wind.e", "wind.d"]
-_COMPONENTS = ("r_n", "r_e", "r_d", "v_n", "v_e", "v_d")
+INPUTS = list(INPUT_NAMES)
 
 
 def body_names(n_chutes: int) -> list[str]:
     """``capsule``, ``chute[1]`` … ``chute[N]``: the bodies in state order."""
-    return ["capsule"] + [f"chute[{i}]" for i in range(1, n_chutes + 1)]
+    return [body_name(b) for b in range(n_chutes + 1)]
 
 
 def state_names(n_chutes: int) -> list[str]:
-    """Names of the 6·(N+1) states."""
-    return [f"{body}.{c}" for body in body_names(n_chutes) for c in _COMPONENTS]
+    """Names of the states, in vector order (see :mod:`parafmu.model.layout`)."""
+    return [name for name, _, _ in layout.state_names(n_chutes)]
 
 
 def relative_output_names(n_chutes: int) -> list[str]:
@@ -64,9 +66,7 @@ def _omega(rate: float) -> np.ndarray:
 def turning_to_inertial(x_rot, rate: float) -> np.ndarray:
     """Inertial state of a turning-frame state (the frames coinciding)."""
     x = np.array(x_rot, dtype=float)
-    om = _omega(rate)
-    for b in range(len(x) // 6):
-        x[6 * b + 3:6 * b + 6] += np.cross(om, x[6 * b:6 * b + 3])
+    layout.velocities(x)[:] += np.cross(_omega(rate), layout.positions(x))
     return x
 
 
@@ -83,11 +83,10 @@ def derivatives(t, x_rot, u, params, rate: float = 0.0) -> np.ndarray:
     xdot = f(t, x, u, params)
     om = _omega(rate)
     out = np.empty_like(xdot)
-    for b in range(len(x) // 6):
-        r, v_rot = x_rot[6 * b:6 * b + 3], x_rot[6 * b + 3:6 * b + 6]
-        out[6 * b:6 * b + 3] = v_rot
-        out[6 * b + 3:6 * b + 6] = (xdot[6 * b + 3:6 * b + 6] - 2.0 * np.cross(om, v_rot)
-                                    - np.cross(om, np.cross(om, r)))
+    r, v_rot = layout.positions(x_rot), layout.velocities(x_rot)
+    layout.positions(out)[:] = v_rot
+    layout.velocities(out)[:] = (layout.velocities(xdot) - 2.0 * np.cross(om, v_rot)
+                                 - np.cross(om, np.cross(om, r)))
     return out
 
 
@@ -100,11 +99,9 @@ def outputs(t, x_rot, u, params, rate: float = 0.0) -> np.ndarray:
     compute_outputs(float(t), np.ascontiguousarray(x), np.asarray(u, dtype=float), glob,
                     chutes, tables, *workspace(n), y)
     xdot = derivatives(t, x_rot, u, params, rate)
-    rel = []
-    for i in range(1, n + 1):
-        rel.extend(x_rot[6 * i + 3:6 * i + 6] - x_rot[3:6])
-        rel.extend(xdot[6 * i + 3:6 * i + 6] - xdot[3:6])
-    return np.concatenate([y, rel])
+    v, a = layout.velocities(x_rot), layout.velocities(xdot)
+    rel = np.concatenate([v[1:] - v[0], a[1:] - a[0]], axis=1)   # per canopy: dv, da
+    return np.concatenate([y, rel.ravel()])
 
 
 def signal(name: str) -> str:

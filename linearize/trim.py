@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
@@ -123,8 +124,9 @@ class Trim:
 
         y = self.outputs()
         x = turning_to_inertial(self.state, self.rate)
-        speed = float(np.linalg.norm(x[3:6]))
-        path = math.atan2(math.hypot(x[3], x[4]), x[5])
+        v = layout.velocities(x)[0]
+        speed = float(np.linalg.norm(v))
+        path = math.atan2(math.hypot(v[0], v[1]), v[2])
         rows = [("descent speed", speed, "m/s", speed / FT, "ft/s"),
                 ("flight-path angle from vertical", path, "rad", math.degrees(path), "deg"),
                 ("mean dynamic pressure", y["q"], "Pa", y["q"] / (LBF / FT**2), "psf")]
@@ -233,33 +235,34 @@ class _Problem:
         # (no force turns it), so the first solve pins it where it starts
         self.pin = 0.0
         self.tangents = []
-        for i in range(1, self.n + 1):
-            d = start[6 * i:6 * i + 3] - start[0:3]
+        for d in layout.positions(start)[1:] - layout.positions(start)[0]:
             horizontal = math.hypot(d[0], d[1])
             self.tangents.append(np.array([-d[1], d[0], 0.0]) / horizontal ** 2
                                  if horizontal > 1e-9 * np.linalg.norm(d) else np.zeros(3))
 
     def z0(self):
-        z = [self.start[3 + j] for j in self.free_velocity]
+        r, v = layout.positions(self.start), layout.velocities(self.start)
+        z = [v[0][j] for j in self.free_velocity]
         if self.move_canopies:
             for i in range(1, self.n + 1):
-                z.extend(self.start[6 * i:6 * i + 3] - self.start[0:3])
+                z.extend(r[i] - r[0])
         return np.array(z, dtype=float)
 
     def state(self, z):
         x = self.start.copy()
-        v = x[3:6].copy()
+        r, velocity = layout.positions(x), layout.velocities(x)
+        v = velocity[0].copy()
         k = len(self.free_velocity)
         v[self.free_velocity] = z[:k]
         for b in range(self.n + 1):
-            x[6 * b + 3:6 * b + 6] = v
+            velocity[b] = v
             if b and self.move_canopies:
-                x[6 * b:6 * b + 3] = x[0:3] + z[k + 3 * (b - 1):k + 3 * b]
+                r[b] = r[0] + z[k + 3 * (b - 1):k + 3 * b]
         return x
 
     def accelerations(self, x):
         xdot = derivatives(0.0, x, self.u, self.params, self.rate)
-        return np.array([xdot[6 * b + 3:6 * b + 6] for b in range(self.n + 1)])
+        return layout.velocities(xdot).copy()
 
     def force_scales(self, x, acc):
         """S_b = (Σ |forces on body b|)/m_b: weight, riser tensions, aerodynamic force."""
@@ -270,7 +273,7 @@ class _Problem:
         capsule = self.masses[0] * G0
         for i in range(1, self.n + 1):
             tension = y[names.index(f"chute[{i}].tension")]
-            d = xi[6 * i:6 * i + 3] - xi[0:3]
+            d = layout.positions(xi)[i] - layout.positions(xi)[0]
             e = d / (np.linalg.norm(d) or 1.0)
             m = self.masses[i]
             aero = m * (acc[i] - np.array([0.0, 0.0, G0])) + tension * e
@@ -356,8 +359,7 @@ def trim(params, kind: str = "descent", rate: float | None = None,
         start = initial_state(params.with_values({
             **values, "init.v_n": v[0], "init.v_e": v[1], "init.v_d": v[2]}))
         # every body moves with the common velocity (in the turning frame if turning)
-        for b in range(n + 1):
-            start[6 * b + 3:6 * b + 6] = v
+        layout.velocities(start)[:] = v
         found = _solve(_Problem(params, kind, rate, start), tolerance)
         if best is None or not best[1] <= found[1]:
             best = found

@@ -1,8 +1,8 @@
 """Equations of motion of the load and N canopy particles (SI, NED, flat Earth).
 
-State x (6·(N+1) floats): for body b = 0 (capsule), 1..N (canopies) its position
-r_b = x[6b:6b+3] and velocity v_b = x[6b+3:6b+6], NED [m, m/s]. Input u: the external
-wind (N, E, D) [m/s].
+State x: for body b = 0 (capsule), 1..N (canopies) its position r_b and velocity v_b,
+NED [m, m/s], laid out as :mod:`.layout` declares. Input u: the external wind
+(N, E, D) [m/s].
 
 Each canopy i carries its weight m_i·g and the aerodynamic force F_i
 (:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude); the capsule
@@ -35,6 +35,7 @@ from .aerodynamics import damping_factor, flow, force
 from .atmosphere import density
 from .choices import RiserModel
 from .jit import inline, kernel
+from .layout import VELOCITY, S, body, state_size
 from .parameters import G0, C, G
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base
@@ -59,9 +60,9 @@ def norm3(a, b, c):
 
 
 @inline
-def canopy_loads(t, S, r, u, glob, chutes, tables, work):
+def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     """External force on each canopy (aerodynamics + weight) and the riser geometry, in
-    the state held in row r of the 2-d array S.
+    the state held in row r of the 2-d array X.
 
     Fills, per canopy i, the row work[i]: force [N], axis e_i, axis rate ė_i [1/s],
     length |d_i| [m], alpha [rad], q [Pa], rho [kg/m3], the air velocity at the canopy
@@ -74,12 +75,12 @@ def canopy_loads(t, S, r, u, glob, chutes, tables, work):
     table_rows = count_rows(tables, AERO)
     profile_rows = count_rows(tables, PROFILE)
     base_n, base_e, base_d = wind_base(t, u, glob)
-    x0, x1, x2 = S[r, 0], S[r, 1], S[r, 2]
-    v0, v1, v2 = S[r, 3], S[r, 4], S[r, 5]
+    x0, x1, x2 = X[r, S.r_n], X[r, S.r_e], X[r, S.r_d]
+    v0, v1, v2 = X[r, S.v_n], X[r, S.v_e], X[r, S.v_d]
     for i in range(chutes.shape[0]):
-        b = 6 * (i + 1)
-        d0, d1, d2 = S[r, b] - x0, S[r, b + 1] - x1, S[r, b + 2] - x2
-        cn, ce, cd = S[r, b + 3], S[r, b + 4], S[r, b + 5]
+        b = body(i + 1)
+        d0, d1, d2 = X[r, b + S.r_n] - x0, X[r, b + S.r_e] - x1, X[r, b + S.r_d] - x2
+        cn, ce, cd = X[r, b + S.v_n], X[r, b + S.v_e], X[r, b + S.v_d]
         w0, w1, w2 = cn - v0, ce - v1, cd - v2
         dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
@@ -97,7 +98,7 @@ def canopy_loads(t, S, r, u, glob, chutes, tables, work):
             r2 = (w2 - radial * e2) * inverse
         work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
         work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d] = r0, r1, r2
-        altitude = -S[r, b + 2]
+        altitude = -X[r, b + S.r_d]
         rho = density(model, altitude, rho0, rho_a, rho_b)
         an, ae, ad = base_n, base_e, base_d
         if profile_rows > 0:
@@ -155,55 +156,82 @@ def _solve(a, work, column):
 
 
 @inline
-def riser_tensions(S, r, glob, chutes, work, matrix):
-    """Riser tensions T_i [N] into work[i, W.tension] (see the module text), in the
-    state held in row r of S."""
+def _relative(X, r, i):
+    """Canopy i's position and velocity relative to the capsule, in row r of X."""
+    b = body(i + 1)
+    return (X[r, b + S.r_n] - X[r, S.r_n], X[r, b + S.r_e] - X[r, S.r_e],
+            X[r, b + S.r_d] - X[r, S.r_d], X[r, b + S.v_n] - X[r, S.v_n],
+            X[r, b + S.v_e] - X[r, S.v_e], X[r, b + S.v_d] - X[r, S.v_d])
+
+
+@inline
+def elastic_tensions(X, r, chutes, work):
+    """Spring–damper risers, slack in compression (see the module text)."""
+    for i in range(chutes.shape[0]):
+        stretch = work[i, W.length] - chutes[i, C.riser_length]
+        if stretch <= 0.0:
+            work[i, W.tension] = 0.0
+            continue
+        _, _, _, w0, w1, w2 = _relative(X, r, i)
+        rate = w0 * work[i, W.axis_n] + w1 * work[i, W.axis_e] + w2 * work[i, W.axis_d]
+        work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
+                                 + chutes[i, C.riser_damping] * rate)
+
+
+@inline
+def rigid_tensions(X, r, glob, chutes, work, matrix):
+    """Inextensible risers: the tensions that keep every |d_i| = ℓ_i, Baumgarte-
+    stabilised (see the module text)."""
     n = chutes.shape[0]
-    model = int(glob[G.riser_model])
     m0 = glob[G.capsule_mass]
+    beta = CONSTRAINT_RATE
+    for i in range(n):
+        mi = chutes[i, C.mass]
+        d0, d1, d2, w0, w1, w2 = _relative(X, r, i)
+        gdot = d0 * w0 + d1 * w1 + d2 * w2
+        # canopy minus capsule specific force: gravity cancels
+        d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
+                   + d2 * work[i, W.force_d]) / mi - d2 * G0
+        g = 0.5 * (work[i, W.length] ** 2 - chutes[i, C.riser_length] ** 2)
+        work[i, W.tension] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
+            + beta * beta * g
+        for k in range(n):
+            dot = d0 * work[k, W.axis_n] + d1 * work[k, W.axis_e] + d2 * work[k, W.axis_d]
+            matrix[i * n + k] = dot / m0 + (work[i, W.length] / mi if k == i else 0.0)
+    _solve(matrix, work, W.tension)
+
+
+@inline
+def locked_tensions(glob, chutes, work):
+    """The fixed system: the axial part of each canopy's constraint force when every
+    body moves with the centre of mass (see the module text)."""
+    n = chutes.shape[0]
+    m0 = glob[G.capsule_mass]
+    total = m0
+    sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
+    for i in range(n):
+        total += chutes[i, C.mass]
+        sum_n += work[i, W.force_n]
+        sum_e += work[i, W.force_e]
+        sum_d += work[i, W.force_d]
+    for i in range(n):
+        share = chutes[i, C.mass] / total
+        work[i, W.tension] = (work[i, W.axis_n] * (work[i, W.force_n] - share * sum_n)
+                              + work[i, W.axis_e] * (work[i, W.force_e] - share * sum_e)
+                              + work[i, W.axis_d] * (work[i, W.force_d] - share * sum_d))
+
+
+@inline
+def riser_tensions(X, r, glob, chutes, work, matrix):
+    """Riser tensions T_i [N] into work[i, W.tension] by ``riser.model``, in the state
+    held in row r of X (one function per model, above)."""
+    model = int(glob[G.riser_model])
     if model == RiserModel.ELASTIC:
-        for i in range(n):
-            stretch = work[i, W.length] - chutes[i, C.riser_length]
-            if stretch <= 0.0:
-                work[i, W.tension] = 0.0
-                continue
-            b = 6 * (i + 1)
-            rate = ((S[r, b + 3] - S[r, 3]) * work[i, W.axis_n]
-                    + (S[r, b + 4] - S[r, 4]) * work[i, W.axis_e]
-                    + (S[r, b + 5] - S[r, 5]) * work[i, W.axis_d])
-            work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
-                                     + chutes[i, C.riser_damping] * rate)
+        elastic_tensions(X, r, chutes, work)
     elif model == RiserModel.RIGID:
-        beta = CONSTRAINT_RATE
-        for i in range(n):
-            b = 6 * (i + 1)
-            mi = chutes[i, C.mass]
-            d0, d1, d2 = S[r, b] - S[r, 0], S[r, b + 1] - S[r, 1], S[r, b + 2] - S[r, 2]
-            w0, w1, w2 = S[r, b + 3] - S[r, 3], S[r, b + 4] - S[r, 4], S[r, b + 5] - S[r, 5]
-            gdot = d0 * w0 + d1 * w1 + d2 * w2
-            # canopy minus capsule specific force: gravity cancels
-            d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
-                       + d2 * work[i, W.force_d]) / mi - d2 * G0
-            g = 0.5 * (work[i, W.length] ** 2 - chutes[i, C.riser_length] ** 2)
-            work[i, W.tension] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
-                + beta * beta * g
-            for k in range(n):
-                dot = d0 * work[k, W.axis_n] + d1 * work[k, W.axis_e] + d2 * work[k, W.axis_d]
-                matrix[i * n + k] = dot / m0 + (work[i, W.length] / mi if k == i else 0.0)
-        _solve(matrix, work, W.tension)
-    else:  # RiserModel.LOCKED
-        total = m0
-        sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
-        for i in range(n):
-            total += chutes[i, C.mass]
-            sum_n += work[i, W.force_n]
-            sum_e += work[i, W.force_e]
-            sum_d += work[i, W.force_d]
-        for i in range(n):
-            share = chutes[i, C.mass] / total
-            work[i, W.tension] = (work[i, W.axis_n] * (work[i, W.force_n] - share * sum_n)
-                                  + work[i, W.axis_e] * (work[i, W.force_e] - share * sum_e)
-                                  + work[i, W.axis_d] * (work[i, W.force_d] - share * sum_d))
+        rigid_tensions(X, r, glob, chutes, work, matrix)
+    else:
+        locked_tensions(glob, chutes, work)
 
 
 @inline
@@ -238,21 +266,21 @@ def accelerations(glob, chutes, work, acc):
 
 
 @inline
-def evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix):
-    """Loads, tensions and accelerations at (t, S[r], u), into the scratch arrays."""
-    canopy_loads(t, S, r, u, glob, chutes, tables, work)
-    riser_tensions(S, r, glob, chutes, work, matrix)
+def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
+    """Loads, tensions and accelerations at (t, X[r], u), into the scratch arrays."""
+    canopy_loads(t, X, r, u, glob, chutes, tables, work)
+    riser_tensions(X, r, glob, chutes, work, matrix)
     accelerations(glob, chutes, work, acc)
 
 
 @inline
-def rhs_row(t, S, r, out, u, glob, chutes, tables, work, acc, matrix):
-    """The right-hand side f(t, S[r], u), written into row ``out`` of S (≠ r)."""
-    evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix)
+def rhs_row(t, X, r, out, u, glob, chutes, tables, work, acc, matrix):
+    """The right-hand side f(t, X[r], u), written into row ``out`` of X (≠ r)."""
+    evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix)
     for b in range(chutes.shape[0] + 1):
         for j in range(3):
-            S[out, 6 * b + j] = S[r, 6 * b + 3 + j]
-            S[out, 6 * b + 3 + j] = acc[b, j]
+            X[out, body(b) + S.r_n + j] = X[r, body(b) + VELOCITY + j]
+            X[out, body(b) + VELOCITY + j] = acc[b, j]
 
 
 @inline
@@ -268,8 +296,8 @@ def rhs(t, x, u, glob, chutes, tables, xdot, work, acc, matrix):
     evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
     for b in range(chutes.shape[0] + 1):
         for j in range(3):
-            xdot[6 * b + j] = x[6 * b + 3 + j]
-            xdot[6 * b + 3 + j] = acc[b, j]
+            xdot[body(b) + S.r_n + j] = x[body(b) + VELOCITY + j]
+            xdot[body(b) + VELOCITY + j] = acc[b, j]
 
 
 @kernel
@@ -299,7 +327,7 @@ def f(t, x, u, params):
     """
     glob, chutes, tables = params.packed
     n = chutes.shape[0]
-    xdot = np.empty(6 * (n + 1))
+    xdot = np.empty(state_size(n))
     rhs_kernel(float(t), np.ascontiguousarray(x, dtype=float),
                np.ascontiguousarray(u, dtype=float), glob, chutes, tables, xdot, *workspace(n))
     return xdot

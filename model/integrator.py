@@ -19,6 +19,7 @@ import numpy as np
 
 from .dynamics import rhs_row
 from .jit import inline, kernel
+from .layout import VELOCITY, S, body, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import G
 from .workspace import borrow, workspace
@@ -51,7 +52,7 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     are bit for bit those of the key, with the same parameters (a new workspace for
     new parameters).
     """
-    n = 6 * (n_chutes + 1)
+    n = state_size(n_chutes)
     width = max(n + 5, N_GLOBAL + N_CHUTE * n_chutes)
     return (np.zeros((7, width)),) + workspace(n_chutes)
 
@@ -159,7 +160,7 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
     for j in range(n):
         if not math.isfinite(x[j]):
             status = NON_FINITE
-    if status == OK and -x[2] <= 0.0:
+    if status == OK and -x[S.r_d] <= 0.0:
         status = GROUND
     if status == OK:
         for j in range(m):
@@ -184,8 +185,8 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
         stages[CACHE_KEY, 2 + j] = u[j]
     for b in range(chutes.shape[0] + 1):
         for j in range(3):
-            stages[CACHE_RATE, 6 * b + j] = x[6 * b + 3 + j]
-            stages[CACHE_RATE, 6 * b + 3 + j] = acc[b, j]
+            stages[CACHE_RATE, body(b) + S.r_n + j] = x[body(b) + VELOCITY + j]
+            stages[CACHE_RATE, body(b) + VELOCITY + j] = acc[b, j]
     for j in range(n):
         stages[CACHE_KEY, 5 + j] = x[j]
     return OK

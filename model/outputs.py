@@ -16,10 +16,12 @@ Definitions:
 """
 
 import math
+from enum import IntEnum
 
 from .atmosphere import density
 from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel
+from .layout import VELOCITY, S, body
 from .parameters import G
 from .wind import wind_at
 from .workspace import W
@@ -63,6 +65,24 @@ N_GLOBAL = len(GLOBAL_OUTPUTS)
 N_CHUTE = len(CHUTE_OUTPUTS)
 
 
+def _member(name: str) -> str:
+    """``capsule.r_n`` → ``capsule_r_n``, ``chute[{i}].q`` → ``q``: an index's name."""
+    return name.removeprefix("chute[{i}].").replace(".", "_")
+
+
+#: Index of each global output in the output vector, e.g. ``O.capsule_v_d``.
+O = IntEnum("O", {_member(name): k for k, (name, _, _) in enumerate(GLOBAL_OUTPUTS)})
+#: Offset of each per-canopy output within its canopy's block, e.g. ``OC.tension``;
+#: canopy i's (1-based) block starts at :func:`chute_block` (i).
+OC = IntEnum("OC", {_member(name): k for k, (name, _, _) in enumerate(CHUTE_OUTPUTS)})
+
+
+@inline
+def chute_block(i):
+    """Index in the output vector of the first output of canopy i (1-based)."""
+    return N_GLOBAL + N_CHUTE * (i - 1)
+
+
 def output_names(n_chutes: int) -> list[tuple[str, str, str]]:
     """(name, unit, description) of every output for N canopies, in vector order."""
     rows = list(GLOBAL_OUTPUTS)
@@ -77,86 +97,105 @@ def _angle_from_vertical(dn, de, dd):
 
 
 @inline
-def outputs_row(t, S, r, u, glob, chutes, tables, work, acc, matrix, Y, k_out):
-    """Write every output at (t, S[r], u) into row ``k_out`` of Y (length N_GLOBAL +
+def outputs_row(t, X, r, u, glob, chutes, tables, work, acc, matrix, Y, k_out):
+    """Write every output at (t, X[r], u) into row ``k_out`` of Y (length N_GLOBAL +
     N·N_CHUTE). work, acc, matrix: scratch from :func:`.workspace.workspace`; they are
-    left holding the evaluation at (t, S[r], u)."""
-    evaluate_row(t, S, r, u, glob, chutes, tables, work, acc, matrix)
-    write_outputs(t, S, r, u, glob, chutes, tables, work, acc, Y, k_out)
+    left holding the evaluation at (t, X[r], u)."""
+    evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix)
+    write_outputs(t, X, r, u, glob, chutes, tables, work, acc, Y, k_out)
 
 
 @inline
-def write_outputs(t, S, r, u, glob, chutes, tables, work, acc, Y, k_out):
-    """:func:`outputs_row` from an evaluation at (t, S[r], u) already in work and acc
+def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, Y, k_out):
+    """:func:`outputs_row` from an evaluation at (t, X[r], u) already in work and acc
     (the integrator's last one, so that a step's code holds the model's loads once)."""
     n = chutes.shape[0]
-    h = -S[r, 2]
+    h = -X[r, S.r_d]
     air0, air1, air2 = wind_at(t, h, u, glob, tables)
-    Y[k_out, 0] = h
+    Y[k_out, O.h] = h
     q_sum = 0.0
     for i in range(n):
         q_sum += work[i, W.q]
-    Y[k_out, 1] = q_sum / n
-    Y[k_out, 2] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
-                          glob[G.atmosphere_A], glob[G.atmosphere_B])
+    Y[k_out, O.q] = q_sum / n
+    Y[k_out, O.rho] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
+                              glob[G.atmosphere_A], glob[G.atmosphere_B])
     for j in range(3):
-        Y[k_out, 3 + j] = S[r, j]
-        Y[k_out, 6 + j] = S[r, 3 + j]
-        Y[k_out, 9 + j] = acc[0, j]
-    Y[k_out, 12] = S[r, 3] - air0
-    Y[k_out, 13] = S[r, 4] - air1
-    Y[k_out, 14] = S[r, 5] - air2
+        Y[k_out, O.capsule_r_n + j] = X[r, S.r_n + j]
+        Y[k_out, O.capsule_v_n + j] = X[r, S.v_n + j]
+        Y[k_out, O.capsule_a_n + j] = acc[0, j]
+    Y[k_out, O.capsule_vrel_n] = X[r, S.v_n] - air0
+    Y[k_out, O.capsule_vrel_e] = X[r, S.v_e] - air1
+    Y[k_out, O.capsule_vrel_d] = X[r, S.v_d] - air2
     mean_n, mean_e, mean_d = 0.0, 0.0, 0.0
     for i in range(n):
-        mean_n += S[r, 6 * (i + 1)] - S[r, 0]
-        mean_e += S[r, 6 * (i + 1) + 1] - S[r, 1]
-        mean_d += S[r, 6 * (i + 1) + 2] - S[r, 2]
-    Y[k_out, 15] = _angle_from_vertical(mean_n, mean_e, mean_d)
+        b = body(i + 1)
+        mean_n += X[r, b + S.r_n] - X[r, S.r_n]
+        mean_e += X[r, b + S.r_e] - X[r, S.r_e]
+        mean_d += X[r, b + S.r_d] - X[r, S.r_d]
+    Y[k_out, O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d)
     for i in range(n):
-        k = 16 + 13 * i
-        b = 6 * (i + 1)
-        for j in range(6):
-            Y[k_out, k + j] = S[r, b + j]
-        dn, de, dd = S[r, b] - S[r, 0], S[r, b + 1] - S[r, 1], S[r, b + 2] - S[r, 2]
-        Y[k_out, k + 6] = work[i, W.alpha]
-        Y[k_out, k + 7] = _angle_from_vertical(dn, de, dd)
-        Y[k_out, k + 8] = math.atan2(de, dn)
-        Y[k_out, k + 9] = work[i, W.tension]
-        Y[k_out, k + 10] = work[i, W.q]
-        # proximity: nearest other canopy, in canopy i's wind axes
-        best, other = math.inf, -1
-        for m in range(n):
-            if m != i:
-                dist = 0.0
-                for j in range(3):
-                    dist += (S[r, b + j] - S[r, 6 * (m + 1) + j]) ** 2
-                if dist < best:
-                    best, other = dist, m
-        if other < 0:
-            Y[k_out, k + 11] = 0.0
-            Y[k_out, k + 12] = 0.0
-            continue
-        Y[k_out, k + 11] = math.sqrt(best)
-        # the air at the canopy, as its loads saw it
-        i0, i1, i2 = -work[i, W.axis_n], -work[i, W.axis_e], -work[i, W.axis_d]
-        v0 = S[r, b + 3] - work[i, W.wind_n]
-        v1 = S[r, b + 4] - work[i, W.wind_e]
-        v2 = S[r, b + 5] - work[i, W.wind_d]
-        # j-hat = -(i-hat x v_rel) / |.|
-        j0 = -(i1 * v2 - i2 * v1)
-        j1 = -(i2 * v0 - i0 * v2)
-        j2 = -(i0 * v1 - i1 * v0)
-        jn = math.sqrt(j0 * j0 + j1 * j1 + j2 * j2)
-        if jn < 1e-12:
-            Y[k_out, k + 12] = 0.0
-            continue
-        j0, j1, j2 = j0 / jn, j1 / jn, j2 / jn
-        k0 = i1 * j2 - i2 * j1
-        k1 = i2 * j0 - i0 * j2
-        k2 = i0 * j1 - i1 * j0
-        ob = 6 * (other + 1)
-        r0, r1, r2 = S[r, b] - S[r, ob], S[r, b + 1] - S[r, ob + 1], S[r, b + 2] - S[r, ob + 2]
-        Y[k_out, k + 12] = math.atan2(r0 * j0 + r1 * j1 + r2 * j2, r0 * k0 + r1 * k1 + r2 * k2)
+        _chute_outputs(X, r, i, work, Y, k_out, chute_block(i + 1))
+
+
+@inline
+def _chute_outputs(X, r, i, work, Y, k_out, k):
+    """Canopy i's (0-based) outputs into Y[k_out, k:k + N_CHUTE]."""
+    n = work.shape[0]
+    b = body(i + 1)
+    for j in range(3):
+        Y[k_out, k + OC.r_n + j] = X[r, b + S.r_n + j]
+        Y[k_out, k + OC.v_n + j] = X[r, b + VELOCITY + j]
+    dn = X[r, b + S.r_n] - X[r, S.r_n]
+    de = X[r, b + S.r_e] - X[r, S.r_e]
+    dd = X[r, b + S.r_d] - X[r, S.r_d]
+    Y[k_out, k + OC.alpha] = work[i, W.alpha]
+    Y[k_out, k + OC.flyout] = _angle_from_vertical(dn, de, dd)
+    Y[k_out, k + OC.azimuth] = math.atan2(de, dn)
+    Y[k_out, k + OC.tension] = work[i, W.tension]
+    Y[k_out, k + OC.q] = work[i, W.q]
+    distance, angle = _proximity(X, r, i, n, work)
+    Y[k_out, k + OC.prox_distance] = distance
+    Y[k_out, k + OC.prox_angle] = angle
+
+
+@inline
+def _proximity(X, r, i, n, work):
+    """Distance to the nearest other canopy and the proximity angle (Appendix J, see
+    the module text) of canopy i (0-based); (0, 0) for a single canopy, angle 0 where
+    the wind axes are undefined."""
+    b = body(i + 1)
+    best, other = math.inf, -1
+    for m in range(n):
+        if m != i:
+            dist = 0.0
+            for j in range(3):
+                dist += (X[r, b + j] - X[r, body(m + 1) + j]) ** 2
+            if dist < best:
+                best, other = dist, m
+    if other < 0:
+        return 0.0, 0.0
+    distance = math.sqrt(best)
+    # the air at the canopy, as its loads saw it
+    i0, i1, i2 = -work[i, W.axis_n], -work[i, W.axis_e], -work[i, W.axis_d]
+    v0 = X[r, b + S.v_n] - work[i, W.wind_n]
+    v1 = X[r, b + S.v_e] - work[i, W.wind_e]
+    v2 = X[r, b + S.v_d] - work[i, W.wind_d]
+    # j-hat = -(i-hat x v_rel) / |.|
+    j0 = -(i1 * v2 - i2 * v1)
+    j1 = -(i2 * v0 - i0 * v2)
+    j2 = -(i0 * v1 - i1 * v0)
+    jn = math.sqrt(j0 * j0 + j1 * j1 + j2 * j2)
+    if jn < 1e-12:
+        return distance, 0.0
+    j0, j1, j2 = j0 / jn, j1 / jn, j2 / jn
+    k0 = i1 * j2 - i2 * j1
+    k1 = i2 * j0 - i0 * j2
+    k2 = i0 * j1 - i1 * j0
+    ob = body(other + 1)
+    r0 = X[r, b + S.r_n] - X[r, ob + S.r_n]
+    r1 = X[r, b + S.r_e] - X[r, ob + S.r_e]
+    r2 = X[r, b + S.r_d] - X[r, ob + S.r_d]
+    return distance, math.atan2(r0 * j0 + r1 * j1 + r2 * j2, r0 * k0 + r1 * k1 + r2 * k2)
 
 
 @inline

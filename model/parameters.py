@@ -52,6 +52,22 @@ TABLES = {
 }
 
 
+# The naming rule of the tables' FMU variables (the one place it is written).
+def table_points_name(table: str) -> str:
+    """The FMU variable holding a table's number of rows, e.g. ``aero.table_points``."""
+    return f"{table}_points"
+
+
+def table_cell_name(table: str, row: int, column: str) -> str:
+    """The FMU variable of one cell, row counted from 1: ``aero.table[3].CA``."""
+    return f"{table}[{row}].{column}"
+
+
+def table_row_name(table: str, row: int) -> str:
+    """A table row as errors name it, row counted from 1: ``aero.table[3]``."""
+    return f"{table}[{row}]"
+
+
 class ParameterError(ValueError):
     """A parameter is outside its accepted range.
 
@@ -573,7 +589,7 @@ def _check_table(name: str, rows) -> tuple:
         f"{c} [{u}]" if u != "1" else c for c, u, _ in columns) + ")"
     out = []
     for k, row in enumerate(rows):
-        where = f"{name}[{k + 1}]"
+        where = table_row_name(name, k + 1)
         try:
             values = tuple(float(v) for v in row)
         except (TypeError, ValueError):

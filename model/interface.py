@@ -1,0 +1,56 @@
+"""The FMU's interface, declared once: its inputs, its parameter variables and the
+rule that names table cells; the outputs are :mod:`.outputs`', the states
+:mod:`.layout`'s.
+
+The capsule FMU has
+
+* the inputs :data:`WIND_INPUTS` (``wind.n|e|d`` [m/s], the external wind, NED);
+* one variable per scalar parameter of :mod:`.parameters`, named by its field
+  (``capsule.mass``, ``chute[2].CA``), and per table of :data:`.parameters.TABLES`
+  the count :func:`table_points_name` and the cells :func:`table_cell_name`;
+* the outputs of :func:`.outputs.output_names`.
+
+:func:`fmu_values` maps a parameter set to these variables' values (what a host sets),
+and the FMU slave, the build's unit table, the runner, the masters and the
+linearisation read the names from here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .parameters import (TABLES, Parameters, table_cell_name, table_points_name,
+                         table_row_name, table_rows)
+
+__all__ = ["WIND_INPUTS", "INPUT_NAMES", "table_points_name", "table_cell_name",
+           "table_row_name", "table_cells", "fmu_values"]
+
+#: (name, unit, description) of the FMU's inputs, in order.
+WIND_INPUTS = (
+    ("wind.n", "m/s", "external wind, North (added to the wind field)"),
+    ("wind.e", "m/s", "external wind, East (added to the wind field)"),
+    ("wind.d", "m/s", "external wind, Down (added to the wind field)"),
+)
+#: The input names alone.
+INPUT_NAMES = tuple(name for name, _, _ in WIND_INPUTS)
+
+
+def table_cells(table: str) -> list[tuple[str, str, str]]:
+    """(name, unit, meaning) of every cell the FMU exposes for a table, row by row."""
+    capacity, columns = TABLES[table]
+    return [(table_cell_name(table, k, column), unit, meaning)
+            for k in range(1, capacity + 1) for column, unit, meaning in columns]
+
+
+def fmu_values(params: Parameters) -> dict[str, Any]:
+    """The FMU variables' values for a parameter set (its start values): every scalar
+    by its FMU name, enumerations as integers, and each table as its row count and
+    cells."""
+    values: dict[str, Any] = {name: value for name, _, value in params.named_values()}
+    for table, (_, columns) in TABLES.items():
+        rows = table_rows(params, table)
+        values[table_points_name(table)] = len(rows)
+        for k, row in enumerate(rows, 1):
+            for (column, _, _), value in zip(columns, row):
+                values[table_cell_name(table, k, column)] = value
+    return values
