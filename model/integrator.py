@@ -140,7 +140,7 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
     for j in range(n):
         if not math.isfinite(x[j]):
             status = NON_FINITE
-    if status == OK and -x[2] <= 0.0:
+    if status == OK and -x[2] <= glob[G.ground_altitude]:
         status = GROUND
     if status == OK:
         for j in range(m):

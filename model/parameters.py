@@ -367,6 +367,16 @@ class InitParameters(_Group):
 
 
 @dataclass(frozen=True)
+class GroundParameters(_Group):
+    """The ground: reaching it ends a descent."""
+
+    altitude: float = real(0.0, "m", "altitude of the ground: a run ends when the capsule "
+                                     "reaches it", valid=(-1000.0, MAX_ALTITUDE),
+                           why="from below the lowest dry land (the Dead Sea shore, -430 m) "
+                               "to the model's 100 km ceiling")
+
+
+@dataclass(frozen=True)
 class SolverParameters(_Group):
     """Fixed-step integrator."""
 
@@ -383,6 +393,7 @@ GROUPS: dict[str, type] = {
     "windfield": WindFieldParameters,
     "init": InitParameters,
     "solver": SolverParameters,
+    "ground": GroundParameters,
 }
 
 
@@ -457,7 +468,7 @@ class Parameters:
     ----------
     chutes : tuple of ChuteParameters
         One entry per parachute; their number is fixed when an FMU is built.
-    capsule, atmosphere, aero, riser, windfield, init, solver
+    capsule, atmosphere, aero, riser, windfield, init, solver, ground
         The parameter groups (see their classes for the fields and units).
 
     Raises
@@ -475,6 +486,7 @@ class Parameters:
     windfield: WindFieldParameters = WindFieldParameters()
     init: InitParameters = InitParameters()
     solver: SolverParameters = SolverParameters()
+    ground: GroundParameters = GroundParameters()
 
     def __post_init__(self):
         chutes = tuple(self.chutes)
@@ -494,6 +506,10 @@ class Parameters:
             value = _value(self, rule.name)
             if rule.applies(self) and not rule.valid[0] <= value <= rule.valid[1]:
                 raise ParameterError(rule.name, value, rule.accepted(self))
+        if self.ground.altitude >= self.init.h:   # the run would end before it starts
+            raise ParameterError("ground.altitude", self.ground.altitude,
+                                 f"a finite number below init.h = {self.init.h:g} [m]: the "
+                                 "capsule starts above the ground")
 
     @property
     def n_chutes(self) -> int:

@@ -45,11 +45,12 @@ class Simulator:
         self.x = initial_state(params, self.u, self.time)
         self.y = np.empty(len(self.names))
         self.workspace = stepper_workspace(params.n_chutes)
-        message = domain_violation(self.x)
+        ground = params.ground.altitude
+        message = domain_violation(self.x, ground=ground)
         if message:
             raise DomainError(f"initial state: {message}")
         self.update_outputs()
-        message = domain_violation(self.x, self.y, self.names)
+        message = domain_violation(self.x, self.y, self.names, ground=ground)
         if message:
             raise DomainError(f"initial outputs: {message}")
 
@@ -111,13 +112,14 @@ class Simulator:
 
 
 def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
-                     names: list[str] | None = None) -> str | None:
+                     names: list[str] | None = None, ground: float = 0.0) -> str | None:
     """Why the state ``x`` (and the outputs ``y``, named ``names``) are outside the
-    model's domain, or None."""
+    model's domain (above the ground at altitude ``ground`` [m]), or None."""
     if not np.all(np.isfinite(x)):
         return "a state became non-finite"
-    if -x[2] <= 0.0:
-        return f"the capsule reached the ground (altitude {-x[2]:.3f} m)"
+    if -x[2] <= ground:
+        return (f"the capsule reached the ground (altitude {-x[2]:.3f} m, ground.altitude "
+                f"= {ground:g} m)")
     if y is not None and not np.all(np.isfinite(y)):
         bad = np.flatnonzero(~np.isfinite(y))
         shown = ", ".join(f"{names[k] if names else f'output {k}'} = {float(y[k])!r}" for k in bad[:5])
