@@ -1,9 +1,13 @@
 """The ``parafmu`` command line: build the FMU, run a case, verify every case.
 
     parafmu build [--chutes N] [--out DIR]
-    parafmu run CASE [--fmu FILE] [--csv FILE]
+    parafmu run CASE [--fmu FILE] [--csv FILE] [--units si|report] [--columns A,B]
+                     [--interval SECONDS] [--plot [FILE.png]] [--verbose]
     parafmu verify [--fmu FILE] [--report DIR] [CASE ...]
-    parafmu trim | linearize | modes | sweep CASE [--kind K] [--json]
+    parafmu trim | linearize | modes | sweep | margins CASE [--kind K] [--json]
+
+A user error (a bad case file, option or FMU) is one line ``parafmu <command>: error:
+...`` and exit status 2; a run the FMU stopped early is one line and exit status 1.
 """
 
 from __future__ import annotations
@@ -21,27 +25,78 @@ def _build(args) -> int:
 
 def _run(args) -> int:
     from ..model.cases import load_case
-    from .runner import run_case_fmu
+    from . import results
+    from .runner import (STATUS_NAMES, IncompleteRun, check_fmu_fits, default_fmu,
+                         read_description, run_case)
+
     case = load_case(args.case)
-    fmu = Path(args.fmu) if args.fmu else _ensure_fmu(case.params.n_chutes)
-    result = run_case_fmu(case, fmu)
-    import numpy as np
-    out = args.csv or f"{case.id}.csv"
-    names = result.dtype.names
-    np.savetxt(out, np.column_stack([result[n] for n in names]), delimiter=",",
-               header=",".join(names), comments="")
-    print(f"{case.id}: {len(result)} rows to t = {result['time'][-1]:g} s written to {out}")
+    # everything the run needs is checked before it starts (and before a build)
+    csv = results.check_folder(args.csv or f"{case.id}.csv", "--csv")
+    plot = None
+    if args.plot is not None:
+        plot = results.check_folder(args.plot or f"{case.id}.png", "--plot")
+    results.output_every(args.interval, case.step)
+    fmu = Path(args.fmu) if args.fmu else default_fmu(case.params.n_chutes)
+    description = read_description(fmu)
+    check_fmu_fits(case, fmu, description)
+    columns = None
+    if args.columns is not None:
+        columns = results.select_columns(args.columns, [
+            v.name for v in description.modelVariables if v.causality == "output"])
+
+    def show(status, message):
+        print(f"FMU {STATUS_NAMES[status] if status < 5 else status}: {message}",
+              file=sys.stderr)
+
+    try:
+        table, failure = run_case(case, fmu, units=args.units, interval=args.interval,
+                                  log=show if args.verbose else None), None
+    except IncompleteRun as exc:
+        table, failure = exc.frame, exc
+    if table is not None:
+        if table.attrs["touchdown"]:
+            print(f"{case.id}: the capsule reached the ground; the run ends there")
+            print(results.touchdown_text(table.attrs["touchdown"]))
+        written = results.write_csv(table if columns is None else results.select(table, columns),
+                                    csv)
+        print(f"{case.id}: {len(table)} rows to t = {table['time'].iloc[-1]:.6g} s "
+              f"written to {written}")
+        if plot is not None:
+            from .run_plot import plot_histories
+            plot_histories(table, plot, f"{case.id}: {case.title}")
+            print(f"{case.id}: histories drawn in {plot}")
+    if failure is not None:
+        hint = "" if args.verbose else " (--verbose shows the FMU's log)"
+        print(f"parafmu run: error: {failure}{hint}", file=sys.stderr)
+        return 1
     return 0
 
 
 def _verify(args) -> int:
+    from ..model.cases import load_case
     from .verify import verify
+    if args.cases:   # what verify needs of each case, said before any run
+        from .runner import check_fmu_fits, read_description
+        description = read_description(args.fmu) if args.fmu else None
+        for path in args.cases:
+            case = load_case(path)
+            missing = [k for k in ("kind", "compare") if k not in case.reference]
+            if missing:
+                raise ValueError(
+                    f"{path}: no {' and '.join(missing)} in a [reference] table: parafmu "
+                    f"verify compares a case with its analytic reference (see "
+                    f"cases/case01_constant_density.toml); run this case with parafmu run "
+                    f"{path}")
+            if description is not None:
+                check_fmu_fits(case, args.fmu, description)
     return verify(cases=args.cases or None, fmu=args.fmu, report_dir=args.report)
 
 
-def _ensure_fmu(n_chutes: int, out="dist") -> Path:
-    from ..fmu_src.build import build_fmu
-    return build_fmu(Path(out) / f"chutes{n_chutes}", chutes=n_chutes)
+def _error_text(exc: BaseException) -> str:
+    """One line saying what is wrong (a file error by its name, not its errno)."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
+    return " ".join(str(exc).split("\n"))
 
 
 def main(argv=None) -> int:
@@ -52,10 +107,24 @@ def main(argv=None) -> int:
     p.add_argument("--chutes", type=int, default=2, help="number of parachutes N (default 2)")
     p.add_argument("--out", default="dist", help="destination folder (default dist/)")
     p.set_defaults(func=_build)
-    p = sub.add_parser("run", help="run one case file through the FMU with fmpy")
+    p = sub.add_parser("run", help="run one case file through the FMU: a CSV of the "
+                                   "outputs; a descent that reaches the ground ends there")
     p.add_argument("case", help="case file (TOML)")
-    p.add_argument("--fmu", help="FMU to run (default: build one)")
-    p.add_argument("--csv", help="output CSV (default CASEID.csv)")
+    p.add_argument("--fmu", help="FMU to run (default: build one into dist/chutesN)")
+    p.add_argument("--csv", help="output CSV (default CASEID.csv), headers 'name [unit]'")
+    p.add_argument("--units", choices=("si", "report"), default="si",
+                   help="units of the results: si (m, m/s, N, Pa, kg/m3, rad; the "
+                        "default) or report (ft, ft/s, lbf, psf, slug/ft3, deg)")
+    p.add_argument("--columns", metavar="A,B,...",
+                   help="outputs to write, by the FMU's names, e.g. h,capsule.v_d,"
+                        "chute[1].flyout (default all; time is always first)")
+    p.add_argument("--interval", type=float, metavar="SECONDS",
+                   help="output interval [s], a multiple of the case's [run] step "
+                        "(default the step)")
+    p.add_argument("--plot", nargs="?", const="", metavar="FILE.png",
+                   help="draw altitude, descent rate, flyout angles and riser tensions "
+                        "(default file CASEID.png)")
+    p.add_argument("--verbose", action="store_true", help="show the FMU's log")
     p.set_defaults(func=_run)
     p = sub.add_parser("verify", help="run every case through the FMU, compare with the "
                                       "references, write the report")
@@ -66,11 +135,16 @@ def main(argv=None) -> int:
     from ..linearize.cli import add_parsers
     add_parsers(sub)
     args = parser.parse_args(argv)
+    from ..fmu_src.packaging import BuildError
+    from .runner import IncompleteRun
     try:
         return args.func(args)
-    except (ValueError, OSError) as exc:  # case and parameter errors name their key
-        print(f"parafmu {args.command}: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError) as exc:  # case, parameter and option errors name their key
+        print(f"parafmu {args.command}: error: {_error_text(exc)}", file=sys.stderr)
         return 2
+    except (IncompleteRun, BuildError) as exc:   # a run or a build that failed
+        print(f"parafmu {args.command}: error: {_error_text(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -2,17 +2,52 @@
 
 The case's parameter object gives every start value (by the FMU's variable names); the
 communication step is the case's ``[run] step`` (fmpy's ``output_interval``).
+
+:func:`run_case` is the user's entry point (``parafmu run``): it steps the FMU itself so
+that reaching the ground ends a descent cleanly, at the touchdown time found to a
+nanosecond, and returns a pandas DataFrame. :func:`run_case_fmu` is fmpy's own loop, for
+the verification, which needs the whole run to the stop time.
 """
 
 from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
 
 import numpy as np
 
 from ..model.parameters import TABLES, replace_windfield, table_rows
 
+#: FMI statuses, as the logger receives them.
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal")
+#: The touchdown time is found to this [s] (halving the step the FMU refused).
+TOUCHDOWN_RESOLUTION = 1e-9
+#: The capsule is on the ground when it is this close above it [m] after the search
+#: (the search leaves it within |v| * 2e-9 s of it; any other refusal leaves it far).
+TOUCHDOWN_HEIGHT = 1e-3
+
 
 class IncompleteRun(RuntimeError):
-    """The FMU stopped before the case's stop time (fmi2Discard or an error)."""
+    """The FMU stopped before the case's stop time (fmi2Discard or an error).
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame or None
+        From :func:`run_case`: the results up to the last good point (None when the
+        FMU refused the start).
+    fmu_message : str
+        The FMU's own message of why (its log), or "".
+    """
+
+    def __init__(self, text: str, frame=None, fmu_message: str = ""):
+        super().__init__(text)
+        self.frame, self.fmu_message = frame, fmu_message
+
+
+class FmuMismatch(ValueError):
+    """The FMU given cannot run the case (another parachute count, or an FMU built
+    before a parameter the case sets)."""
 
 
 def start_values(params) -> dict:
@@ -154,3 +189,230 @@ class Instance:
         except Exception:   # an instance in its error state: only freeInstance is allowed
             pass
         self.slave.freeInstance()
+
+
+# ----------------------------------------------------------------------------------
+# run_case: the user's run, ending cleanly at touchdown
+# ----------------------------------------------------------------------------------
+
+def fmu_chutes(description) -> int:
+    """The number of parachutes an FMU is built for (from its variable names)."""
+    indices = [int(m.group(1)) for v in description.modelVariables
+               if (m := re.fullmatch(r"chute\[(\d+)\]\.mass", v.name))]
+    return max(indices, default=0)
+
+
+def check_fmu_fits(case, fmu, description) -> None:
+    """Raise :class:`FmuMismatch` when ``fmu`` cannot run ``case``.
+
+    Parameters
+    ----------
+    case : parafmu.model.cases.Case
+    fmu : path
+        The FMU (named in the message).
+    description : fmpy.model_description.ModelDescription
+        Its model description.
+    """
+    n, built = case.params.n_chutes, fmu_chutes(description)
+    if n != built:
+        raise FmuMismatch(
+            f"{case.id} has {n} parachute{'s' if n != 1 else ''} but the FMU {fmu} is "
+            f"built for {built} parachute{'s' if built != 1 else ''}: parafmu build "
+            f"--chutes {n} (or leave out --fmu: parafmu run builds a fitting one)")
+    names = {v.name for v in description.modelVariables}
+    missing = [k for k in start_values(case.params) if k not in names]
+    if missing:
+        raise FmuMismatch(
+            f"the FMU {fmu} has no variable {', '.join(missing[:3])}"
+            f"{' …' if len(missing) > 3 else ''} (built by an older parafmu): rebuild it "
+            f"with parafmu build --chutes {n}")
+
+
+def default_fmu(n_chutes: int, out="dist", progress=print) -> Path:
+    """Build the FMU for ``n_chutes`` parachutes into ``out/chutes<N>``; its path."""
+    from ..fmu_src.build import build_fmu
+    return build_fmu(Path(out) / f"chutes{n_chutes}", chutes=n_chutes, progress=progress)
+
+
+def read_description(fmu):
+    """The model description of the FMU at ``fmu``, or ValueError naming the file."""
+    from fmpy import read_model_description
+    path = Path(fmu)
+    if not path.is_file():
+        raise ValueError(f"FMU {path}: no such file (build one: parafmu build)")
+    try:
+        return read_model_description(str(path))
+    except Exception as exc:   # a zip error, a missing or malformed modelDescription.xml
+        raise ValueError(f"FMU {path} cannot be read as an FMU: {exc}") from None
+
+
+def run_case(case, fmu=None, *, units: str = "si", columns=None, interval=None,
+             log=None):
+    """Run a case through the FMU; the results as a pandas DataFrame.
+
+    The run ends at the case's stop time, or when the capsule reaches the ground
+    (``ground.altitude``): then the last row is the touchdown, its time found to
+    1e-9 s by halving the step the FMU refused, and ``frame.attrs["touchdown"]``
+    holds the touchdown time [s] and the bodies' speeds and angles there.
+
+    Parameters
+    ----------
+    case : parafmu.model.cases.Case or path
+        The case (or its TOML file).
+    fmu : path, optional
+        The FMU to run; by default one is built into ``dist/chutes<N>``.
+    units : {"si", "report"}
+        SI (m, m/s, N, Pa, kg/m3, rad), or the report's units (ft, ft/s, lbf, psf,
+        slug/ft3, deg).
+    columns : list of str, optional
+        Outputs to keep (default all), by the FMU's names (``h``, ``chute[1].flyout``).
+    interval : float, optional
+        Output interval [s], a multiple of the case's communication step (default
+        the step). The last row is always the end of the run.
+    log : callable, optional
+        Receives ``(status, message)`` for every message of the FMU (its debug
+        logging on); without it the messages are kept only to say why a run stopped.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Column ``time`` [s] and the outputs; ``attrs["units"]`` the unit of each
+        column, ``attrs["end"]`` ``"stop_time"`` or ``"ground"``,
+        ``attrs["touchdown"]`` (see :func:`parafmu.app.results.touchdown`) or None.
+
+    Raises
+    ------
+    ValueError
+        A case, column or interval the run cannot take (:class:`FmuMismatch` for an
+        FMU that does not fit), said before the run.
+    IncompleteRun
+        The FMU stopped early for another reason than the ground; its ``frame`` holds
+        the results to the last good point and ``fmu_message`` the FMU's reason.
+    """
+    from . import results
+
+    if not hasattr(case, "params"):
+        from ..model.cases import load_case
+        case = load_case(case)
+    if units not in results.UNIT_SYSTEMS:
+        raise ValueError(f"units = {units!r}: accepted one of {', '.join(results.UNIT_SYSTEMS)}")
+    every = results.output_every(interval, case.step)
+    fmu = Path(fmu) if fmu is not None else default_fmu(case.params.n_chutes,
+                                                        progress=lambda _: None)
+    description = read_description(fmu)
+    check_fmu_fits(case, fmu, description)
+    outputs = [(v.name, v.unit or "1") for v in description.modelVariables
+               if v.causality == "output"]
+    keep = results.select_columns(columns, [name for name, _ in outputs])
+    messages = []
+
+    def receive(status, message):
+        messages.append((status, message))
+        if log is not None and receive.live:
+            log(status, message)
+    receive.live = True
+
+    times, rows, end, note = _step_through(case, fmu, description, [n for n, _ in outputs],
+                                     every, receive, verbose=log is not None)
+    frame = results.frame(times, rows, dict(outputs), case.params, end == "ground")
+    frame = results.select(results.in_units(frame, units), keep)
+    frame.attrs["end"] = end
+    if end in ("stop_time", "ground"):
+        return frame
+    refused = [m for s, m in messages if s >= 2]
+    reason = (refused[0] if refused else "the FMU gave no reason") + (
+        f" ({note})" if note else "")
+    last = f"t = {times[-1]:.6g} s" if times else "its start"
+    raise IncompleteRun(f"{case.id}: the FMU stopped at {last} before the stop time "
+                        f"{case.stop_time:g} s: {reason}", frame if times else None, reason)
+
+
+def _step_through(case, fmu, description, names, every, receive, verbose):
+    """Step the FMU over the case: (times, output rows, how the run ended).
+
+    The end is ``"stop_time"``, ``"ground"`` (the last row the touchdown),
+    ``"refused"`` (a step refused away from the ground, the note says where the
+    capsule is) or ``"error"``."""
+    import fmpy
+    from fmpy.fmi1 import FMICallException
+
+    from ..fmu_src.packaging import LOG_CATEGORIES
+
+    folder = fmpy.extract(str(fmu))
+    times, rows = [], []
+    try:
+        inst = Instance(description, folder, None, case.id, logger=receive,
+                        initialise=False, logging_on=verbose)
+        try:
+            if verbose:   # the FMU's messages, without one for every FMI call
+                inst.slave.setDebugLogging(True, [c for c, _ in LOG_CATEGORIES
+                                                  if c.startswith("logStatus")])
+            inst.initialise(start_values(case.params))
+            end, note = _steps(inst.slave, case, [inst.vrs[n].valueReference for n in names],
+                         names.index("h"), every, receive, times, rows)
+        except FMICallException:   # fmi2Error: the FMU has logged why
+            end, note = "error", ""
+        finally:
+            inst.close()
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return times, rows, end, note
+
+
+def _steps(slave, case, vrs, altitude, every, receive, times, rows):
+    """Step to the stop time, recording every ``every``-th point into times, rows;
+    how the run ended (see :func:`_step_through`) and a note on it."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard
+
+    step, stop = case.step, case.stop_time
+    count = max(1, int(np.ceil(stop / step * (1.0 - 1e-12))))
+    t = 0.0
+    times.append(t)
+    rows.append(slave.getReal(vrs))
+    for k in range(1, count + 1):
+        t_next = stop if k == count else k * step
+        try:
+            slave.doStep(t, t_next - t)
+        except FMICallException as exc:
+            if exc.status != fmi2Discard:
+                return "error", ""
+            if times[-1] != t:         # the last good point is in the results
+                times.append(t)
+                rows.append(slave.getReal(vrs))
+            receive.live = False       # the search's refusals are not news
+            t_end = _last_good_time(slave, t, t_next - t)
+            receive.live = True
+            above = slave.getReal([vrs[altitude]])[0] - case.params.ground.altitude
+            if above > TOUCHDOWN_HEIGHT:
+                return "refused", (f"not a touchdown: at t = {t_end:.6g} s, the last "
+                                   f"time the FMU accepted, the capsule is {above:.6g} m "
+                                   "above the ground")
+            times.append(t_end)
+            rows.append(slave.getReal(vrs))
+            return "ground", ""
+        t = t_next
+        if k % every == 0 or k == count:
+            times.append(t)
+            rows.append(slave.getReal(vrs))
+    return "stop_time", ""
+
+
+def _last_good_time(slave, t, span) -> float:
+    """From a refused step of ``span`` at ``t``: step on by halves of it as far as the
+    FMU accepts, to within :data:`TOUCHDOWN_RESOLUTION`; the time reached.
+
+    parafmu's FMU leaves the state at the start of a refused step and accepts further
+    steps from there (its FMI state machine says so)."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard
+
+    while span > TOUCHDOWN_RESOLUTION:
+        span *= 0.5
+        try:
+            slave.doStep(t, span)
+            t += span
+        except FMICallException as exc:
+            if exc.status != fmi2Discard:
+                raise
+    return t

@@ -27,6 +27,36 @@ def default_kind(params) -> str:
     return "descent"
 
 
+def sweep_values(text: str) -> np.ndarray:
+    """The C_N_alphadot values of ``sweep --values FROM:TO:COUNT``.
+
+    Raises
+    ------
+    ValueError
+        Saying the accepted form, with an example.
+    """
+    form = ("accepted FROM:TO:COUNT, two numbers and a whole number of values >= 1, "
+            "e.g. --values=-0.2:0.4:13 (13 values from -0.2 to 0.4)")
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"--values {text!r}: {len(parts)} part{'s' if len(parts) != 1 else ''}"
+                         f" separated by ':'; {form}")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"--values {text!r}: FROM and TO must be numbers; {form}") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"--values {text!r}: FROM and TO must be finite; {form}")
+    try:
+        count = int(parts[2])
+    except ValueError:
+        count = 0
+    if count < 1:
+        raise ValueError(f"--values {text!r}: COUNT = {parts[2]!r} must be a whole number "
+                         f">= 1; {form}")
+    return np.linspace(start, stop, count)
+
+
 def add_parsers(sub) -> None:
     """Register the subcommands on an argparse ``add_subparsers`` object."""
     for name, text in (("trim", "find the trim of a case (position left free)"),
@@ -46,7 +76,8 @@ def add_parsers(sub) -> None:
             p.add_argument("--out", help="write A, B, C, D and the signal names (.npz)")
         if name == "sweep":
             p.add_argument("--values", default="-0.2:0.4:13",
-                           help="C_N_alphadot values FROM:TO:COUNT (default -0.2:0.4:13)")
+                           help="C_N_alphadot values FROM:TO:COUNT (default -0.2:0.4:13; "
+                                "write --values=FROM:TO:COUNT when FROM is negative)")
             p.add_argument("--figure", help="write the sweep figure (PNG)")
         p.set_defaults(func=_run)
 
@@ -94,9 +125,7 @@ def _command(args) -> int:
     tolerance = TOLERANCE if args.tolerance is None else args.tolerance
     if args.command == "sweep":
         from .sweep import find_neutral, sweep, sweep_figure
-        start, stop, count = args.values.split(":")
-        table = sweep(case.params, np.linspace(float(start), float(stop), int(count)), kind,
-                      tolerance=tolerance)
+        table = sweep(case.params, sweep_values(args.values), kind, tolerance=tolerance)
         if args.figure:
             sweep_figure(table, args.figure)
         try:

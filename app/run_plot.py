@@ -1,0 +1,65 @@
+"""``parafmu run --plot``: the main histories of a run, in plain words with units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: (title, y-axis label, columns: a name, or a pattern over the canopies ``{i}``)
+PANELS = (
+    ("Altitude of the capsule", "altitude", "h"),
+    ("Descent rate of the capsule", "descent rate (Down velocity)", "capsule.v_d"),
+    ("Riser angle from the vertical (flyout angle)", "flyout angle", "chute[{i}].flyout"),
+    ("Riser tension", "tension", "chute[{i}].tension"),
+)
+
+
+def plot_histories(table, path, title: str = "") -> Path:
+    """Draw altitude, descent rate, each canopy's flyout angle and riser tension
+    against time from a results ``table`` (see :mod:`.results`) into ``path`` (PNG).
+
+    The units are the table's (``table.attrs["units"]``); a touchdown is marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    units = table.attrs["units"]
+    n = table.attrs["n_chutes"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    for ax, (heading, label, pattern) in zip(axes.flat, PANELS):
+        names = [pattern.format(i=i) for i in range(1, n + 1)] if "{i}" in pattern \
+            else [pattern]
+        for name in names:
+            ax.plot(table["time"], table[name],
+                    label=name.split(".")[0] if len(names) > 1 else None)
+        ax.set_title(heading)
+        _readable_limits(ax, table[names].to_numpy())
+        ax.set_ylabel(f"{label} [{units[names[0]]}]")
+        ax.grid(True, alpha=0.3)
+        if len(names) > 1:
+            ax.legend(fontsize="small")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    td = table.attrs.get("touchdown")
+    if td:
+        for ax in axes.flat:
+            ax.axvline(td["time"], color="0.4", linestyle=":", linewidth=1)
+        axes.flat[0].text(0.97, 0.95, f"touchdown at {td['time']:.2f} s", ha="right",
+                          va="top", transform=axes.flat[0].transAxes, fontsize="small")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    target = Path(path)
+    fig.savefig(target, dpi=110)
+    plt.close(fig)
+    return target
+
+
+def _readable_limits(ax, values) -> None:
+    """Plain tick labels; a history constant to within 0.1 % drawn as the flat line it
+    is, not as its rounding noise blown up to the axis height."""
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+    low, high = float(values.min()), float(values.max())
+    middle, pad = 0.5 * (low + high), 1e-3 * max(abs(low), abs(high))
+    if high - low < 2 * pad:
+        pad = pad or 1.0
+        ax.set_ylim(middle - pad * 10, middle + pad * 10)
