@@ -377,14 +377,15 @@ def _steps(slave, case, vrs, altitude, every, receive, times, rows):
         except FMICallException as exc:
             if exc.status != fmi2Discard:
                 return "error", ""
-            if times[-1] != t:         # the last good point is in the results
-                times.append(t)
-                rows.append(slave.getReal(vrs))
+            last_good = slave.getReal(vrs)
             receive.live = False       # the search's refusals are not news
             t_end = _last_good_time(slave, t, t_next - t)
             receive.live = True
             above = slave.getReal([vrs[altitude]])[0] - case.params.ground.altitude
             if above > TOUCHDOWN_HEIGHT:
+                if times[-1] != t:     # the results end at the last good point
+                    times.append(t)
+                    rows.append(last_good)
                 return "refused", (f"not a touchdown: at t = {t_end:.6g} s, the last "
                                    f"time the FMU accepted, the capsule is {above:.6g} m "
                                    "above the ground")
