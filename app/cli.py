@@ -73,22 +73,22 @@ def _run(args) -> int:
 
 
 def _verify(args) -> int:
-    from ..model.cases import load_case
+    from ..model.cases import case_files, load_case
+    from .runner import check_fmu_fits, read_description
     from .verify import verify
-    if args.cases:   # what verify needs of each case, said before any run
-        from .runner import check_fmu_fits, read_description
-        description = read_description(args.fmu) if args.fmu else None
-        for path in args.cases:
-            case = load_case(path)
-            missing = [k for k in ("kind", "compare") if k not in case.reference]
-            if missing:
-                raise ValueError(
-                    f"{path}: no {' and '.join(missing)} in a [reference] table: parafmu "
-                    f"verify compares a case with its analytic reference (see "
-                    f"cases/case01_constant_density.toml); run this case with parafmu run "
-                    f"{path}")
-            if description is not None:
-                check_fmu_fits(case, args.fmu, description)
+    # what verify needs of each case, said before any run
+    description = read_description(args.fmu) if args.fmu else None
+    for path in args.cases or case_files():
+        case = load_case(path)
+        missing = [k for k in ("kind", "compare") if k not in case.reference]
+        if missing:
+            raise ValueError(
+                f"{path}: no {' and '.join(missing)} in a [reference] table: parafmu "
+                f"verify compares a case with its analytic reference (see "
+                f"cases/case01_constant_density.toml); run this case with parafmu run "
+                f"{path}")
+        if description is not None:
+            check_fmu_fits(case, args.fmu, description)
     return verify(cases=args.cases or None, fmu=args.fmu, report_dir=args.report)
 
 
