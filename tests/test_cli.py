@@ -152,3 +152,12 @@ def test_a_missing_case_file_is_one_line(capsys, tmp_path):
     err = one_line_error(*run(capsys, "run", str(tmp_path / "nope.toml"))[::2])
     assert err.startswith(f"parafmu run: error: {tmp_path / 'nope.toml'}: ")
     assert "No such file or directory" in err
+
+
+def test_a_ground_above_the_start_is_refused_by_name(capsys, tmp_path):
+    path = tmp_path / "high.toml"
+    path.write_text('[meta]\nid = "high"\n[init]\nh = "300 m"\n[ground]\naltitude = "400 m"\n'
+                    '[run]\nstop_time = "1 s"\nstep = "0.1 s"\n')
+    err = one_line_error(*run(capsys, "run", str(path))[::2])
+    assert err == (f"parafmu run: error: {path}: ground.altitude = 400.0 is not accepted: a "
+                   "finite number below init.h = 300 [m]: the capsule starts above the ground")
