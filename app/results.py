@@ -17,20 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.parameters import FT, LBF, LBM, SLUG_PER_FT3
+from ..model import report_units
+from ..model.report_units import report_unit
 
 #: The unit systems of the results.
 UNIT_SYSTEMS = ("si", "report")
-#: SI unit → (report unit, its size in the SI unit): the FMU's display units, exact by
-#: definition (1 ft = 0.3048 m, 1 lbf = 4.4482216152605 N, 1 slug = 1 lbf s2/ft).
-REPORT_UNITS = {
-    "m": ("ft", FT), "m2": ("ft2", FT**2), "m/s": ("ft/s", FT), "m/s2": ("ft/s2", FT),
-    "kg": ("lb", LBM), "N": ("lbf", LBF), "N/m": ("lbf/ft", LBF / FT),
-    "N.s/m": ("lbf.s/ft", LBF / FT), "Pa": ("psf", LBF / FT**2),
-    "kg/m3": ("slug/ft3", SLUG_PER_FT3), "1/m": ("1/ft", 1.0 / FT),
-    "rad": ("deg", math.pi / 180.0), "rad/s": ("deg/s", math.pi / 180.0),
-    "1/rad": ("1/deg", 180.0 / math.pi),
-}
+#: SI unit → (report unit, its size in the SI unit): the FMU's display units (the one
+#: table, :mod:`parafmu.model.report_units`).
+REPORT_UNITS = {unit: report_unit(unit) for unit in report_units.UNITS
+                if report_unit(unit)[0] != unit}
 #: Relative slack when checking that the interval is a whole number of steps.
 _MULTIPLE_RTOL = 1e-9
 

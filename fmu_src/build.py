@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..model.interface import WIND_INPUTS, table_cells
 from ..model.outputs import output_names
-from ..model.parameters import TABLES, ChuteParameters, Parameters
+from ..model.parameters import MAX_CHUTES, TABLES, ChuteParameters, Parameters
 from . import packaging
 
 HERE = Path(__file__).resolve().parent
@@ -57,7 +57,7 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
     out_dir : path
         Destination folder (created if needed).
     chutes : int
-        Number of parachutes N (1..16), fixed in the FMU.
+        Number of parachutes N (1 .. ``MAX_CHUTES``), fixed in the FMU.
     progress : callable
         Receives one-line progress messages.
 
@@ -69,8 +69,8 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
     import tempfile
     import shutil
 
-    if not isinstance(chutes, int) or isinstance(chutes, bool) or not 1 <= chutes <= 16:
-        raise ValueError(f"--chutes = {chutes!r}: accepted an integer 1..16")
+    if not isinstance(chutes, int) or isinstance(chutes, bool) or not 1 <= chutes <= MAX_CHUTES:
+        raise ValueError(f"--chutes = {chutes!r}: accepted an integer 1..{MAX_CHUTES}")
     with tempfile.TemporaryDirectory(prefix="parafmu-core-") as tmp:
         core = Path(tmp)
         for path in core_files():

@@ -38,33 +38,29 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from ..model import report_units
 from . import fmi2
 
 HERE = Path(__file__).resolve().parent
 C_SOURCE = HERE / "c" / "parafmu_fmi2.c"
 PACKAGE = "parafmu_fmu"
-VERSION = "0.1.0"
 
-# unit: (base-unit exponents, [(display name, factor)], quantity name)
-FT, LBF, G0 = 0.3048, 4.4482216152605, 9.80665
-UNITS = {
-    "m": ({"m": 1}, [("ft", 1 / FT)], "Length"),
-    "m2": ({"m": 2}, [("ft2", 1 / FT**2)], "Area"),
-    "m/s": ({"m": 1, "s": -1}, [("ft/s", 1 / FT)], "Velocity"),
-    "m/s2": ({"m": 1, "s": -2}, [("ft/s2", 1 / FT)], "Acceleration"),
-    "kg": ({"kg": 1}, [("lb", G0 / LBF), ("slug", FT / LBF)], "Mass"),
-    "N": ({"kg": 1, "m": 1, "s": -2}, [("lbf", 1 / LBF)], "Force"),
-    "N/m": ({"kg": 1, "s": -2}, [("lbf/ft", FT / LBF)], "Stiffness"),
-    "N.s/m": ({"kg": 1, "s": -1}, [("lbf.s/ft", FT / LBF)], "Damping"),
-    "Pa": ({"kg": 1, "m": -1, "s": -2}, [("psf", FT**2 / LBF)], "Pressure"),
-    "kg/m3": ({"kg": 1, "m": -3}, [("slug/ft3", FT**4 / LBF)], "Density"),
-    "1/m": ({"m": -1}, [("1/ft", FT)], "InverseLength"),
-    "rad": ({"rad": 1}, [("deg", 180.0 / 3.141592653589793)], "Angle"),
-    "rad/s": ({"rad": 1, "s": -1}, [("deg/s", 180.0 / 3.141592653589793)], "AngularVelocity"),
-    "1/rad": ({"rad": -1}, [("1/deg", 3.141592653589793 / 180.0)], "PerAngle"),
-    "s": ({"s": 1}, [], "Time"),
-    "1": ({}, [], "Coefficient"),
-}
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml is its one source)."""
+    from importlib import metadata
+    try:
+        return metadata.version("parafmu")
+    except metadata.PackageNotFoundError:   # sources used without being installed
+        return "0+unknown"
+
+
+VERSION = _version()
+
+# unit: (base-unit exponents, [(display name, factor)], quantity name), from the one
+# table of report units (factor: display units per SI unit)
+UNITS = {unit: (base, [(name, 1.0 / size) for name, size in displays], quantity)
+         for unit, (quantity, base, displays) in report_units.UNITS.items()}
 #: The binary's log categories (``CATEGORIES`` in ``c/parafmu_fmi2.c``).
 LOG_CATEGORIES = (
     ("logStatusWarning", "warnings"),

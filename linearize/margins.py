@@ -136,6 +136,23 @@ def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE) 
     The loop's margins come first (a failed trim there raises); the parameter margins
     are searched after, each on its own: one that fails is NaN, its reason in
     ``failures``, and the others are kept.
+
+    Parameters
+    ----------
+    params : Parameters
+        The model.
+    kind : {"descent", "glide", "flyout", "maypole"}
+        The trim the loop is closed at.
+    plane : array_like, shape (3,)
+        The horizontal unit vector of the swing's plane (default East).
+    tolerance : float
+        The trims' relative tolerance.
+
+    Returns
+    -------
+    Margins
+        Gain margin (factor), phase margin [deg], crossover [rad/s], delay margin [s],
+        the C_Nα and C_Nα̇ limits and, for any margin not found, why.
     """
     loop, _ = loop_transfer_function(params, kind, plane, tolerance)
     omega = np.logspace(-3, 3, 40001)

@@ -89,14 +89,25 @@ SWING_FAMILY = "swing"
 
 
 def linearize(trim) -> control.StateSpace:
-    """The linear model at ``trim`` (states, inputs and outputs named as the nonlinear
-    system's).
+    """The linear model at a trim.
 
     Central differences of the model's right-hand side and outputs, the step of each
     state 1e-5·max(1, |x_j|) (python-control's own ``linearize`` takes forward steps
     of 1e-6: its error of ~1e-6 splits the symmetry's zero eigenvalues, the
     translations and the heading of a glide, into noise of 1e-3 rad/s, where a slow
-    mode would be)."""
+    mode would be).
+
+    Parameters
+    ----------
+    trim : Trim
+        An equilibrium from :func:`parafmu.linearize.trim`.
+
+    Returns
+    -------
+    control.StateSpace
+        A, B, C, D with the states, inputs (``wind_n|e|d``) and outputs named as the
+        nonlinear system's (SI; ``.`` written ``_``).
+    """
     sys_ = trim.system
     x0 = np.asarray(trim.state, dtype=float)
     u0 = np.asarray(trim.inputs, dtype=float)
@@ -465,8 +476,22 @@ def _normalised(v):
 
 
 def modes(trim, linear=None) -> list[Mode]:
-    """The modes at ``trim`` (one per complex pair, one per real eigenvalue), least
-    damped first."""
+    """The modes at a trim, least damped first.
+
+    Parameters
+    ----------
+    trim : Trim
+        An equilibrium from :func:`parafmu.linearize.trim`.
+    linear : control.StateSpace, optional
+        Its linear model (default: :func:`linearize` of it).
+
+    Returns
+    -------
+    list of Mode
+        One per complex pair and one per real eigenvalue: name (by the cluster's
+        symmetry), eigenvalue [1/s], ω_n [rad/s], ζ, period [s] and a description of
+        the motion.
+    """
     linear = linearize(trim) if linear is None else linear
     n = trim.params.n_chutes
     A = np.asarray(linear.A)

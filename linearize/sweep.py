@@ -135,9 +135,26 @@ def follow(at, a, found_a, b, found_b=None, depth=6):
 
 
 def sweep(params, values, kind="descent", tolerance=TOLERANCE):
-    """Modes for each C_Nα̇ in ``values``: a DataFrame with one row per mode, its
-    ``track`` (the same mode across the values, followed by continuity through
-    intermediate values where a step is too coarse to be certain) and name."""
+    """The modes for each value of every canopy's C_Nα̇.
+
+    Parameters
+    ----------
+    params : Parameters
+        The model.
+    values : array_like
+        The C_Nα̇ values, applied to every canopy.
+    kind : {"descent", "glide", "flyout", "maypole"}
+        The trim at each value (see :func:`parafmu.linearize.trim`).
+    tolerance : float
+        The trims' relative tolerance.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per mode and value: the value, the mode's ``track`` (the same mode
+        across the values, followed by continuity through intermediate values where a
+        step is too coarse to be certain), its name, eigenvalue, ω_n [rad/s] and ζ.
+    """
     import pandas as pd
 
     def at(value):

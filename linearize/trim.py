@@ -45,7 +45,7 @@ from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
-from parafmu.model.parameters import FT, G0, LBF
+from parafmu.model.report_units import G0, to_report
 
 from .system import derivatives, nonlinear_system, output_list, outputs, turning_to_inertial
 
@@ -127,18 +127,16 @@ class Trim:
         v = layout.velocities(x)[0]
         speed = float(np.linalg.norm(v))
         path = math.atan2(math.hypot(v[0], v[1]), v[2])
-        rows = [("descent speed", speed, "m/s", speed / FT, "ft/s"),
-                ("flight-path angle from vertical", path, "rad", math.degrees(path), "deg"),
-                ("mean dynamic pressure", y["q"], "Pa", y["q"] / (LBF / FT**2), "psf")]
+        rows = [("descent speed", speed, "m/s"),
+                ("flight-path angle from vertical", path, "rad"),
+                ("mean dynamic pressure", y["q"], "Pa")]
         for i in range(1, self.params.n_chutes + 1):
-            rows += [(f"chute[{i}] flyout", y[f"chute[{i}].flyout"], "rad",
-                      math.degrees(y[f"chute[{i}].flyout"]), "deg"),
-                     (f"chute[{i}] angle of attack", y[f"chute[{i}].alpha"], "rad",
-                      math.degrees(y[f"chute[{i}].alpha"]), "deg"),
-                     (f"chute[{i}] riser tension", y[f"chute[{i}].tension"], "N",
-                      y[f"chute[{i}].tension"] / LBF, "lbf")]
+            rows += [(f"chute[{i}] flyout", y[f"chute[{i}].flyout"], "rad"),
+                     (f"chute[{i}] angle of attack", y[f"chute[{i}].alpha"], "rad"),
+                     (f"chute[{i}] riser tension", y[f"chute[{i}].tension"], "N")]
         if self.rate:
-            rows.append(("orbit rate", self.rate, "rad/s", math.degrees(self.rate), "deg/s"))
+            rows.append(("orbit rate", self.rate, "rad/s"))
+        rows = [(name, value, unit, *to_report(value, unit)) for name, value, unit in rows]
         left = self.residual_accelerations()
         for b, name in enumerate(["capsule"] + [f"chute[{i}]" for i in
                                                 range(1, self.params.n_chutes + 1)]):
@@ -321,9 +319,19 @@ def trim(params, kind: str = "descent", rate: float | None = None,
         ``flyout``: vertical, the canopies started flown out (see the module text);
         ``maypole``: canopies orbiting at ``rate`` (default
         ``chute[1].init_azimuth_rate``), solved in the turning frame.
+    rate : float, optional
+        The maypole's orbit rate Ω about the Down axis [rad/s] (default: the first
+        canopy's ``init_azimuth_rate``); only for ``kind="maypole"``.
     tolerance : float
         Largest accepted residual, relative to each body's force scale (default
         :data:`TOLERANCE`).
+
+    Returns
+    -------
+    Trim
+        The equilibrium: ``state`` (in the turning frame for a maypole), ``rate``,
+        ``outputs()`` (the FMU's outputs there), ``table()`` (key figures in SI and the
+        report's units) and the nonlinear ``system`` it was found on.
 
     Raises
     ------

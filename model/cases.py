@@ -97,6 +97,17 @@ class Case:
 def load_case(path) -> Case:
     """Read and validate a case file.
 
+    Parameters
+    ----------
+    path : str or Path
+        The case file (TOML, the report's units; the format is in the module text).
+
+    Returns
+    -------
+    Case
+        Its ``params`` (SI, validated), run settings (``stop_time``, ``step`` [s]),
+        reference and stated figures.
+
     Raises
     ------
     CaseError

@@ -25,16 +25,11 @@ from typing import Any, Iterator
 import numpy as np
 
 from .choices import AeroAngle, AtmosphereModel, RiserModel, names
+# gravity and the report's units (for the defaults) are declared in .report_units
+from .report_units import FT, G0, LBF, LBM, SLUG, SLUG_PER_FT3  # noqa: F401
 
-#: Standard gravity [m/s2] (flat, non-rotating Earth).
-G0 = 9.80665
-#: International foot [m], pound-force [N]: the report's units, used for defaults.
-FT = 0.3048
-LBF = 4.4482216152605
-LBM = LBF / G0
-SLUG = LBF / FT  # 1 slug = 1 lbf s2/ft, in kg
-SLUG_PER_FT3 = SLUG / FT**3
-
+#: Largest number of parachutes of one system (an FMU's count is fixed when built).
+MAX_CHUTES = 16
 #: Number of rows of the wind-profile and aerodynamic tables the FMU exposes.
 PROFILE_CAPACITY = 8
 TABLE_CAPACITY = 16
