@@ -58,6 +58,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.interface import INPUT_NAMES
+from ..model.layout import state_names
 from ..model.parameters import ParameterError, replace_windfield
 from .runner import IncompleteRun, start_values
 
@@ -65,9 +67,9 @@ from .runner import IncompleteRun, start_values
 CAPSULE = "capsule"
 WIND = "wind"
 #: (wind-source output, capsule input) pairs.
-WIND_CONNECTIONS = tuple((f"wind.{a}", f"wind.{a}") for a in "ned")
+WIND_CONNECTIONS = tuple((name, name) for name in INPUT_NAMES)
 #: Capsule outputs always recorded: the Ecos step check and the initialisation check.
-_WATCHED = tuple(f"capsule.{q}_{a}" for q in "rv" for a in "ned") + ("rho",)
+_WATCHED = tuple(name for name, _, _ in state_names(0)) + ("rho",)
 _PARAMETER_SET = "parafmu"
 
 

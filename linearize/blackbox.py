@@ -73,7 +73,8 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     """
     from fmpy import extract, read_model_description
 
-    from parafmu.app.runner import Instance, start_values
+    from parafmu.fmu_src.instance import Instance
+    from parafmu.model.interface import fmu_values as start_values
 
     if params.riser.model != RiserModel.RIGID:
         raise ValueError("riser.model: the black-box coordinates need rigid risers (0)")

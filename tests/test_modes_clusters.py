@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit, linear_sum_assignment
 
-from parafmu.app.runner import start_values
+from parafmu.model.interface import fmu_values as start_values
 from parafmu.linearize.margins import margins
 from parafmu.linearize.modes import modes, modes_table
 from parafmu.linearize.sweep import find_neutral, sweep, sweep_figure
