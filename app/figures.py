@@ -90,6 +90,12 @@ FIGURES = {
     "azimuth_rate": (lambda r, p: np.polyfit(r["time"], np.unwrap(r["chute[1].azimuth"]), 1)[0],
                      "rad/s", "orbit rate of canopy 1"),
     "maypole_cn": (_maypole_cn, "1", "normal-force coefficient the orbit needs"),
+    "swing_e_growth": (lambda r, p: -math.prod(oscillation(r["time"], history(r, "swing_e"))),
+                       "1/s", "growth rate -zeta omega_n of the East-Down swing"),
+    "swing_e_peak": (lambda r, p: np.max(np.abs(history(r, "swing_e"))), "rad",
+                     "largest East-Down swing angle of the run"),
+    "swing_n_peak": (lambda r, p: np.max(np.abs(history(r, "swing_n"))), "rad",
+                     "largest North-Down swing angle of the run"),
 }
 
 
@@ -100,6 +106,10 @@ def figure(name: str, result, params) -> tuple[float, str]:
     except KeyError:
         raise KeyError(f"unknown figure {name!r} (known: {', '.join(sorted(FIGURES))})") from None
     return float(fn(result, params)), unit
+
+
+#: SI unit of each quantity :func:`history` derives (``{i}``: canopy index)
+DERIVED_UNITS = {"swing_e": "rad", "swing_n": "rad", "chute[{i}].azimuth_unwrapped": "rad"}
 
 
 def history(result, name: str) -> np.ndarray:
@@ -120,20 +130,24 @@ def history(result, name: str) -> np.ndarray:
     raise KeyError(f"no output or derived quantity {name!r}")
 
 
-def relative_errors(result, reference: dict, names, metric: str = "magnitude") -> dict[str, float]:
-    """max_t |FMU − reference| over a scale, for each compared output.
+def error_scale(reference_history, metric: str = "magnitude") -> float:
+    """The scale a history's error is measured against (in the history's unit).
 
-    The scale is the reference history's largest magnitude (``magnitude``), or its
-    half peak-to-peak amplitude (``amplitude``: the size of the motion), falling back
-    to the magnitude for a history that does not move (amplitude below 1e-9 of it).
+    The reference history's largest magnitude (``magnitude``), or its half
+    peak-to-peak amplitude (``amplitude``: the size of the motion), falling back to
+    the magnitude for a history that does not move (amplitude below 1e-9 of it).
     """
-    out = {}
-    for name in names:
-        ref = np.asarray(reference[name])
-        scale = np.max(np.abs(ref))
-        if metric == "amplitude":
-            amplitude = 0.5 * (np.max(ref) - np.min(ref))
-            if amplitude > 1e-9 * scale:
-                scale = amplitude
-        out[name] = float(np.max(np.abs(history(result, name) - ref)) / scale)
-    return out
+    ref = np.asarray(reference_history)
+    scale = float(np.max(np.abs(ref)))
+    if metric == "amplitude":
+        amplitude = 0.5 * float(np.max(ref) - np.min(ref))
+        if amplitude > 1e-9 * scale:
+            scale = amplitude
+    return scale
+
+
+def relative_errors(result, reference: dict, names, metric: str = "magnitude") -> dict[str, float]:
+    """max_t |FMU − reference| over the :func:`error_scale`, for each compared output."""
+    return {name: float(np.max(np.abs(history(result, name) - np.asarray(reference[name])))
+                        / error_scale(reference[name], metric))
+            for name in names}

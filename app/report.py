@@ -1,69 +1,240 @@
-"""Report figures and tables in the report's units (ft, ft/s, psf, deg, lbf)."""
+"""The report's figure of a case: each compared output, FMU against reference, in the
+report's units (ft, ft/s, psf, deg, lbf), with its error panel underneath.
+
+Every value panel has an error panel under it on the same time axis: FMU − reference
+in the same unit, with the accepted band (the case's tolerance times the error
+scale) shaded where the case states a tolerance. Names and units come from the one
+table in :mod:`.labels`; axis limits and tick labels from :mod:`.panels`. A history
+that oscillates through many periods is shown as its range over one period for the
+whole run, beside the first and the last few periods.
+
+:func:`comparisons` turns a case's run into :class:`Comparison` objects (plain
+arrays); :func:`comparison_figure` draws any list of them, so figures can be built
+and checked without an FMU.
+"""
 
 from __future__ import annotations
 
+import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..model.units import convert
-from .figures import history
+from .figures import error_scale, history
+from .labels import REPORT_UNITS, Quantity, describe, display_unit, to_report
+from .panels import (ZOOM_PERIODS, error_limits, error_ticks, oscillation_period,
+                     plain_ticks, running_range, value_limits, windows)
 
-#: SI unit → the report's display unit
-DISPLAY = {"m": "ft", "m/s": "ft/s", "m/s2": "ft/s**2", "Pa": "psf", "rad": "deg",
-           "N": "lbf", "kg/m3": "slug/ft**3", "1/s": "1/s", "1": "1"}
+DISPLAY = REPORT_UNITS   # the former name of the SI → report unit table
+__all__ = ["Comparison", "comparisons", "comparison_figure", "case_figure", "to_report",
+           "DISPLAY"]
+
+_FMU = dict(color="tab:blue", lw=2.2, label="parafmu FMU")
+_REFERENCE = dict(color="tab:red", lw=1.4, ls="--", label="analytic reference")
+_ERROR = dict(color="tab:purple", lw=1.2, label="FMU − reference")
+_BASIS = {"magnitude": "largest magnitude", "amplitude": "half amplitude"}
 
 
-def to_report(values, unit: str):
-    """Values in SI ``unit`` converted to the report's display unit, and that unit."""
-    target = DISPLAY.get(unit, unit)
-    factor = convert(1.0, unit, target) if target != unit else 1.0
-    return np.asarray(values) * factor, target
+@dataclass(frozen=True)
+class Comparison:
+    """One FMU-versus-reference comparison, histories in SI.
+
+    ``tolerance`` is the accepted relative error (None: the case states none) and
+    ``scale`` what it is relative to (``basis``: ``"largest magnitude"`` or
+    ``"half amplitude"``). With ``x`` (and ``fmu_x``/``reference_x``) the histories are
+    drawn against that quantity instead of time. ``extras``: (legend label, SI
+    history) drawn beside the reference.
+    """
+
+    quantity: Quantity
+    fmu: np.ndarray
+    reference: np.ndarray
+    scale: float
+    basis: str = "largest magnitude"
+    tolerance: float | None = None
+    x: Quantity | None = None
+    fmu_x: np.ndarray | None = None
+    reference_x: np.ndarray | None = None
+    extras: tuple = ()
+
+    @property
+    def error(self) -> np.ndarray:
+        """FMU − reference, SI."""
+        return np.asarray(self.fmu) - np.asarray(self.reference)
+
+    @property
+    def relative_error(self) -> float:
+        """max |FMU − reference| over the scale."""
+        return float(np.max(np.abs(self.error)) / self.scale) if self.scale else 0.0
 
 
-def case_figure(case, result, reference: dict, errors: dict, units: dict, path: Path) -> Path:
-    """Co-plot the FMU history and the reference for each compared output."""
+def comparisons(case, result, reference: dict) -> list[Comparison]:
+    """The comparisons of ``case``'s run ``result`` with its ``reference`` histories:
+    each compared output, and for an updraft case deceleration versus air-relative
+    velocity (Fig. C-2)."""
+    metric = case.reference.get("metric", "magnitude")
+    tolerance = case.reference.get("tolerance")
+    tolerance = None if tolerance is None else float(tolerance)
+    basis = _BASIS.get(metric, metric)
+    out = []
+    for name in case.reference["compare"]:
+        ref = np.asarray(reference[name])
+        extras = ()
+        if name == "h" and "h_stepped" in reference:
+            appendix = case.meta.get("appendix")
+            label = f"appendix {appendix} 5 s stepping" if appendix else "appendix 5 s stepping"
+            extras = ((label, np.asarray(reference["h_stepped"])),)
+        out.append(Comparison(describe(name), history(result, name), ref,
+                              error_scale(ref, metric), basis, tolerance, extras=extras))
+    if case.reference["kind"] == "updraft_descent":
+        decel = -np.asarray(reference["capsule.a_d"])
+        out.append(Comparison(Quantity("capsule deceleration", "m/s2", REPORT_UNITS["m/s2"]),
+                              -np.asarray(result["capsule.a_d"]), decel,
+                              error_scale(decel, metric), basis, tolerance,
+                              x=describe("capsule.vrel_d"),
+                              fmu_x=np.asarray(result["capsule.vrel_d"]),
+                              reference_x=np.asarray(reference["capsule.vrel_d"])))
+    return out
+
+
+def case_figure(case, result, reference: dict, path: Path) -> Path:
+    """Draw ``case``'s comparisons (see :func:`comparisons`) and save them to ``path``."""
+    title = f"{case.id} — {case.title} (Appendix {case.meta.get('appendix', '?')})"
+    fig = comparison_figure(title, np.asarray(result["time"]), comparisons(case, result, reference))
+    fig.savefig(path, dpi=100)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return path
+
+
+def comparison_figure(title: str, t, items: list[Comparison]):
+    """A matplotlib figure with, for each comparison, a value panel and its error
+    panel; long oscillations get whole-run range and first/last-period panels.
+
+    Parameters
+    ----------
+    title : str
+        The figure's title.
+    t : array
+        Time [s] of the histories.
+    items : list of Comparison
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Not yet saved; the caller closes it.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = list(case.reference["compare"])
-    extra = case.reference["kind"] == "updraft_descent"
-    panels = len(names) + (1 if extra else 0)
-    cols = 2 if panels > 1 else 1
-    rows = (panels + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 3.2 * rows), squeeze=False)
-    t = result["time"]
-    for ax, name in zip(axes.flat, names):
-        fmu, unit = to_report(history(result, name), units.get(name, "rad"))
-        ref, _ = to_report(reference[name], units.get(name, "rad"))
-        ax.plot(t, fmu, "-", lw=2.2, color="tab:blue", label="parafmu FMU")
-        ax.plot(t, ref, "--", lw=1.4, color="tab:red", label="analytic reference")
-        if name == "h" and "h_stepped" in reference:
-            ax.plot(t, to_report(reference["h_stepped"], "m")[0], ":", color="tab:green",
-                    label="appendix 5 s stepping")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"{name} [{unit.replace('**', '^')}]")
-        ax.set_title(f"{name}: max rel. error {errors[name]:.1e}", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    if extra:  # Figure C-2: deceleration versus velocity
-        ax = axes.flat[len(names)]
-        v, _ = to_report(result["capsule.vrel_d"], "m/s")
-        a, _ = to_report(-result["capsule.a_d"], "m/s2")
-        vr, _ = to_report(reference["capsule.vrel_d"], "m/s")
-        ar, _ = to_report(-reference["capsule.a_d"], "m/s2")
-        ax.plot(v, a, "-", lw=2.2, color="tab:blue", label="parafmu FMU")
-        ax.plot(vr, ar, "--", lw=1.4, color="tab:red", label="analytic reference")
-        ax.set_xlabel("air-relative velocity down [ft/s]")
-        ax.set_ylabel("deceleration [ft/s^2]")
-        ax.set_title("deceleration versus velocity (Fig. C-2)", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    for ax in list(axes.flat)[panels:]:
-        ax.set_visible(False)
-    fig.suptitle(f"{case.id} — {case.title} (Appendix {case.meta.get('appendix', '?')})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    if not items:
+        raise ValueError(f"{title}: no comparison to draw (the case's [reference] compare is empty)")
+    t = np.asarray(t, dtype=float)
+    periods = [None if c.x is not None else oscillation_period(t, c.reference) for c in items]
+    zoomed = any(period is not None for period in periods)
+    cols = 1 if zoomed else min(2, len(items))   # a zoomed case: one comparison a row
+    rows = (len(items) + cols - 1) // cols
+    fig = plt.figure(figsize=(15.0 if zoomed else 6.6 * cols, 3.9 * rows + 1.0),
+                     layout="constrained")
+    cells = np.atleast_1d(fig.subfigures(rows, cols, squeeze=False).ravel())
+    for cell, item, period in zip(cells, items, periods):
+        panes = windows(t, period)
+        grid = cell.add_gridspec(1, len(panes))
+        for j, pane in enumerate(panes):
+            _draw(cell, grid[0, j], t, item, pane, period)
+        cell.suptitle(_title(item, zoomed), fontsize=9.5)
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    handles = {}
+    for ax in [a for cell in cells for a in cell.axes]:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    fig.legend(handles.values(), handles.keys(), loc="outside lower center",
+               ncol=min(len(handles), 4), fontsize=9, frameon=False)
+    return fig
+
+
+def _draw(fig, cell, t, item: Comparison, pane, period) -> None:
+    """Value panel and error panel of one comparison in one window (``pane``: kind,
+    start, end; ``period``: of the oscillation, for the whole-run range) in the
+    gridspec ``cell`` of (sub)figure ``fig``."""
+    kind, start, end = pane
+    inner = cell.subgridspec(2, 1, height_ratios=[2.3, 1.0])
+    ax = fig.add_subplot(inner[0])
+    err_ax = fig.add_subplot(inner[1], sharex=ax)
+    q = item.quantity
+    fmu, unit = to_report(item.fmu, q.si_unit)
+    ref, _ = to_report(item.reference, q.si_unit)
+    error = fmu - ref
+    band = to_report(item.tolerance * item.scale, q.si_unit)[0] if item.tolerance else None
+    extras = [(label, to_report(h, q.si_unit)[0]) for label, h in item.extras]
+
+    if item.x is not None:        # against another quantity: the whole run
+        x_fmu, x_unit = to_report(item.fmu_x, item.x.si_unit)
+        x_ref, _ = to_report(item.reference_x, item.x.si_unit)
+        ax.plot(x_fmu, fmu, **_FMU)
+        ax.plot(x_ref, ref, **_REFERENCE)
+        err_ax.plot(x_ref, error, **_ERROR)
+        err_ax.set_xlabel(f"{item.x.label} [{display_unit(x_unit)}]")
+    else:
+        inside = (t >= start - 1e-9) & (t <= end + 1e-9)
+        tw = t[inside]
+        if kind == "range":       # whole run of a long oscillation: range over one period
+            samples = max(3, int(round(period / (t[1] - t[0]))))
+            lo, hi = running_range(fmu, samples)
+            ax.fill_between(t, lo, hi, color="tab:blue", alpha=0.35, lw=0,
+                            label="parafmu FMU, range over one period")
+            r_lo, r_hi = running_range(ref, samples)
+            ax.plot(t, r_lo, color="tab:red", lw=1.0, ls="--",
+                    label="analytic reference, range over one period")
+            ax.plot(t, r_hi, color="tab:red", lw=1.0, ls="--")
+            e_lo, e_hi = running_range(error, samples)
+            err_ax.fill_between(t, e_lo, e_hi, color="tab:purple", alpha=0.5, lw=0,
+                                label="FMU − reference, range over one period")
+        else:
+            ax.plot(tw, fmu[inside], **_FMU)
+            ax.plot(tw, ref[inside], **_REFERENCE)
+            for label, h in extras:
+                ax.plot(tw, h[inside], ":", color="tab:green", lw=1.6, label=label)
+            err_ax.plot(tw, error[inside], **_ERROR)
+        ax.set_xlim(start, end)
+        err_ax.set_xlabel("time [s]")
+
+    if band:
+        err_ax.axhspan(-band, band, color="tab:green", alpha=0.15, lw=0,
+                       label=f"accepted error: tolerance × {item.basis}")
+    err_ax.axhline(0.0, color="0.4", lw=0.6)
+    # the whole run's limits in every window: the windows of a row compare directly
+    ax.set_ylim(*value_limits(fmu, ref, *(h for _, h in extras)))
+    err_ax.set_ylim(*error_limits(error, band))
+    plain_ticks(ax.xaxis)
+    plain_ticks(ax.yaxis)
+    plain_ticks(err_ax.xaxis)
+    error_ticks(err_ax.yaxis)
+    ax.tick_params(labelbottom=False)
+    shown_unit = display_unit(unit)
+    ax.set_ylabel(textwrap.fill(f"{q.label} [{shown_unit}]", 30), fontsize=8)
+    err_ax.set_ylabel(f"FMU − ref.\n[{shown_unit}]", fontsize=8)
+    for a in (ax, err_ax):
+        a.grid(alpha=0.3)
+        a.tick_params(labelsize=8)
+    if kind in _WINDOW_TITLES:
+        ax.set_title(_WINDOW_TITLES[kind], fontsize=9)
+
+
+_WINDOW_TITLES = {"range": "whole run: range over one period",
+                  "first": f"first {ZOOM_PERIODS} periods", "last": f"last {ZOOM_PERIODS} periods"}
+
+
+def _title(item: Comparison, wide: bool) -> str:
+    """A comparison's heading: what it is, its largest error, the accepted error."""
+    q = item.quantity
+    unit = display_unit(q.unit)
+    largest = float(np.max(np.abs(to_report(item.error, q.si_unit)[0])))
+    text = (f"{q.label} — max |FMU − ref.| = {largest:.2g} {unit} "
+            f"= {item.relative_error:.1e} × {item.basis}")
+    if item.tolerance:
+        accepted = to_report(item.tolerance * item.scale, q.si_unit)[0]
+        text += f"; accepted ±{accepted:.2g} {unit} (tolerance {item.tolerance:g})"
+    return textwrap.fill(text, 150 if wide else 75)
