@@ -136,23 +136,44 @@ def comparison_figure(title: str, t, items: list[Comparison]):
     zoomed = any(period is not None for period in periods)
     cols = 1 if zoomed else min(2, len(items))   # a zoomed case: one comparison a row
     rows = (len(items) + cols - 1) // cols
-    fig = plt.figure(figsize=(15.0 if zoomed else 6.6 * cols, 3.9 * rows + 1.0),
-                     layout="constrained")
-    cells = np.atleast_1d(fig.subfigures(rows, cols, squeeze=False).ravel())
-    for cell, item, period in zip(cells, items, periods):
+    # a fixed layout in inches (constrained layout would triple the drawing time)
+    width = _ZOOMED_WIDTH if zoomed else _CELL_WIDTH * cols
+    height = _TITLE + _ROW * rows + _LEGEND
+    fig = plt.figure(figsize=(width, height))
+    # subfigures fill their gridspec cells whatever its margins: the title and the
+    # legend get rows of their own
+    outer = fig.add_gridspec(rows + 2, cols, height_ratios=[_TITLE] + [_ROW] * rows + [_LEGEND],
+                             hspace=0.0, wspace=0.0)
+    cells = []
+    for k, (item, period) in enumerate(zip(items, periods)):
+        cell = fig.add_subfigure(outer[1 + k // cols, k % cols])
+        cells.append(cell)
         panes = windows(t, period)
-        grid = cell.add_gridspec(1, len(panes))
+        cell_width = width / cols
+        pane_width = (cell_width - _LEFT - _RIGHT - _GAP * (len(panes) - 1)) / len(panes)
+        grid = cell.add_gridspec(1, len(panes), left=_LEFT / cell_width,
+                                 right=1.0 - _RIGHT / cell_width, top=1.0 - _HEAD / _ROW,
+                                 bottom=_FOOT / _ROW, wspace=_GAP / pane_width)
         for j, pane in enumerate(panes):
             _draw(cell, grid[0, j], t, item, pane, period)
-        cell.suptitle(_title(item, zoomed), fontsize=9.5)
-    fig.suptitle(title, fontsize=12, fontweight="bold")
+        cell.suptitle(_title(item, zoomed), fontsize=9.5, y=1.0 - 0.08 / _ROW, va="top")
+    fig.suptitle(title, fontsize=12, fontweight="bold", y=1.0 - 0.12 / height, va="top")
     handles = {}
     for ax in [a for cell in cells for a in cell.axes]:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
-    fig.legend(handles.values(), handles.keys(), loc="outside lower center",
-               ncol=min(len(handles), 4), fontsize=9, frameon=False)
+    fig.legend(handles.values(), handles.keys(), loc="center",
+               bbox_to_anchor=(0.5, 0.5 * _LEGEND / height), ncol=min(len(handles), 4),
+               fontsize=9, frameon=False)
     return fig
+
+
+# layout [in]: figure width (zoomed rows, or per column), band for the title, a row
+# per comparison, band for the legend; in a row: the heading, the x labels, the left
+# margin (y label and ticks), the right margin and the gap between windows
+_ZOOMED_WIDTH, _CELL_WIDTH = 15.0, 6.6
+_TITLE, _ROW, _LEGEND = 0.45, 3.9, 0.6
+_HEAD, _FOOT, _LEFT, _RIGHT, _GAP = 0.62, 0.5, 1.0, 0.15, 1.0
 
 
 def _draw(fig, cell, t, item: Comparison, pane, period) -> None:
@@ -160,7 +181,7 @@ def _draw(fig, cell, t, item: Comparison, pane, period) -> None:
     start, end; ``period``: of the oscillation, for the whole-run range) in the
     gridspec ``cell`` of (sub)figure ``fig``."""
     kind, start, end = pane
-    inner = cell.subgridspec(2, 1, height_ratios=[2.3, 1.0])
+    inner = cell.subgridspec(2, 1, height_ratios=[2.3, 1.0], hspace=0.06)
     ax = fig.add_subplot(inner[0])
     err_ax = fig.add_subplot(inner[1], sharex=ax)
     q = item.quantity
