@@ -137,13 +137,19 @@ def error_scale(reference_history, metric: str = "magnitude") -> float:
     peak-to-peak amplitude (``amplitude``: the size of the motion), falling back to
     the magnitude for a history that does not move (amplitude below 1e-9 of it).
     """
+    return error_basis(reference_history, metric)[0]
+
+
+def error_basis(reference_history, metric: str = "magnitude") -> tuple[float, str]:
+    """The :func:`error_scale` and what it is: ``"largest magnitude"`` or
+    ``"half amplitude"``."""
     ref = np.asarray(reference_history)
     scale = float(np.max(np.abs(ref)))
     if metric == "amplitude":
         amplitude = 0.5 * float(np.max(ref) - np.min(ref))
         if amplitude > 1e-9 * scale:
-            scale = amplitude
-    return scale
+            return amplitude, "half amplitude"
+    return scale, "largest magnitude"
 
 
 def relative_errors(result, reference: dict, names, metric: str = "magnitude") -> dict[str, float]:

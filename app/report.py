@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import error_scale, history
+from .figures import error_basis, history
 from .labels import REPORT_UNITS, Quantity, describe, display_unit, to_report
 from .panels import (ZOOM_PERIODS, error_limits, error_ticks, oscillation_period,
                      plain_ticks, running_range, value_limits, windows)
@@ -33,7 +33,6 @@ __all__ = ["Comparison", "comparisons", "comparison_figure", "case_figure", "to_
 _FMU = dict(color="tab:blue", lw=2.2, label="parafmu FMU")
 _REFERENCE = dict(color="tab:red", lw=1.4, ls="--", label="analytic reference")
 _ERROR = dict(color="tab:purple", lw=1.2, label="FMU − reference")
-_BASIS = {"magnitude": "largest magnitude", "amplitude": "half amplitude"}
 
 
 @dataclass(frozen=True)
@@ -76,7 +75,6 @@ def comparisons(case, result, reference: dict) -> list[Comparison]:
     metric = case.reference.get("metric", "magnitude")
     tolerance = case.reference.get("tolerance")
     tolerance = None if tolerance is None else float(tolerance)
-    basis = _BASIS.get(metric, metric)
     out = []
     for name in case.reference["compare"]:
         ref = np.asarray(reference[name])
@@ -86,12 +84,12 @@ def comparisons(case, result, reference: dict) -> list[Comparison]:
             label = f"appendix {appendix} 5 s stepping" if appendix else "appendix 5 s stepping"
             extras = ((label, np.asarray(reference["h_stepped"])),)
         out.append(Comparison(describe(name), history(result, name), ref,
-                              error_scale(ref, metric), basis, tolerance, extras=extras))
+                              *error_basis(ref, metric), tolerance, extras=extras))
     if case.reference["kind"] == "updraft_descent":
         decel = -np.asarray(reference["capsule.a_d"])
         out.append(Comparison(Quantity("capsule deceleration", "m/s2", REPORT_UNITS["m/s2"]),
                               -np.asarray(result["capsule.a_d"]), decel,
-                              error_scale(decel, metric), basis, tolerance,
+                              *error_basis(decel, metric), tolerance,
                               x=describe("capsule.vrel_d"),
                               fmu_x=np.asarray(result["capsule.vrel_d"]),
                               reference_x=np.asarray(reference["capsule.vrel_d"])))

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.units import convert
-from .figures import FIGURES, error_scale, figure, history
+from .figures import FIGURES, error_basis, figure, history
 from .labels import describe, display_unit, to_report
 
 QUOTE = re.compile(r"\{(\w+):([^{}\s]*)\s+([^{}]+)\}")
@@ -85,8 +85,8 @@ def write_summary(rows, report: Path) -> None:
             q = describe(name)
             ref = np.asarray(r["reference"][name])
             largest = to_report(np.max(np.abs(history(r["result"], name) - ref)), q.si_unit)[0]
-            scale = to_report(error_scale(ref, metric), q.si_unit)[0]
-            basis = "half amplitude" if metric == "amplitude" else "largest magnitude"
+            scale, basis = error_basis(ref, metric)
+            scale = to_report(scale, q.si_unit)[0]
             mark = "ok" if err <= r["tolerance"] else "**FAIL**"
             lines.append(f"| {c.id} | {c.meta.get('appendix', '')} | {q.label} (`{name}`) | "
                          f"{q.shown_unit} | {largest:.2e} | {scale:.5g} ({basis}) | {err:.2e} | "

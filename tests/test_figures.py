@@ -278,3 +278,10 @@ def test_summary_states_units(tmp_path):
             "2.00e-04 | 1e-04 | **FAIL** |") in text
     assert "| case01 | terminal dynamic pressure | psf | 1.198 | 1.19837 | ±0.0005 | ok | (same) |" in text
     assert "max rel. error [–]" in text and "tolerance [–]" in text
+
+
+def test_error_basis_falls_back_to_the_magnitude_for_a_still_history():
+    from parafmu.app.figures import error_basis
+    assert error_basis(np.array([-1.0, 3.0, 1.0]), "amplitude") == (2.0, "half amplitude")
+    assert error_basis(np.array([-1.0, 3.0, 1.0])) == (3.0, "largest magnitude")
+    assert error_basis(np.full(5, 15.0), "amplitude") == (15.0, "largest magnitude")
