@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.ticker import FuncFormatter, ScalarFormatter
 
 #: smallest span of a value axis, relative to the largest magnitude shown
-MIN_RELATIVE_SPAN = 0.01
+MIN_RELATIVE_SPAN = 1e-3
 #: smallest span of a value axis of a history that is zero throughout (report units)
 MIN_ABSOLUTE_SPAN = 1e-6
 #: periods a run must hold before it is shown as whole-run range plus zooms

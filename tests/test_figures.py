@@ -156,18 +156,18 @@ def test_no_band_without_a_stated_tolerance(swinging):
 
 
 def test_constant_history_with_noise_looks_constant(steady):
-    """10.4 m/s = 34.120735 ft/s with 1e-9 noise: the axis spans at least 1 % of it, and
-    15 deg constant spans at least 0.15 deg."""
+    """10.4 m/s = 34.120735 ft/s with 1e-9 noise: the axis spans at least 0.1 % of it,
+    and 15 deg constant spans at least 0.015 deg."""
     spans = {}
     for sub in [s for s in steady.subfigs if s.axes]:
         ax = next(a for a in sub.axes if not a.get_ylabel().startswith("FMU − ref."))
         lo, hi = ax.get_ylim()
         spans[sub.get_suptitle().split(" —")[0]] = (lo, hi)
     lo, hi = spans["capsule descent rate"]
-    assert hi - lo >= 0.01 * 10.4 / FT
+    assert hi - lo >= 1e-3 * 10.4 / FT
     assert lo < 10.4 / FT < hi
     lo, hi = spans["canopy 1 flyout angle"]
-    assert hi - lo >= 0.01 * 15.0 and lo < 15.0 < hi
+    assert hi - lo >= 1e-3 * 15.0 and lo < 15.0 < hi
 
 
 def test_titles_and_labels_use_plain_names_with_units(steady):
@@ -223,7 +223,7 @@ def test_running_range_of_a_sine():
 def test_value_limits():
     assert value_limits(np.array([1.0, 2.0])) == pytest.approx((0.95, 2.05))
     lo, hi = value_limits(np.array([200.0, 200.0 + 1e-7]))
-    assert (lo, hi) == pytest.approx((199.0, 201.0), abs=1e-6)   # 1 % of 200 about its middle
+    assert (lo, hi) == pytest.approx((199.9, 200.1), abs=1e-6)   # 0.1 % of 200 about its middle
 
 
 def test_label_table_covers_every_compared_output():
