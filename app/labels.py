@@ -16,13 +16,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model.outputs import CHUTE_OUTPUTS, GLOBAL_OUTPUTS
-from ..model.units import convert
+from ..model.report_units import UNITS, report_unit
 from .figures import DERIVED_UNITS
 
-#: SI unit → the report's unit (pint-readable)
-REPORT_UNITS = {"m": "ft", "m/s": "ft/s", "m/s2": "ft/s**2", "Pa": "psf", "rad": "deg",
-                "N": "lbf", "kg/m3": "slug/ft**3", "1/s": "1/s", "1": "1", "s": "s",
-                "rad/s": "deg/s"}
+#: SI unit → the report's unit (from the one table, :mod:`parafmu.model.report_units`)
+REPORT_UNITS = {unit: report_unit(unit)[0] for unit in UNITS} | {"1/s": "1/s"}
 
 #: output name (``{i}``: canopy index) → plain label
 LABELS = {
@@ -96,12 +94,13 @@ def describe(name: str) -> Quantity:
 
 
 def display_unit(unit: str) -> str:
-    """A pint unit as the report prints it: ``**2`` as a superscript, ``1`` as ``–``."""
-    return "–" if unit == "1" else unit.replace("**2", "²").replace("**3", "³")
+    """A unit as the report prints it: powers as superscripts, ``1`` as ``–``."""
+    if unit == "1":
+        return "–"
+    return re.sub(r"(?<=[a-z])([23])\b", lambda m: "²" if m.group(1) == "2" else "³", unit)
 
 
 def to_report(values, unit: str):
     """Values in SI ``unit`` converted to the report's unit, and that unit."""
-    target = REPORT_UNITS.get(unit, unit)
-    factor = convert(1.0, unit, target) if target != unit else 1.0
-    return np.asarray(values) * factor, target
+    name, size = report_unit(unit)
+    return np.asarray(values) / size, name
