@@ -47,7 +47,7 @@ def test_flyout_trim_and_scissors_mode_match_the_reduced_equations():
     assert y["chute[2].flyout"] == pytest.approx(eq["phi_eq"], abs=1e-9)
     (scissors,) = named(modes(t), "scissors")
     assert scissors.omega_n == pytest.approx(eq["omega_n"], rel=1e-4)
-    assert scissors.omega_n == pytest.approx(1.3163, rel=0.01)   # SPEC §6, within 1 %
+    assert scissors.omega_n == pytest.approx(1.3163, rel=0.01)   # stated, within 1 %
     assert abs(scissors.zeta) < 1e-6
 
 

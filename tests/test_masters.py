@@ -1,4 +1,4 @@
-"""The built FMU in independent co-simulation masters (SPEC §7, issue 5 items 1–3).
+"""The built FMU in independent co-simulation masters (libcosim, Ecos and the OSP system structure).
 
 * fmpy, libcosim (libcosimpy) and Ecos (ecospy) run cases 1–7 with the same
   communication steps and agree to 1e-9 relative on the compared outputs;

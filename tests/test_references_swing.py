@@ -1,10 +1,10 @@
 """Tests of the swing / flyout / maypole / proximity references (model/references/swing.py).
 
 Each reference is checked against something independent of it: a separate numerical
-integration of the same reduced equation written out here from SPEC §5, an independent
+integration of the same reduced equation written out here from the equations in the module text of the references, an independent
 Cartesian rigid-riser multibody integration written from Newton's law, a numerical
 linearisation, Newton residuals of the steady orbit, hand-computed proximity
-configurations, and the stated figures of SPEC §5/§6 and NESC Appendices F-J.
+configurations, and the stated figures of the design and of NESC Appendices F-J.
 
 The module is loaded by file path so that nothing else under model/ is imported.
 """
@@ -135,7 +135,7 @@ def test_pendulum_closed_form_matches_integrated_theta_equation(label, cnad, the
     p = dict(CASE6, CN_alphadot=cnad, theta0=theta0, theta_dot0=theta_dot0)
     t = np.linspace(0.0, t_end, 801)
     ref = sw.planar_pendulum(t, **p)
-    # thetaddot = -(Q/(m_B L)) (CN_alpha theta + CN_alphadot thetadot D0/(2 V_inf)), SPEC §5
+    # thetaddot = -(Q/(m_B L)) (CN_alpha theta + CN_alphadot thetadot D0/(2 V_inf))
     q_big = p["q_inf"] * p["area_total"]
     mbl = p["mass_canopies"] * p["riser_length"]
     v_inf = np.sqrt(2.0 * p["q_inf"] / p["rho"])
@@ -154,8 +154,8 @@ def test_pendulum_closed_form_matches_integrated_theta_equation(label, cnad, the
 @pytest.mark.parametrize("cnad, zeta_stated", [(0.0, 0.0), (0.304, 0.80), (-0.160, -0.42)])
 def test_pendulum_frequency_and_damping_stated_figures(cnad, zeta_stated):
     ref = sw.planar_pendulum(np.array([0.0]), **dict(CASE6, CN_alphadot=cnad))
-    assert round(ref["omega_n"], 2) == 2.65          # SPEC §6: 2.65 rad/s
-    assert round(ref["zeta"], 2) == zeta_stated      # SPEC §6: 0.80, -0.42
+    assert round(ref["omega_n"], 2) == 2.65          # stated: 2.65 rad/s
+    assert round(ref["zeta"], 2) == zeta_stated      # stated: 0.80, -0.42
     w_d = ref["omega_n"] * np.sqrt(1.0 - ref["zeta"] ** 2)
     assert ref["damped_period"] == pytest.approx(2.0 * np.pi / w_d, rel=1e-12)
 
@@ -207,7 +207,7 @@ def test_pendulum_against_cartesian_two_body(cnad, theta0, theta_dot0, t_end):
 
 # ================================================================ case 7: flyout
 def _reduced_flyout(phi, phi_dot, *, fixed_load=False, p=FLY):
-    """SPEC §5 case-7 reduced equations, written here independently: (phiddot, zddot)."""
+    """The case-7 reduced equations, written here independently: (phiddot, zddot)."""
     m_l, m_p, ell = p["mass_load"], p["mass_canopy"], p["riser_length"]
     qs = p["q_inf"] * p["area"]
     c, s = np.cos(phi), np.sin(phi)
@@ -228,7 +228,7 @@ def _numerical_omega(phi_eq, **kw):
 
 def test_flyout_equilibrium_angle():
     eq = sw.flyout_equilibrium(**FLY)
-    assert round(eq["phi_eq"] / DEG, 2) == 14.98                    # SPEC §5 case 7
+    assert round(eq["phi_eq"] / DEG, 2) == 14.98                    # stated (case 7)
     pdd, zdd = _reduced_flyout(eq["phi_eq"], 0.0)
     assert abs(pdd) < 1e-12                                          # it is an equilibrium
     assert eq["a_load_d_eq"] == pytest.approx(zdd, rel=1e-12)
@@ -242,8 +242,8 @@ def test_flyout_frequency_against_numerical_linearisation():
     w_num_fixed = _numerical_omega(eq["phi_eq"], fixed_load=True)
     assert eq["omega_n"] == pytest.approx(w_num, rel=1e-7)
     assert eq["omega_n_fixed_load"] == pytest.approx(w_num_fixed, rel=1e-7)
-    assert round(w_num_fixed, 4) == 1.3113                           # SPEC §6
-    # SPEC §6 states 1.3163 for the free load; the linearised reduced equations give
+    assert round(w_num_fixed, 4) == 1.3113                           # stated (fixed load)
+    # the design states 1.3163 for the free load; the linearised reduced equations give
     # 1.31650 (its own formula, which drops zddot0 = -0.016 m/s^2, gives 1.31663).
     assert round(w_num, 4) == 1.3165
     assert round(eq["omega_n_formula"], 4) == 1.3166
@@ -252,7 +252,7 @@ def test_flyout_frequency_against_numerical_linearisation():
 
 
 def test_flyout_spec_formula_is_exact_in_vertical_balance():
-    """At the q_inf where zddot0 = 0 the SPEC §6 formula equals the linearisation."""
+    """At the q_inf where zddot0 = 0 the balance formula equals the linearisation."""
     eq0 = sw.flyout_equilibrium(**FLY)            # phi_eq does not depend on q_inf
     c = np.cos(eq0["phi_eq"])
     q_bal = (M_L * G + 2 * M_P * G * c**2) / (2 * S * FLY["CA"] * c)
@@ -298,7 +298,7 @@ def test_flyout_linear_close_to_nonlinear():
     lin = sw.flyout_linear(t, **FLY, phi0=FLY_IC["phi0"], phi_dot0=0.0)
     ref = sw.symmetric_flyout(t, **FLY, **FLY_IC)
     amp = abs(FLY_IC["phi0"] - lin["phi_eq"])
-    assert np.max(np.abs(lin["phi"] - ref["phi"])) <= 0.01 * amp      # SPEC §5 bar
+    assert np.max(np.abs(lin["phi"] - ref["phi"])) <= 0.01 * amp      # the 1 % bar
     assert lin["phi"][0] == pytest.approx(FLY_IC["phi0"], rel=1e-14)
     assert round(np.degrees(ref["phi"].max()), 2) == 16.63          # 13.33 + 2*1.65
 
@@ -338,10 +338,10 @@ def test_maypole_stated_numbers():
     m = sw.maypole_orbit(np.array([0.0]), **MAYPOLE)
     assert round(m["q_inf"], 2) == 59.40                  # Pa
     assert round(m["q_inf"] / PSF, 2) == 1.24             # NESC App. G/J q_inf
-    # SPEC §5 quotes 1.2407 psf; the full balance gives 1.24061 (1.2407 only without
+    # the design quotes 1.2407 psf; the full balance gives 1.24061 (1.2407 only without
     # the centripetal term, see test_maypole_explanations_of_stated_values)
     assert round(m["q_inf"] / PSF, 4) == 1.2406
-    assert round(m["CN_required"], 4) == 0.0069           # SPEC §5 case 8
+    assert round(m["CN_required"], 4) == 0.0069           # stated (case 8)
     assert round(m["CN_required"], 2) == 0.01             # NESC App. H, to its digits
     assert m["phi"] == pytest.approx(np.arcsin(40.0 / 150.0), rel=1e-14)
     assert m["alpha_trim"] == pytest.approx(m["phi"] - m["CN_required"] / 0.225, rel=1e-14)

@@ -158,7 +158,7 @@ def light_canopy_pendulum(mass_ratio):
 
 
 def test_light_canopy_wind_pendulum_tends_to_the_simple_pendulum():
-    """SPEC §6: omega_n -> sqrt(g/L), zeta -> V/(2 sqrt(g L)) as the canopy mass -> 0.
+    """The light-canopy limit: omega_n -> sqrt(g/L), zeta -> V/(2 sqrt(g L)) as the canopy mass -> 0.
     Stated tolerance: 0.2 % at canopy/capsule mass 1e-3, closer than at 1e-2."""
     g, length = 9.80665, 45.72
     errors = []

@@ -8,15 +8,16 @@ Sources
 -------
 [NESC] NASA NESC, "Application of System Identification to Parachute Modeling",
        Vol. II, Appendices F-K (2019) -- ``reference/nesc-parachute-sysid-appendices.md``.
-[SPEC] ``SPEC.md`` sections 3, 5 and 6 of this project (the riser length L = 150 ft,
-       the C_Nalphadot non-dimensionalisation and the "geometric" aerodynamics are
-       choices recorded there; Volume I of the report, which holds Eqs. 6.3.1-5,
-       6.3.1-7, 6.3.2-1 and 6.3.2-22, is not available).
+[Design] this project's modelling choices where the appendices are silent (the riser
+       length L = 150 ft, the C_Nalphadot non-dimensionalisation and the "geometric"
+       aerodynamics, written out below and in ``model/README.md``; Volume I of the
+       report, which holds Eqs. 6.3.1-5, 6.3.1-7, 6.3.2-1 and 6.3.2-22, is not
+       available).
 
 Constants: standard gravity ``G0`` = 9.80665 m/s^2 (defined here, not imported).
 
-Geometric aerodynamics [SPEC §3, NESC App. K]
----------------------------------------------
+Geometric aerodynamics [Design, NESC App. K]
+--------------------------------------------
 A canopy whose riser makes the signed angle alpha with the downward vertical in a fixed
 vertical plane carries, at the fixed dynamic pressure q on area S,
 
@@ -27,7 +28,7 @@ vertical plane carries, at the fixed dynamic pressure q on area S,
   V_inf = sqrt(2 q / rho), directed so that a positive C_N turns the riser back toward
   the vertical: F_N = -q S C_N e_alpha, e_alpha = du/dalpha.
 
-Case 6 -- planar pendulum [NESC App. F; SPEC §5 case 6, §6]
+Case 6 -- planar pendulum [NESC App. F; Design]
 -----------------------------------------------------------
 Both canopies merged into one particle B of mass m_B (= 2 m_chute) on a rigid riser of
 length L to the load point mass m_L; m_tot = m_B + m_L, Q = q_inf S_total. Axes in the
@@ -74,9 +75,9 @@ Body velocities from r_B = r_cm + (m_L/m_tot)(r_B - r_L), r_L = r_cm - (m_B/m_to
     v_B = v_cm + (m_L/m_tot) L thetadot (cos theta, sin theta)
     v_L = v_cm - (m_B/m_tot) L thetadot (cos theta, sin theta)         (h, d)
 
-[SPEC §5 writes the horizontal components of these.]
+[These are the horizontal components of the two velocities.]
 
-Case 7 -- planar symmetric flyout ("scissors") [NESC App. G; SPEC §5 case 7, §6]
+Case 7 -- planar symmetric flyout ("scissors") [NESC App. G; Design]
 ---------------------------------------------------------------------------------
 Two canopies of mass m_p at +phi and -phi in one vertical plane, rigid risers L, load m_L
 free vertically (horizontal forces on it cancel), z = Down coordinate of the load.
@@ -88,7 +89,7 @@ and Newton for the load (m_L zddot = m_L g - 2 T cos phi), give
     zddot (m_L + 2 m_p cos^2 phi) = m_L g - 2 cos phi (q S C_A - m_p g cos phi + m_p L phidot^2)
     T = q S C_A - m_p g cos phi + m_p L phidot^2 + m_p zddot cos phi
 
-(the reduced equations of SPEC §5 case 7, re-derived here). Integrated for
+(the reduced equations of the symmetric flyout, derived here). Integrated for
 (phi, phidot, z, zdot) with DOP853, rtol 1e-12. Canopy velocities:
 v_1 = (L phidot cos phi, zdot + L phidot sin phi), v_2 = (-L phidot cos phi, same down).
 
@@ -101,16 +102,16 @@ zddot0 = N/D, N' = 2 sin phi0 (q S C_A - 2 m_p g cos phi0), D' = -4 m_p sin phi0
 (the phidot^2 term is second order):
 
     exact:          omega_n^2 L = q S C_Nalpha/m_p - (g - zddot0) cos phi0 + sin phi0 (N' - zddot0 D')/D
-    SPEC §6 form:   omega_n^2 L = q S C_Nalpha/m_p - g cos phi0 + sin phi0 N'/D     (zddot0 = 0)
+    balance form:   omega_n^2 L = q S C_Nalpha/m_p - g cos phi0 + sin phi0 N'/D     (zddot0 = 0)
     load fixed:     omega_n^2 L = q S C_Nalpha/m_p - g cos phi0
 
-The SPEC form assumes the system is in vertical balance (zddot0 = 0). With the report's
+The balance form assumes the system is in vertical balance (zddot0 = 0). With the report's
 q_inf = 1.24 psf it is not quite (zddot0 = -0.0158 m/s^2), and the exact value is
-1.31650 rad/s where the SPEC form gives 1.31663 (the SPEC's quoted 1.3163 is reproduced
+1.31650 rad/s where the balance form gives 1.31663 (the quoted 1.3163 is reproduced
 by neither; the fixed-load 1.3113 is). Linear solution:
 phi = phi_eq + (phi0 - phi_eq) cos(omega_n t) + (phidot0/omega_n) sin(omega_n t).
 
-Case 8 -- maypole [NESC App. H; SPEC §5 case 8]
+Case 8 -- maypole [NESC App. H]
 -----------------------------------------------
 Both canopies orbit at radius R about the vertical through the load at rate Omega,
 chi = chi0 + Omega t with chi = atan2(dr_east, dr_north) (NESC Eq. H-1), sin phi = R/L,
@@ -134,7 +135,7 @@ Report data (L = 150 ft, R = 40 ft, Omega = 5 deg/s): q_inf = 1.24061 psf = 59.4
 C_N = 0.006905, alpha_trim = 13.708 deg. NESC App. H states C_N = 0.01. That is 0.0069
 rounded to two decimals: an exact 0.01 would need R/L = 0.41 (L = 96.9 ft at R = 40 ft,
 or R = 61.0 ft at L = 150 ft, both with q_inf = 1.31 psf, not the stated 1.24), or
-Omega = 19 deg/s. The SPEC's "1.2407 psf" is what the balance gives when the
+Omega = 19 deg/s. The design value "1.2407 psf" is what the balance gives when the
 centripetal term R Omega^2 is dropped from C_N (1.24070 psf); with it, 1.24061 psf.
 
 Proximity angles [NESC App. J, App. K Eqs. K-1, K-3]
@@ -150,7 +151,7 @@ k_p = i_p x j_p. With dr_12 = r_p1 - r_p2 and dr_21 = r_p2 - r_p1 (NED):
 flyout in the North-Down plane with uniform East speed V_2 this gives the closed form
 phi_prox1 = atan2(V_2, L phidot + zdot sin phi) = -phi_prox2 (from K-4, K-5).
 
-Cases 9 and 10 -- nonplanar pendulum / flyout [NESC App. I, J, K; SPEC §5]
+Cases 9 and 10 -- nonplanar pendulum / flyout [NESC App. I, J, K]
 -------------------------------------------------------------------------
 With geometric aerodynamics every force lies in the North-Down plane, so the motion is
 the planar case 6 / case 7 motion in that plane plus a uniform East translation V_2 of
@@ -462,7 +463,7 @@ def flyout_equilibrium(*, mass_load, mass_canopy, riser_length, q_inf, area, CA,
         m_p C_A sin(2 phi)/(m_L + 2 m_p cos^2 phi) = C_Nalpha (phi - alpha_trim);
         ``a_load_d_eq`` [m/s^2]: the load's acceleration zddot0 there;
         ``omega_n`` [rad/s]: exact linearisation of the reduced equations (includes
-        zddot0); ``omega_n_formula``: the SPEC §6 expression (zddot0 taken as 0);
+        zddot0); ``omega_n_formula``: the balance form (zddot0 taken as 0);
         ``omega_n_fixed_load``: the same without the load term; ``period`` = 2 pi/omega_n.
         NaN frequencies where omega_n^2 < 0.
     """
