@@ -342,32 +342,9 @@ def trim(params, kind: str = "descent", rate: float | None = None,
         raise ValueError(f"kind = {kind!r}: accepted {', '.join(KINDS)}")
     if not tolerance > 0.0:
         raise ValueError(f"tolerance = {tolerance!r}: a positive number")
-    n = params.n_chutes
-    if kind == "maypole":
-        rate = params.chutes[0].init_azimuth_rate if rate is None else float(rate)
-        if rate == 0.0:
-            raise ValueError("maypole trim: rate (or chute[1].init_azimuth_rate) must be nonzero")
-    else:
-        rate = 0.0
-    angles = _guess_angles(params, kind)
-    values = {"init.equilibrium": False}
-    for i, (phi, chi) in enumerate(angles, start=1):
-        values.update({f"chute[{i}].init_flyout": phi, f"chute[{i}].init_azimuth": chi,
-                       f"chute[{i}].init_flyout_rate": 0.0,
-                       f"chute[{i}].init_azimuth_rate": 0.0})
-    starts = [_guess_velocity(params, kind, angles)]
-    if not params.aero.q_fixed > 0.0:
-        # a given speed that leads nowhere: try the closed-form terminal speed too
-        closed = _guess_velocity(params.with_values(
-            {"init.v_n": 0.0, "init.v_e": 0.0, "init.v_d": 0.0}), kind, angles)
-        if not np.allclose(closed, starts[0]):
-            starts.append(closed)
+    rate = _orbit_rate(params, kind, rate)
     best = None
-    for v in starts:
-        start = initial_state(params.with_values({
-            **values, "init.v_n": v[0], "init.v_e": v[1], "init.v_d": v[2]}))
-        # every body moves with the common velocity (in the turning frame if turning)
-        layout.velocities(start)[:] = v
+    for start in _starting_states(params, kind):
         found = _solve(_Problem(params, kind, rate, start), tolerance)
         if best is None or not best[1] <= found[1]:
             best = found
@@ -375,17 +352,56 @@ def trim(params, kind: str = "descent", rate: float | None = None,
             break
     problem, residual, x, acc, worst = best
     if not np.isfinite(residual) or residual > tolerance:
-        body = "capsule" if worst == 0 else f"chute[{worst}]"
-        left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
-        raise TrimError(
-            f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
-            f"largest at the {body}, {left:.3g} m/s2"
-            + (" relative to the capsule" if problem.q_fixed else "")
-            + f") after the solve (tolerance {tolerance:g})")
+        raise _not_found(kind, problem, residual, acc, worst, tolerance)
     common = acc[0].copy() if problem.q_fixed else np.zeros(3)
     return Trim(kind, params, x, np.zeros(3), rate, float(residual),
                 nonlinear_system(params, rate=rate), acc, problem.scales.copy(), common,
                 float(tolerance))
+
+
+def _orbit_rate(params, kind, rate) -> float:
+    """The turning frame's rate: the maypole's orbit rate, else 0."""
+    if kind != "maypole":
+        return 0.0
+    rate = params.chutes[0].init_azimuth_rate if rate is None else float(rate)
+    if rate == 0.0:
+        raise ValueError("maypole trim: rate (or chute[1].init_azimuth_rate) must be nonzero")
+    return rate
+
+
+def _starting_states(params, kind):
+    """The first guesses, best first: the canopies at their guessed angles, every body
+    moving with the guessed common velocity (in the turning frame if turning); the
+    parameters' own velocity, then the closed-form terminal speed if that differs."""
+    angles = _guess_angles(params, kind)
+    values = {"init.equilibrium": False}
+    for i, (phi, chi) in enumerate(angles, start=1):
+        values.update({f"chute[{i}].init_flyout": phi, f"chute[{i}].init_azimuth": chi,
+                       f"chute[{i}].init_flyout_rate": 0.0,
+                       f"chute[{i}].init_azimuth_rate": 0.0})
+    velocities = [_guess_velocity(params, kind, angles)]
+    if not params.aero.q_fixed > 0.0:
+        # a given speed that leads nowhere: try the closed-form terminal speed too
+        closed = _guess_velocity(params.with_values(
+            {"init.v_n": 0.0, "init.v_e": 0.0, "init.v_d": 0.0}), kind, angles)
+        if not np.allclose(closed, velocities[0]):
+            velocities.append(closed)
+    for v in velocities:
+        start = initial_state(params.with_values({
+            **values, "init.v_n": v[0], "init.v_e": v[1], "init.v_d": v[2]}))
+        layout.velocities(start)[:] = v
+        yield start
+
+
+def _not_found(kind, problem, residual, acc, worst, tolerance) -> "TrimError":
+    """The error of a solve that did not reach the tolerance, naming the worst body."""
+    body = "capsule" if worst == 0 else f"chute[{worst}]"
+    left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
+    return TrimError(
+        f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
+        f"largest at the {body}, {left:.3g} m/s2"
+        + (" relative to the capsule" if problem.q_fixed else "")
+        + f") after the solve (tolerance {tolerance:g})")
 
 
 def _solve(problem, tolerance):

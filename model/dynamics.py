@@ -60,6 +60,32 @@ def norm3(a, b, c):
 
 
 @inline
+def _riser_axis(d0, d1, d2, w0, w1, w2, dist):
+    """Riser axis e = d/|d| and its rate ė = (w − (w·e)e)/|d| from the canopy's position d
+    and velocity w relative to the capsule (|d| = ``dist``)."""
+    if dist == 0.0:
+        # the canopy on the attach point: its direction is undefined; the limit
+        # taken is the axis of an undisturbed descent (up), not turning
+        return 0.0, 0.0, -1.0, 0.0, 0.0, 0.0
+    inverse = 1.0 / dist
+    e0, e1, e2 = d0 * inverse, d1 * inverse, d2 * inverse
+    radial = w0 * e0 + w1 * e1 + w2 * e2
+    return (e0, e1, e2, (w0 - radial * e0) * inverse, (w1 - radial * e1) * inverse,
+            (w2 - radial * e2) * inverse)
+
+
+@inline
+def _static_coefficients(chutes, i, tables, table_rows, alpha):
+    """C_A and the static C_N of canopy i at ``alpha``: the aerodynamic table when one
+    is given, else the linear law C_N = C_N0 + C_Nα·(α − α_trim)."""
+    if table_rows > 0:
+        return (interpolate(tables, AERO, table_rows, alpha, 1),
+                interpolate(tables, AERO, table_rows, alpha, 2))
+    return chutes[i, C.CA], chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (
+        alpha - chutes[i, C.alpha_trim])
+
+
+@inline
 def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     """External force on each canopy (aerodynamics + weight) and the riser geometry, in
     the state held in row r of the 2-d array X.
@@ -84,18 +110,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
         w0, w1, w2 = cn - v0, ce - v1, cd - v2
         dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
-        if dist == 0.0:
-            # the canopy on the attach point: its direction is undefined; the limit
-            # taken is the axis of an undisturbed descent (up), not turning
-            e0, e1, e2 = 0.0, 0.0, -1.0
-            r0, r1, r2 = 0.0, 0.0, 0.0
-        else:
-            inverse = 1.0 / dist
-            e0, e1, e2 = d0 * inverse, d1 * inverse, d2 * inverse
-            radial = w0 * e0 + w1 * e1 + w2 * e2
-            r0 = (w0 - radial * e0) * inverse
-            r1 = (w1 - radial * e1) * inverse
-            r2 = (w2 - radial * e2) * inverse
+        e0, e1, e2, r0, r1, r2 = _riser_axis(d0, d1, d2, w0, w1, w2, dist)
         work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d] = e0, e1, e2
         work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d] = r0, r1, r2
         altitude = -X[r, b + S.r_d]
@@ -109,13 +124,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                                                            cd - ad, rho, angle, q_fixed)
         f0, f1, f2 = 0.0, 0.0, 0.0
         if moving:
-            if table_rows > 0:
-                c_axial = interpolate(tables, AERO, table_rows, alpha, 1)
-                c_normal = interpolate(tables, AERO, table_rows, alpha, 2)
-            else:
-                c_axial = chutes[i, C.CA]
-                c_normal = chutes[i, C.CN0] + chutes[i, C.CN_alpha] * (alpha
-                                                                       - chutes[i, C.alpha_trim])
+            c_axial, c_normal = _static_coefficients(chutes, i, tables, table_rows, alpha)
             if behind:  # the air meets the canopy from behind: the axial force opposes it
                 c_axial = -c_axial
             damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)

@@ -245,6 +245,41 @@ def _oscillator(t, theta0, theta_dot0, a, k):
 
 
 # ------------------------------------------------------------------ case 6: pendulum
+def _oscillator_figures(k, a):
+    """omega_n, zeta and the damped period of theta'' + 2a theta' + k theta = 0 (NaN
+    omega_n for k < 0, NaN zeta for omega_n 0 or NaN, an infinite period unless the
+    motion oscillates)."""
+    omega_n = float(np.sqrt(k)) if k >= 0.0 else float("nan")
+    zeta = float(a / omega_n) if omega_n > 0.0 else float("nan")
+    kappa = a * a - k
+    damped_period = float(2.0 * np.pi / np.sqrt(-kappa)) if kappa < 0.0 else float("inf")
+    return omega_n, zeta, damped_period
+
+
+def _two_bodies(theta, theta_dot, ell, m_b, m_l, v_cm_h, v_cm_d, r_cm_h, r_cm_d) -> dict:
+    """Velocities and positions of the canopy and the load from the centre of mass's and
+    the riser's (angle theta from the down vertical, length ell), in the swing plane."""
+    m_tot = m_b + m_l
+    c, s = np.cos(theta), np.sin(theta)
+    rel_vh, rel_vd = ell * theta_dot * c, ell * theta_dot * s     # d/dt (r_B - r_L)
+    rel_h, rel_d = ell * s, -ell * c                              # r_B - r_L
+    fb, fl = m_l / m_tot, m_b / m_tot
+    return {
+        "v_cm_h": v_cm_h,
+        "v_cm_d": v_cm_d,
+        "v_canopy_h": v_cm_h + fb * rel_vh,
+        "v_canopy_d": v_cm_d + fb * rel_vd,
+        "v_load_h": v_cm_h - fl * rel_vh,
+        "v_load_d": v_cm_d - fl * rel_vd,
+        "r_cm_h": r_cm_h,
+        "r_cm_d": r_cm_d,
+        "r_canopy_h": r_cm_h + fb * rel_h,
+        "r_canopy_d": r_cm_d + fb * rel_d,
+        "r_load_h": r_cm_h - fl * rel_h,
+        "r_load_d": r_cm_d - fl * rel_d,
+    }
+
+
 def planar_pendulum(t, *, mass_load, mass_canopies, riser_length, q_inf, area_total, CA,
                     CN_alpha, CN_alphadot, D0, rho, theta0, theta_dot0, v_cm_h0, v_cm_d0):
     """Planar pendulum of the merged canopies on a rigid riser (case 6, NESC App. F).
@@ -304,10 +339,7 @@ def planar_pendulum(t, *, mass_load, mass_canopies, riser_length, q_inf, area_to
     damp = CN_alphadot * D0 / (2.0 * v_inf)          # C_N = CN_alpha*theta + damp*thetadot
     k = big_q * CN_alpha / (m_b * ell)
     a = 0.5 * big_q * damp / (m_b * ell)             # = zeta * omega_n
-    omega_n = float(np.sqrt(k)) if k >= 0.0 else float("nan")
-    zeta = float(a / omega_n) if omega_n > 0.0 else float("nan")
-    kappa = a * a - k
-    damped_period = float(2.0 * np.pi / np.sqrt(-kappa)) if kappa < 0.0 else float("inf")
+    omega_n, zeta, damped_period = _oscillator_figures(k, a)
 
     def theta_of(tt):
         return _oscillator(np.atleast_1d(np.asarray(tt, dtype=float)), theta0, theta_dot0, a, k)
@@ -330,27 +362,12 @@ def planar_pendulum(t, *, mass_load, mass_canopies, riser_length, q_inf, area_to
     theta, theta_dot = theta_of(t)
     cn = CN_alpha * theta + damp * theta_dot
     theta_ddot = -big_q * cn / (m_b * ell)
-    c, s = np.cos(theta), np.sin(theta)
-    rel_vh, rel_vd = ell * theta_dot * c, ell * theta_dot * s     # d/dt (r_B - r_L)
-    rel_h, rel_d = ell * s, -ell * c                              # r_B - r_L
-    fb, fl = m_l / m_tot, m_b / m_tot
     mu = m_b * m_l / m_tot
     return {
         "theta": theta,
         "theta_dot": theta_dot,
         "theta_ddot": theta_ddot,
-        "v_cm_h": v_cm_h,
-        "v_cm_d": v_cm_d,
-        "v_canopy_h": v_cm_h + fb * rel_vh,
-        "v_canopy_d": v_cm_d + fb * rel_vd,
-        "v_load_h": v_cm_h - fl * rel_vh,
-        "v_load_d": v_cm_d - fl * rel_vd,
-        "r_cm_h": r_cm_h,
-        "r_cm_d": r_cm_d,
-        "r_canopy_h": r_cm_h + fb * rel_h,
-        "r_canopy_d": r_cm_d + fb * rel_d,
-        "r_load_h": r_cm_h - fl * rel_h,
-        "r_load_d": r_cm_d - fl * rel_d,
+        **_two_bodies(theta, theta_dot, ell, m_b, m_l, v_cm_h, v_cm_d, r_cm_h, r_cm_d),
         "tension": mu * (big_q * CA / m_b + ell * theta_dot**2),
         "omega_n": omega_n,
         "zeta": zeta,
