@@ -1,57 +1,50 @@
 """Case files: one TOML file per verification case, in the report's units.
 
-A case file has these tables (every key optional unless said):
+The format, every key with its units, default and range, is documented in
+``docs/case-files.md``. In short:
 
 ``[meta]`` (required)
-    ``id``, ``title``, ``appendix``, ``source``, ``assumptions`` (list of strings: what
-    the appendix does not state and this case chooses), ``figures`` (list of strings).
+    ``id``, ``title``, ``appendix``, ``source``, ``assumptions``, ``figures``.
 ``[system]``
     ``chutes``: number of parachutes (default 2).
 ``[capsule]``, ``[atmosphere]``, ``[aero]``, ``[riser]``, ``[windfield]``, ``[init]``,
-``[solver]``
-    Parameters by their field names (see :mod:`.parameters`), e.g.
-    ``mass = "20862.9 lb"``; quantities as strings with units, dimensionless numbers
-    plain, enumerations by name (``model = "exponential"``). ``windfield.profile`` is
-    a list of rows ``["h", "n", "e", "d"]`` with units, ``aero.table`` a list of rows
-    ``["alpha", C_A, C_N]``.
-``[chute]``, ``[chute.1]``, ``[chute.2]`` …
-    Per-parachute parameters: ``[chute]`` applies to all, ``[chute.<i>]`` to one. A
-    canopy's size is ``area`` (S0) or ``D0`` (D0 = sqrt(4 S0/pi)): give either; both
-    must agree to 0.1 %.
+``[solver]``, ``[chute]``, ``[chute.<i>]``
+    Parameters by their field names (see :mod:`.parameters`); quantities as strings
+    ``"number unit"`` (read by :func:`.units.read`), dimensionless numbers plain,
+    enumerations by name. ``[chute]`` applies to all parachutes, ``[chute.<i>]`` to one.
 ``[run]`` (required)
-    ``stop_time``, ``step`` (the communication step).
-``[reference]``
-    ``kind`` (a function of :mod:`.references`), ``compare`` (output names compared
-    with it), ``tolerance``, and ``metric``: ``magnitude`` (default: the error
-    relative to the history's largest magnitude) or ``amplitude`` (relative to the
-    half peak-to-peak amplitude of the motion; constant histories fall back to
-    magnitude).
-``[expected.<name>]``
-    A stated figure: ``figure`` (what is computed, see ``app/figures``), ``value``
-    (with unit, as the report states it), ``description``; optional ``tolerance``
-    (with unit) — by default half a unit of the last digit stated — and, where the
-    physics gives another number than the appendix states, ``appendix`` (its figure)
-    and ``note`` (why).
+    ``stop_time``, ``step``.
+``[reference]``, ``[expected.<name>]``
+    What the run is compared with.
 
-Unknown tables and keys, and values out of range, raise :class:`CaseError` naming the
-key (``cases/case01.toml: [chute] aera: unknown key``).
+Every file either loads or raises :class:`CaseError`, naming the file and the key
+with the value as written and the accepted range in the unit written
+(``cases/x.toml: [chute] area = -10568 ft2: must be >= 0 ft2``): unreadable bytes,
+TOML syntax, wrong types and shapes and out-of-range values alike.
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-from .parameters import GROUPS, TABLES, ChuteParameters, ParameterError, Parameters
-from .units import decimals_tolerance, parse
+from .parameters import (GEOMETRY_RTOL, GROUPS, RULES, TABLE_VALID, TABLES,
+                         ChuteParameters, ParameterError, Parameters)
+from .units import Reading, UnitError, check_unit, decimals_tolerance, read
 
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
 _RUN_KEYS = {"stop_time", "step"}
 _REFERENCE_KEYS = {"kind", "compare", "tolerance", "metric"}
+_METRICS = ("magnitude", "amplitude")
 _EXPECTED_KEYS = {"figure", "value", "description", "tolerance", "appendix", "note"}
 _TOP_KEYS = {"meta", "system", "chute", "run", "reference", "expected"} | set(GROUPS)
+#: A case file is a page of text; the bound keeps a wrong file from being read for long.
+MAX_BYTES = 1_000_000
+MAX_CHUTES = 16
+#: Most communication steps of a run (stop_time / step).
+MAX_STEPS = 10_000_000
 
 
 class CaseError(ValueError):
@@ -100,21 +93,70 @@ def load_case(path) -> Case:
     Raises
     ------
     CaseError
-        The file cannot be read, has an unknown table or key, or a value out of range.
+        The file cannot be read (or is no UTF-8 TOML), has an unknown table or key, a
+        value of the wrong type, shape or unit, or a value out of range; the message
+        names the file and the key.
     """
     path = Path(path)
+    data = _read_toml(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        return _Loader(path).build(data)
+    except UnitError as exc:
         raise CaseError(f"{path}: {exc}") from None
+
+
+def _read_toml(path: Path) -> dict:
     try:
-        return _build(path, data)
-    except ParameterError as exc:
-        raise CaseError(f"{path}: {exc}") from None
-    except ValueError as exc:
-        if isinstance(exc, CaseError):
-            raise
-        raise CaseError(f"{path}: {exc}") from None
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_BYTES:
+        raise CaseError(f"{path}: larger than {MAX_BYTES // 1000} kB: not a case file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise CaseError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not UTF-8 "
+                        f"text (save the file as UTF-8)") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise CaseError(f"{path}: not a case file: values nested too deeply") from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _shown(value) -> str:
+    """A TOML value in a message, shortened (nested lists are not printed whole)."""
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    text = value if isinstance(value, str) else repr(value)
+    return text if len(text) <= 40 else text[:20] + "…" + text[-8:]
+
+
+def _table(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise CaseError(f"{where}: expected a table (a [section] of keys), got {_shown(value)}")
+    return value
+
+
+def _string(where: str, value) -> str:
+    if not isinstance(value, str):
+        raise CaseError(f"{where}: expected a string, got {_shown(value)}")
+    return value
+
+
+def _strings(where: str, value) -> list:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise CaseError(f"{where}: expected a list of strings, got {_shown(value)}")
+    return value
 
 
 def _unknown(where: str, keys, allowed) -> None:
@@ -123,103 +165,285 @@ def _unknown(where: str, keys, allowed) -> None:
         raise CaseError(f"{where} {extra[0]}: unknown key (accepted: {', '.join(sorted(allowed))})")
 
 
-def _group_values(where: str, table: dict, cls) -> dict:
-    """Convert a table of one parameter group to SI field values."""
-    declared = {name: meta for name, meta, _ in cls.declared()}
-    tables = _TABLES.get(cls, {})
-    _unknown(where, table, set(declared) | set(tables))
-    values = {}
-    for key, raw in table.items():
-        name = f"{where} {key}"
-        if key in tables:
-            if not isinstance(raw, list):
-                raise CaseError(f"{name}: expected a list of rows")
-            values[key] = tuple(_table_row(f"{name}[{k + 1}]", row, tables[key])
-                                for k, row in enumerate(raw))
-            continue
-        meta = declared[key]
-        if meta["kind"] == "real":
-            values[key] = parse(raw, meta["unit"], name)
-        else:
-            values[key] = raw
-    return values
+def _bound_text(reading: Reading, x: float, meta: dict, low: float, high: float,
+                why: str = "") -> str | None:
+    """``None`` if the value ``x`` passes the declared range (domain and validity, or
+    the closed ``low``..``high`` of a table column), else what it must be."""
+    lower = [(meta.get("low", -math.inf), meta.get("low_open", False), ""), (low, False, why)]
+    upper = [(meta.get("high", math.inf), meta.get("high_open", False), ""), (high, False, why)]
+    # the tighter bound speaks; of equal ones the domain's (it needs no reason)
+    lo, lo_open, lo_why = max(lower, key=lambda b: (b[0], b is lower[0]))
+    hi, hi_open, hi_why = min(upper, key=lambda b: (b[0], b is not upper[0]))
+    if x < lo or (lo_open and x == lo):
+        text, reason = f"must be {'>' if lo_open else '>='} {reading.shown(lo)}", lo_why
+    elif x > hi or (hi_open and x == hi):
+        text, reason = f"must be {'<' if hi_open else '<='} {reading.shown(hi)}", hi_why
+    else:
+        return None
+    return text + (f": {reason}" if reason else "")
 
 
-#: Table-valued keys: group → key → units of the columns (from :data:`TABLES`).
-_TABLES = {}
-for _name, (_, _columns) in TABLES.items():
-    _prefix, _key = _name.split(".")
-    _TABLES.setdefault(GROUPS[_prefix], {})[_key] = tuple(u for _, u, _ in _columns)
+class _Loader:
+    """One load: the file's path, and where each parameter value came from (so that
+    errors found across values name the key and the value as written)."""
 
+    def __init__(self, path: Path):
+        self.path = path
+        self.sources: dict[str, tuple[str, object]] = {}   # FMU name → (key, raw)
 
-def _table_row(name: str, row, units) -> tuple:
-    if not isinstance(row, list) or len(row) != len(units):
-        raise CaseError(f"{name}: expected a row of {len(units)} values ({', '.join(units)})")
-    return tuple(parse(v, u, name) for v, u in zip(row, units))
+    def fail(self, message: str):
+        raise CaseError(f"{self.path}: {message}")
 
+    # -- parameters ---------------------------------------------------------------
 
-def _build(path: Path, data: dict) -> Case:
-    _unknown(f"{path.name}:", data, _TOP_KEYS)
-    if "meta" not in data or "id" not in data["meta"]:
-        raise CaseError(f"{path.name}: [meta] id is required")
-    meta = data["meta"]
-    _unknown(f"{path.name}: [meta]", meta, _META_KEYS)
-    system = data.get("system", {})
-    _unknown(f"{path.name}: [system]", system, {"chutes"})
-    n = system.get("chutes", 2)
-    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= 16:
-        raise CaseError(f"{path.name}: [system] chutes = {n!r}: an integer 1..16")
+    def group(self, section: str, table, cls, fmu_prefix: str) -> dict:
+        """SI field values of one parameter table (``section`` as in the file)."""
+        table = _table(f"{self.path}: {section}", table)
+        declared = {name: meta for name, meta, _ in cls.declared()}
+        tables = _TABLES.get(cls, {})
+        _unknown(f"{self.path}: {section}", table, set(declared) | set(tables))
+        values = {}
+        for key, raw in table.items():
+            name = f"{section} {key}"
+            self.sources[f"{fmu_prefix}.{key}"] = (name, raw)
+            if key in tables:
+                values[key] = self.rows(name, raw, f"{GROUPS_BY_CLASS[cls]}.{key}")
+            else:
+                values[key] = self.value(name, raw, declared[key])
+        return values
 
-    chute_table = dict(data.get("chute", {}))
-    per_chute = {k: chute_table.pop(k) for k in list(chute_table) if isinstance(chute_table[k], dict)}
-    common = _group_values(f"{path.name}: [chute]", chute_table, ChuteParameters)
-    chutes = []
-    for i in range(1, n + 1):
-        own = _group_values(f"{path.name}: [chute.{i}]", per_chute.pop(str(i), {}), ChuteParameters)
-        values = {**common, **own}
-        if "D0" in values and "area" not in values:   # the size given by its diameter
-            values["area"] = 0.0
-        chutes.append(ChuteParameters(**values))
-    if per_chute:
-        raise CaseError(f"{path.name}: [chute.{sorted(per_chute)[0]}]: no such parachute "
-                        f"(the case has {n})")
-    groups = {prefix: cls(**_group_values(f"{path.name}: [{prefix}]", data.get(prefix, {}), cls))
-              for prefix, cls in GROUPS.items()}
-    params = Parameters(chutes=tuple(chutes), **groups)
+    def value(self, name: str, raw, meta: dict):
+        kind = meta["kind"]
+        if kind == "bool":
+            if isinstance(raw, bool) or (isinstance(raw, int) and raw in (0, 1)):
+                return bool(raw)
+            self.fail(f"{name} = {_shown(raw)}: must be true or false")
+        if kind == "enum":
+            choices = meta["choices"]
+            if isinstance(raw, str) and raw in choices:
+                return choices.index(raw)
+            if isinstance(raw, int) and not isinstance(raw, bool) and 0 <= raw < len(choices):
+                return raw
+            self.fail(f"{name} = {_shown(raw)}: must be one of {', '.join(choices)} "
+                      f"(or their codes 0..{len(choices) - 1})")
+        reading = read(raw, meta["unit"], name)
+        problem = _bound_text(reading, reading.value, meta, meta["valid_low"],
+                              meta["valid_high"], meta.get("why", ""))
+        if problem:
+            self.fail(f"{name} = {_shown(raw)}: {problem}")
+        return reading.value
 
-    if "run" not in data:
-        raise CaseError(f"{path.name}: [run] with stop_time and step is required")
-    run = data["run"]
-    _unknown(f"{path.name}: [run]", run, _RUN_KEYS)
-    stop_time = parse(run.get("stop_time"), "s", f"{path.name}: [run] stop_time")
-    step = parse(run.get("step"), "s", f"{path.name}: [run] step")
-    if not 0 < step <= stop_time:
-        raise CaseError(f"{path.name}: [run] step = {step:g} s: accepted 0 < step <= stop_time")
+    def rows(self, name: str, raw, table: str) -> tuple:
+        """The rows of a table-valued key, each checked against its columns' ranges."""
+        capacity, columns = TABLES[table]
+        if not isinstance(raw, list):
+            self.fail(f"{name}: expected a list of rows, got {_shown(raw)}")
+        if len(raw) > capacity:
+            self.fail(f"{name}: {len(raw)} rows, at most {capacity}")
+        heads = ", ".join(column for column, _, _ in columns)
+        out = []
+        for k, row in enumerate(raw):
+            where = f"{name}[{k + 1}]"
+            if not isinstance(row, list) or len(row) != len(columns):
+                self.fail(f"{where}: expected a row of {len(columns)} values ({heads}), "
+                          f"got {_shown(row) if not isinstance(row, list) else f'{len(row)} values'}")
+            values = []
+            for cell, (column, unit, _), (lo, hi, why) in zip(row, columns, TABLE_VALID[table]):
+                reading = read(cell, unit, f"{where} {column}")
+                problem = _bound_text(reading, reading.value, {}, lo, hi, why)
+                if problem:
+                    self.fail(f"{where} {column} = {_shown(cell)}: {problem}")
+                values.append(reading.value)
+            if out and values[0] <= out[-1][0]:
+                self.fail(f"{where} {columns[0][0]} = {_shown(row[0])}: the first column must "
+                          f"increase strictly down the table")
+            out.append(tuple(values))
+        return tuple(out)
 
-    reference = dict(data.get("reference", {}))
-    _unknown(f"{path.name}: [reference]", reference, _REFERENCE_KEYS)
+    def chutes(self, data: dict, n: int) -> list:
+        chute_table = dict(_table(f"{self.path}: [chute]", data.get("chute", {})))
+        per_chute = {k: chute_table.pop(k) for k in list(chute_table)
+                     if isinstance(chute_table[k], dict)}
+        common = self.group("[chute]", chute_table, ChuteParameters, "chute[*]")
+        chutes = []
+        for i in range(1, n + 1):
+            own = self.group(f"[chute.{i}]", per_chute.pop(str(i), {}), ChuteParameters,
+                             f"chute[{i}]")
+            for key in common:
+                self.sources.setdefault(f"chute[{i}].{key}", self.sources[f"chute[*].{key}"])
+            values = {**common, **own}
+            if "D0" in values and "area" not in values:   # the size given by its diameter
+                values["area"] = 0.0
+            self.geometry(i, values)
+            chutes.append(ChuteParameters(**values))
+        if per_chute:
+            self.fail(f"[chute.{sorted(per_chute)[0]}]: no such parachute (the case has {n})")
+        return chutes
 
-    expected = []
-    for name, entry in data.get("expected", {}).items():
-        where = f"{path.name}: [expected.{name}]"
-        if not isinstance(entry, dict):
-            raise CaseError(f"{where}: expected a table with figure and value")
-        _unknown(where, entry, _EXPECTED_KEYS)
-        if "figure" not in entry or "value" not in entry:
-            raise CaseError(f"{where}: figure and value are required")
-        stated = str(entry["value"])
-        parts = stated.split(maxsplit=1)
+    def geometry(self, i: int, values: dict) -> None:
+        """A canopy given both its area and D0: they must agree, in the units written."""
+        area, d0 = values.get("area", 0.0), values.get("D0", 0.0)
+        if not (area > 0.0 and d0 > 0.0):
+            return
+        derived = math.sqrt(4.0 * area / math.pi)
+        if abs(d0 - derived) > GEOMETRY_RTOL * derived:
+            (d0_key, d0_raw), (area_key, area_raw) = (self.sources[f"chute[{i}].D0"],
+                                                      self.sources[f"chute[{i}].area"])
+            shown = read(d0_raw, "m", d0_key).shown(derived)
+            self.fail(f"{d0_key} = {_shown(d0_raw)}: must be sqrt(4 area / pi) = {shown} for "
+                      f"{area_key} = {_shown(area_raw)} (to {GEOMETRY_RTOL:.1%}): give one of "
+                      f"area and D0")
+
+    def parameters(self, data: dict, n: int) -> Parameters:
+        chutes = self.chutes(data, n)
+        groups = {prefix: cls(**self.group(f"[{prefix}]", data.get(prefix, {}), cls, prefix))
+                  for prefix, cls in GROUPS.items()}
+        self.rules(groups)
         try:
-            value = float(parts[0])
-        except ValueError:
-            raise CaseError(f"{where} value: {stated!r} is not a number with a unit") from None
+            return Parameters(chutes=tuple(chutes), **groups)
+        except ParameterError as exc:  # the checks across values (the canopy's size)
+            self.fail(self.explain(exc))
+
+    def rules(self, groups: dict) -> None:
+        """The ranges that depend on another parameter, in the units written."""
+        for rule in RULES:
+            prefix, key = rule.name.split(".")
+            when_prefix, when_key = rule.when.split(".")
+            if getattr(groups[when_prefix], when_key) != rule.equals \
+                    or rule.name not in self.sources:
+                continue
+            name, raw = self.sources[rule.name]
+            meta = {f: m for f, m, _ in GROUPS[prefix].declared()}[key]
+            reading = read(raw, meta["unit"], name)
+            problem = _bound_text(reading, reading.value, {}, *rule.valid, rule.why)
+            if problem:
+                when = self.sources.get(rule.when, (f"[{when_prefix}] {when_key}", None))[0]
+                choices = {f: m for f, m, _ in GROUPS[when_prefix].declared()}[when_key]
+                shown = choices["choices"][rule.equals] if "choices" in choices else rule.equals
+                self.fail(f"{name} = {_shown(raw)} with {when} = {shown}: {problem}")
+
+    def explain(self, exc: ParameterError) -> str:
+        """A parameter error in the case file's words: its key and the value written."""
+        name = exc.name
+        accepted = exc.accepted
+        for prefix in [f"chute[{i}]." for i in range(1, MAX_CHUTES + 1)]:
+            accepted = accepted.replace(prefix, "")
+        if name not in self.sources and name.endswith(".area"):   # the size from D0
+            name = name[:-len("area")] + "D0"
+        if name in self.sources:
+            key, raw = self.sources[name]
+            return f"{key} = {_shown(raw)}: not accepted: {accepted}"
+        prefix, _, key = name.partition(".")
+        section = f"[chute.{prefix[6:-1]}]" if prefix.startswith("chute[") else f"[{prefix}]"
+        return f"{section} {key} (default): not accepted: {accepted}"
+
+    # -- the other tables -----------------------------------------------------------
+
+    def build(self, data: dict) -> Case:
+        _unknown(f"{self.path}:", data, _TOP_KEYS)
+        meta = _table(f"{self.path}: [meta]", data.get("meta", {}))
+        if "id" not in meta:
+            self.fail("[meta] id is required")
+        _unknown(f"{self.path}: [meta]", meta, _META_KEYS)
+        for key in ("id", "title", "appendix", "source"):
+            if key in meta:
+                _string(f"{self.path}: [meta] {key}", meta[key])
+        for key in ("assumptions", "figures"):
+            if key in meta:
+                _strings(f"{self.path}: [meta] {key}", meta[key])
+        system = _table(f"{self.path}: [system]", data.get("system", {}))
+        _unknown(f"{self.path}: [system]", system, {"chutes"})
+        n = system.get("chutes", 2)
+        if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_CHUTES:
+            self.fail(f"[system] chutes = {_shown(n)}: an integer 1..{MAX_CHUTES}")
+        params = self.parameters(data, n)
+        stop_time, step = self.run(data)
+        reference = self.reference(data)
+        expected = tuple(self.expected(name, entry) for name, entry in
+                         _table(f"{self.path}: [expected]", data.get("expected", {})).items())
+        return Case(self.path, meta, params, stop_time, step, reference, expected)
+
+    def run(self, data: dict) -> tuple[float, float]:
+        if "run" not in data:
+            self.fail("[run] with stop_time and step is required")
+        run = _table(f"{self.path}: [run]", data["run"])
+        _unknown(f"{self.path}: [run]", run, _RUN_KEYS)
+        for key in ("stop_time", "step"):
+            if key not in run:
+                self.fail(f"[run] {key} is required (e.g. {key} = \"10 s\")")
+        stop, step = read(run["stop_time"], "s", "[run] stop_time"), read(run["step"], "s", "[run] step")
+        if not stop.value > 0.0:
+            self.fail(f"[run] stop_time = {_shown(run['stop_time'])}: must be > {stop.shown(0.0)}")
+        if not 0.0 < step.value <= stop.value:
+            self.fail(f"[run] step = {_shown(run['step'])}: must be > {step.shown(0.0)} and "
+                      f"<= stop_time ({_shown(run['stop_time'])})")
+        if stop.value / step.value > MAX_STEPS:
+            self.fail(f"[run] step = {_shown(run['step'])}: at most {MAX_STEPS:.0e} steps to "
+                      f"stop_time ({_shown(run['stop_time'])}), so at least "
+                      f"{step.shown(stop.value / MAX_STEPS)}")
+        return stop.value, step.value
+
+    def reference(self, data: dict) -> dict:
+        where = f"{self.path}: [reference]"
+        reference = dict(_table(where, data.get("reference", {})))
+        _unknown(where, reference, _REFERENCE_KEYS)
+        if "kind" in reference:
+            _string(f"{where} kind", reference["kind"])
+        if "compare" in reference:
+            _strings(f"{where} compare", reference["compare"])
+        if "tolerance" in reference:
+            tol = reference["tolerance"]
+            if isinstance(tol, bool) or not isinstance(tol, (int, float)) \
+                    or not (math.isfinite(tol) and tol > 0):
+                self.fail(f"[reference] tolerance = {_shown(tol)}: must be a number > 0 "
+                          f"(relative to the history's scale)")
+        if "metric" in reference and reference["metric"] not in _METRICS:
+            self.fail(f"[reference] metric = {_shown(reference['metric'])}: must be one of "
+                      f"{', '.join(_METRICS)}")
+        return reference
+
+    def expected(self, name: str, entry) -> Expected:
+        section = f"[expected.{name}]"
+        entry = _table(f"{self.path}: {section}", entry)
+        _unknown(f"{self.path}: {section}", entry, _EXPECTED_KEYS)
+        if "figure" not in entry or "value" not in entry:
+            self.fail(f"{section}: figure and value are required")
+        for key in ("figure", "description", "note"):
+            if key in entry:
+                _string(f"{self.path}: {section} {key}", entry[key])
+        raw = entry["value"]
+        if isinstance(raw, bool) or not isinstance(raw, (str, int, float)):
+            self.fail(f"{section} value = {_shown(raw)}: expected a number with its unit")
+        stated = str(raw)
+        parts = stated.split(maxsplit=1)
         unit = parts[1] if len(parts) > 1 else "1"
-        tolerance = (parse(entry["tolerance"], unit, f"{where} tolerance")
-                     if "tolerance" in entry else decimals_tolerance(stated))
-        expected.append(Expected(name, entry["figure"], stated, value, unit, tolerance,
-                                 entry.get("description", ""), str(entry.get("appendix", "")),
-                                 entry.get("note", "")))
-    return Case(path, meta, params, stop_time, step, reference, tuple(expected))
+        check_unit(unit, f"{section} value = {_shown(raw)}")
+        value = read(parts[0] if parts else "", "1", f"{section} value").value
+        appendix = entry.get("appendix", "")
+        if isinstance(appendix, bool) or not isinstance(appendix, (str, int, float)):
+            self.fail(f"{section} appendix = {_shown(entry['appendix'])}: expected the "
+                      f"appendix's figure as a string")
+        if "tolerance" in entry:
+            tolerance = read(entry["tolerance"], unit, f"{section} tolerance")
+            if tolerance.value < 0:
+                self.fail(f"{section} tolerance = {_shown(entry['tolerance'])}: must be >= "
+                          f"{tolerance.shown(0.0)}")
+            tolerance = tolerance.value
+        else:
+            tolerance = decimals_tolerance(stated)
+        return Expected(name, entry["figure"], stated, value, unit, tolerance,
+                        entry.get("description", ""), str(entry.get("appendix", "")),
+                        entry.get("note", ""))
+
+
+#: The group prefix of each parameter class (``ChuteParameters`` is ``chute``).
+GROUPS_BY_CLASS = {cls: prefix for prefix, cls in GROUPS.items()} | {ChuteParameters: "chute"}
+
+#: Table-valued keys: group → key (from :data:`TABLES`).
+_TABLES: dict = {}
+for _name in TABLES:
+    _prefix, _key = _name.split(".")
+    _TABLES.setdefault(GROUPS[_prefix], {})[_key] = _name
 
 
 def case_files(folder=None) -> list[Path]:

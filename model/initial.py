@@ -14,8 +14,15 @@ stretches) are solved so that every canopy starts with the capsule's acceleratio
 and no relative velocity: a terminal-descent or glide start has no transient, and any
 other start accelerates as one body. Locked risers need no solve. The solve is a
 Newton-type root find (scipy ``hybr``) on the relative accelerations, started from
-the given angles; the directions are parametrised by the riser's horizontal slope
+the given angles (so they choose among several equilibria, e.g. which way a canopy
+flies out); the directions are parametrised by the riser's horizontal slope
 (e ∝ (a, b, −1)), valid below 90° of flyout.
+
+"Start trimmed, then kick": the given flyout and azimuth rates are then added to the
+equilibrium as relative velocities ℓ_i·(φ̇·∂e/∂φ + χ̇·∂e/∂χ) at the solved direction
+(flyout φ and azimuth χ of the solved e; a vertical riser keeps the given azimuth),
+with the centre of mass still at ``init.v_*``. Without rates the start is the
+equilibrium itself.
 """
 
 import math
@@ -154,7 +161,22 @@ def _equilibrium(params, u, t, axes, lengths):
                              f"an equilibrium near the given init angles (residual "
                              f"{np.max(np.abs(res)):.3g} m/s2 after the solve)")
     dirs, lens = unpack(sol.x)
-    return _assemble(params, dirs, lens, zero)
+    return _assemble(params, dirs, lens, _kicks(params, dirs, lens))
+
+
+def _kicks(params, dirs, lengths) -> list:
+    """Relative velocities of the given flyout and azimuth rates at the solved
+    directions (zero without rates: the equilibrium itself)."""
+    kicks = []
+    for c, e, length in zip(params.chutes, dirs, lengths):
+        horizontal = math.hypot(e[0], e[1])
+        flyout = math.atan2(horizontal, -e[2])
+        # a vertical riser has no azimuth of its own: the given one says where the
+        # flyout rate moves the canopy
+        azimuth = math.atan2(e[1], e[0]) if horizontal > 1e-9 else c.init_azimuth
+        _, de_f, de_a = _direction(flyout, azimuth)
+        kicks.append(length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
+    return kicks
 
 
 def _tangent(e: np.ndarray) -> np.ndarray:

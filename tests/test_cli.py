@@ -49,7 +49,7 @@ def test_bad_case_file_is_a_clear_error(capsys, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[meta]\nid = "x"\n[run]\nstop_time = "1 s"\nstep = "0.1 s"\n[chute]\narea = "-1 m**2"\n')
     code, out, err = run(capsys, "run", str(bad))
-    assert code == 2 and "chute[1].area = -1.0 is not accepted: a finite number >= 0 [m2]" in err
+    assert code == 2 and "bad.toml: [chute] area = -1 m**2: must be >= 0 m**2" in err
 
 
 def test_margins_json(capsys):
