@@ -141,6 +141,14 @@ def _shown(value) -> str:
     return text if len(text) <= 40 else text[:20] + "…" + text[-8:]
 
 
+def _float(number) -> float:
+    """A TOML number as a float; an integer too large for one is infinite."""
+    try:
+        return float(number)
+    except OverflowError:
+        return math.inf
+
+
 def _table(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise CaseError(f"{where}: expected a table (a [section] of keys), got {_shown(value)}")
@@ -394,7 +402,7 @@ class _Loader:
         if "tolerance" in reference:
             tol = reference["tolerance"]
             if isinstance(tol, bool) or not isinstance(tol, (int, float)) \
-                    or not (math.isfinite(tol) and tol > 0):
+                    or not (math.isfinite(_float(tol)) and tol > 0):
                 self.fail(f"[reference] tolerance = {_shown(tol)}: must be a number > 0 "
                           f"(relative to the history's scale)")
         if "metric" in reference and reference["metric"] not in _METRICS:

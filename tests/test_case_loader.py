@@ -1,6 +1,7 @@
 """Case files: units, overrides, and errors that name the key."""
 
 import math
+import time
 
 import pytest
 
@@ -19,8 +20,9 @@ step = "0.1 s"
 
 
 def write(tmp_path, text):
+    """A minimal case file with ``text`` added (top-level keys before the tables)."""
     path = tmp_path / "case.toml"
-    path.write_text(MINIMAL + text)
+    path.write_text(MINIMAL + text if text.startswith("[") else text + "\n" + MINIMAL)
     return path
 
 
@@ -107,3 +109,135 @@ profile = [["0 ft", "0 ft/s", "0 ft/s", "0 ft/s"], ["1000 ft", "10 ft/s", "0 ft/
     with pytest.raises(CaseError) as info:
         load_case(write(tmp_path, '[aero]\ntable = [["0 deg", 0.85]]'))
     assert "[aero] table[1]: expected a row of 3 values" in str(info.value)
+
+
+# --- the reproductions of issue 10: each a CaseError naming file and key, quickly -----
+
+@pytest.mark.parametrize("text, message", [
+    ('[init]\nh = "1e400 ft"', "[init] h = 1e400 ft: not a finite number (too large)"),
+    ('[expected.x]\nfigure = "q_start"\nvalue = "1e400 ft"',
+     "[expected.x] value = 1e400: not a finite number"),
+    ('[capsule]\nmass = "9**9**9 ft"', "[capsule] mass = 9**9**9 ft: '**9**9 ft' is no unit"),
+    ('[capsule]\nmass = "9**9**9"', "[capsule] mass = 9**9**9: '**9**9' is no unit"),
+    ('[init]\nh = "√2 ft"', "[init] h = √2 ft: not a quantity (expected a number, then the unit"),
+    ('[chute]\nmass = "328 £"', "[chute] mass = 328 £: '£' is no unit"),
+    ('[chute]\nmass = "lb"', "[chute] mass = lb: not a quantity"),
+    ('[chute]\nCA = "12 deg"', "[chute] CA = 12 deg: a plain number is expected, without a unit"),
+    ('[chute]\nCA = "85 percent"', "[chute] CA = 85 percent: a plain number is expected"),
+    ('[chute]\nmass = "3 lbm"', "[chute] mass = 3 lbm: unknown unit 'lbm'"),
+    ('[chute]\nmass = "3"', "[chute] mass = 3: needs a unit (a mass in kg"),
+    ('[chute]\nmass = "3 lbf"', "[chute] mass = 3 lbf: lbf is not a unit of a mass in kg"),
+    ('[chute]\nalpha_trim = "0.2 percent"', "[chute] alpha_trim = 0.2 percent: percent is not a "
+                                           "unit of an angle in rad"),
+    ('[chute]\ninit_flyout_rate = "0.02 1/s"', "[chute] init_flyout_rate = 0.02 1/s: 1/s is not "
+                                              "a unit of an angular rate in rad/s"),
+    ('[chute]\nriser_length = "1 ft^9"', "the power of ft must be a whole number from -4 to 4"),
+    ('[chute]\nmass = 1' + '0' * 400, "[chute] mass = 1000000000000000000"),
+    ('[chute]\nmass = "nan lb"', "[chute] mass = nan lb: not a finite number"),
+    ('[chute]\nCA = nan', "[chute] CA = nan: not a finite number"),
+    ('[chute]\nCA = inf', "[chute] CA = inf: not a finite number"),
+    ('[chute]\nCA = true', "[chute] CA: expected a plain number, got true"),
+    ('[chute]\nCA = [0.8]', "[chute] CA: expected a plain number, got a list"),
+    ('[capsule]\nmass = [["1 lb"]]', "[capsule] mass: expected a mass in kg, got a list"),
+    ('[capsule]\nmass = {a = 1}', "[capsule] mass: expected a mass in kg, got a table"),
+    ('capsule = "heavy"', "[capsule]: expected a table (a [section] of keys), got heavy"),
+    ('[[capsule]]\nmass = "1 lb"', "[capsule]: expected a table (a [section] of keys), got a list"),
+    ('[init]\nequilibrium = "yes"', "[init] equilibrium = yes: must be true or false"),
+    ('[system]\nchutes = true', "[system] chutes = true: an integer 1..16"),
+    ('[windfield]\nprofile = [["0 ft", "1 ft/s", "0 ft/s"]]',
+     "[windfield] profile[1]: expected a row of 4 values (h, n, e, d), got 3 values"),
+    ('[windfield]\nprofile = ["0 ft"]', "[windfield] profile[1]: expected a row of 4 values"),
+    ('[aero]\ntable = "none"', "[aero] table: expected a list of rows, got none"),
+    ('[aero]\ntable = [["0 deg", 0.85, 0.0], ["0 deg", 0.84, 0.1]]',
+     "[aero] table[2] alpha = 0 deg: the first column must increase strictly"),
+    ('[aero]\ntable = [["400 deg", 0.85, 0.0]]',
+     "[aero] table[1] alpha = 400 deg: must be <= 360 deg: angles of attack within one turn"),
+    ('[chute]\nD0 = "80 ft"\narea = "10568 ft2"',
+     "[chute] D0 = 80 ft: must be sqrt(4 area / pi) = 115.998 ft for [chute] area = 10568 ft2"),
+    ('[atmosphere]\nmodel = "us1976"\n[init]\nh = "300000 ft"',
+     "[init] h = 300000 ft with [atmosphere] model = us1976: must be <= 282152 ft"),
+    ('[reference]\ntolerance = 1' + '0' * 400, "[reference] tolerance = 1000000000000000000"),
+    ('[expected.x]\nfigure = "q_start"\nvalue = "1 psf"\ntolerance = "-1 psf"',
+     "[expected.x] tolerance = -1 psf: must be >= 0 psf"),
+    ('[expected.x]\nfigure = "q_start"\nvalue = "1 parsec/fortnight²"\ntolerance = "0.1 psf"',
+     "[expected.x] tolerance = 0.1 psf: psf is not a unit of a quantity in parsec/fortnight²"),
+    ('[expected.x]\nfigure = "q_start"\nvalue = "1 psi£"', "[expected.x] value = 1 psi£: unexpected '£' in the unit"),
+    ('[meta]\nx = 1', "not valid TOML: Cannot declare ('meta',) twice"),
+    ('[chute.1]\nmass = "1 lb"\n[chute.1.a]\nb = 1', "[chute.1] a: unknown key"),
+    ("x = " + "[" * 3000 + "]" * 3000, "values nested too deeply"),
+])
+def test_issue_reproductions_are_case_errors(tmp_path, text, message):
+    start = time.perf_counter()
+    with pytest.raises(CaseError) as info:
+        load_case(write(tmp_path, text))
+    assert time.perf_counter() - start < 1.0
+    assert message in str(info.value) and str(tmp_path / "case.toml") in str(info.value)
+
+
+def test_unreadable_bytes_name_the_file_and_line(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes((MINIMAL + '[chute]\nmass = "328 lb" # caf\xe9\n').encode("latin-1"))
+    with pytest.raises(CaseError, match=r"latin1\.toml: line 9: byte 0xe9 is not UTF-8"):
+        load_case(path)
+    with pytest.raises(CaseError, match=r"missing\.toml: cannot be read"):
+        load_case(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("text, value", [
+    # the spellings of one unit; SI by hand: 1 ft = 0.3048 m, 1 lb = 0.45359237 kg
+    ('area = "2 ft^2"', ("area", 2 * 0.3048**2)),
+    ('area = "2 ft**2"', ("area", 2 * 0.3048**2)),
+    ('area = "2 ft2"', ("area", 2 * 0.3048**2)),
+    ('area = "2 ft²"', ("area", 2 * 0.3048**2)),
+    ('mass = "3lb"', ("mass", 3 * 0.45359237)),
+    ('mass = " 3 lb "', ("mass", 3 * 0.45359237)),
+    ('riser_damping = "2 lbf*s/ft"', ("riser_damping", 2 * 4.4482216152605 / 0.3048)),
+    ('riser_damping = "2 N.s/m"', ("riser_damping", 2.0)),
+    ('riser_stiffness = "2 lbf / ft"', ("riser_stiffness", 2 * 4.4482216152605 / 0.3048)),
+    ('alpha_trim = "10 °"', ("alpha_trim", math.radians(10))),
+    ('alpha_trim = "0.1 rad"', ("alpha_trim", 0.1)),
+    ('init_azimuth_rate = "5 deg/s"', ("init_azimuth_rate", math.radians(5))),
+    ('CN_alpha = 0.225', ("CN_alpha", 0.225)),
+    ('CN_alpha = "0.0039 1/deg"', ("CN_alpha", 0.0039 * 180 / math.pi)),
+    ('CA = "0.85"', ("CA", 0.85)),
+    ('CA = 1', ("CA", 1.0)),
+])
+def test_accepted_quantities(tmp_path, text, value):
+    chute = load_case(write(tmp_path, "[chute]\n" + text)).params.chutes[0]
+    name, expected = value
+    assert getattr(chute, name) == pytest.approx(expected, rel=1e-15)
+
+
+def test_shipped_quantities_read_as_pint_reads_them():
+    """The grammar changes nothing for the quantities the shipped cases write: each is
+    bit for bit pint's own reading of the same text (the previous loader)."""
+    import pint
+    import tomllib
+    ureg = pint.UnitRegistry()
+    ureg.define("psf = pound_force / foot ** 2")
+    fmi = {"m2": "m**2", "kg/m3": "kg/m**3", "N.s/m": "N*s/m", "1": "dimensionless"}
+    from parafmu.model.parameters import GROUPS, ChuteParameters
+    units = {name: meta["unit"] for cls in [*GROUPS.values(), ChuteParameters]
+             for name, meta, _ in cls.declared() if meta["kind"] == "real"}
+    checked = 0
+    for path in case_files(CASES):
+        data = tomllib.loads(path.read_text())
+        case = load_case(path)
+        for prefix, table in data.items():
+            if prefix in GROUPS:
+                for key, raw in table.items():
+                    if isinstance(raw, str) and key in units:
+                        expected = float(ureg.Quantity(raw).to(fmi.get(units[key], units[key]))
+                                         .magnitude)
+                        assert getattr(getattr(case.params, prefix), key) == expected, (path, key)
+                        checked += 1
+            if prefix == "chute":
+                own = {k: v for k, v in table.items() if isinstance(v, dict)}
+                for i, chute in enumerate(case.params.chutes):
+                    for key, raw in {**table, **own.get(str(i + 1), {})}.items():
+                        if isinstance(raw, str):
+                            expected = float(ureg.Quantity(raw).to(
+                                fmi.get(units[key], units[key])).magnitude)
+                            assert getattr(chute, key) == expected, (path, key)
+                            checked += 1
+    assert checked > 100
