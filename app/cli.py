@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="dist", help="destination folder (default dist/)")
     p.set_defaults(func=_build)
     p = sub.add_parser("run", help="run one case file through the FMU with fmpy")
-    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("case", help="case file (TOML; its format: docs/case-files.md)")
     p.add_argument("--fmu", help="FMU to run (default: build one)")
     p.add_argument("--csv", help="output CSV (default CASEID.csv)")
     p.set_defaults(func=_run)
