@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     p.set_defaults(func=_build)
     p = sub.add_parser("run", help="run one case file through the FMU: a CSV of the "
                                    "outputs; a descent that reaches the ground ends there")
-    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("case", help="case file (TOML; its format: docs/case-files.md)")
     p.add_argument("--fmu", help="FMU to run (default: build one into dist/chutesN)")
     p.add_argument("--csv", help="output CSV (default CASEID.csv), headers 'name [unit]'")
     p.add_argument("--units", choices=("si", "report"), default="si",
