@@ -30,7 +30,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .parameters import (GEOMETRY_RTOL, GROUPS, RULES, TABLE_VALID, TABLES,
+from .parameters import (GEOMETRY_RTOL, GROUPS, MAX_CHUTES, RULES, TABLE_VALID, TABLES,
                          ChuteParameters, ParameterError, Parameters)
 from .units import Reading, UnitError, check_unit, decimals_tolerance, read
 
@@ -42,7 +42,6 @@ _EXPECTED_KEYS = {"figure", "value", "description", "tolerance", "appendix", "no
 _TOP_KEYS = {"meta", "system", "chute", "run", "reference", "expected"} | set(GROUPS)
 #: A case file is a page of text; the bound keeps a wrong file from being read for long.
 MAX_BYTES = 1_000_000
-MAX_CHUTES = 16
 #: Most communication steps of a run (stop_time / step).
 MAX_STEPS = 10_000_000
 

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from .choices import RiserModel
+from .layout import S, positions, state_size, velocities
 from .outputs import evaluate_kernel
 from .workspace import W, workspace
 from .parameters import G, ParameterError, Parameters
@@ -46,16 +47,15 @@ def _direction(flyout: float, azimuth: float) -> tuple[np.ndarray, np.ndarray, n
 def _assemble(params: Parameters, axes, lengths, rel_velocities) -> np.ndarray:
     """State with the capsule at (0, 0, −h) and the centre of mass at init velocity."""
     n = params.n_chutes
-    x = np.zeros(6 * (n + 1))
-    x[2] = -params.init.h
+    x = np.zeros(state_size(n))
+    r, v = positions(x), velocities(x)
+    r[0, S.r_d] = -params.init.h
     v_cm = np.array([params.init.v_n, params.init.v_e, params.init.v_d])
     shift = sum(c.mass * w for c, w in zip(params.chutes, rel_velocities)) / params.total_mass
-    v0 = v_cm - shift
-    x[3:6] = v0
+    v[0] = v_cm - shift
     for i in range(n):
-        b = 6 * (i + 1)
-        x[b:b + 3] = x[0:3] + lengths[i] * axes[i]
-        x[b + 3:b + 6] = v0 + rel_velocities[i]
+        r[i + 1] = r[0] + lengths[i] * axes[i]
+        v[i + 1] = v[0] + rel_velocities[i]
     return x
 
 
