@@ -10,9 +10,8 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from ..model.interface import WIND_INPUTS, table_cells
-from ..model.outputs import output_names
-from ..model.parameters import MAX_CHUTES, TABLES, ChuteParameters, Parameters
+from ..model.interface import variables
+from ..model.parameters import MAX_CHUTES
 from . import packaging
 
 HERE = Path(__file__).resolve().parent
@@ -25,15 +24,9 @@ DESCRIPTION = ("Capsule-parachute descent dynamics (NESC parachute system identi
 
 
 def variable_units(n_chutes: int) -> dict[str, str]:
-    """SI unit of every Real variable of the FMU, by name (from the declarations)."""
-    defaults = Parameters(chutes=(ChuteParameters(),) * n_chutes)
-    units = {name: meta["unit"] for name, meta, _ in defaults.named_values()
-             if meta["kind"] == "real"}
-    for table in TABLES:
-        units.update({name: unit for name, unit, _ in table_cells(table)})
-    units.update({name: unit for name, unit, _ in WIND_INPUTS})
-    units.update({name: unit for name, unit, _ in output_names(n_chutes)})
-    return units
+    """SI unit of every Real variable of the FMU, by name (from the interface's
+    declaration, :func:`parafmu.model.interface.variables`)."""
+    return {name: unit for name, _, kind, unit in variables(n_chutes) if kind == "Real"}
 
 
 def core_files() -> list[Path]:

@@ -23,7 +23,7 @@ from .parameters import (TABLES, Parameters, table_cell_name, table_points_name,
                          table_row_name, table_rows)
 
 __all__ = ["WIND_INPUTS", "INPUT_NAMES", "table_points_name", "table_cell_name",
-           "table_row_name", "table_cells", "fmu_values"]
+           "table_row_name", "table_cells", "variables", "fmu_values"]
 
 #: (name, unit, description) of the FMU's inputs, in order.
 WIND_INPUTS = (
@@ -54,3 +54,21 @@ def fmu_values(params: Parameters) -> dict[str, Any]:
             for (column, _, _), value in zip(columns, row):
                 values[table_cell_name(table, k, column)] = value
     return values
+
+
+def variables(n_chutes: int) -> list[tuple[str, str, str, str]]:
+    """(name, causality, type, SI unit) of every variable of the FMU for N canopies, in
+    the FMU's order: the scalar parameters, each table's count and cells, the inputs,
+    the outputs. ``type`` is the FMI type (Real, Integer, Boolean); unit "" where none."""
+    from .outputs import output_names
+    from .parameters import ChuteParameters
+    kinds = {"real": "Real", "enum": "Integer", "bool": "Boolean"}
+    defaults = Parameters(chutes=(ChuteParameters(),) * n_chutes)
+    rows = [(name, "parameter", kinds[meta["kind"]], meta["unit"] if meta["kind"] == "real"
+             else "") for name, meta, _ in defaults.named_values()]
+    for table in TABLES:
+        rows.append((table_points_name(table), "parameter", "Integer", ""))
+        rows += [(name, "parameter", "Real", unit) for name, unit, _ in table_cells(table)]
+    rows += [(name, "input", "Real", unit) for name, unit, _ in WIND_INPUTS]
+    rows += [(name, "output", "Real", unit) for name, unit, _ in output_names(n_chutes)]
+    return rows

@@ -83,3 +83,15 @@ def test_one_table_of_report_units():
     value, unit = to_report(100.0, "N")
     assert unit == "lbf" and value == pytest.approx(100.0 / 4.4482216152605, rel=1e-15)
     assert to_report(2.0, "s") == (2.0, "s")
+
+
+def test_built_fmu_has_exactly_the_interface_variables(fmu):
+    """The slave's declarations and the interface's list are the same, in order, with
+    the same units."""
+    from fmpy import read_model_description
+    from parafmu.model.interface import variables
+    description = read_model_description(str(fmu))
+    declared = [(v.name, v.causality, v.type, (v.unit or "") if v.type == "Real" else "")
+                for v in description.modelVariables]
+    assert declared == [(name, causality, kind, unit)
+                        for name, causality, kind, unit in variables(2)]

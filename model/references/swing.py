@@ -568,6 +568,21 @@ def flyout_linear(t, *, mass_load, mass_canopy, riser_length, q_inf, area, CA, C
 
 
 # ------------------------------------------------------------------- case 8: maypole
+def _maypole_balance(m_l, m_p, ell, radius, rate, area, CA, n_can):
+    """The orbit's force balance (module text, case 8): riser angle phi [rad], the
+    dynamic pressure q_inf [Pa] that carries the weight, the normal-force coefficient
+    C_N the orbit needs and the riser tension [N]."""
+    s = radius / ell
+    phi = float(np.arcsin(s))
+    c = float(np.cos(phi))
+    normal_force = m_p * (G0 * s + radius * rate**2 * c)          # q S C_N
+    weight = (m_l + n_can * m_p) * G0
+    q_inf = (weight - n_can * normal_force * s) / (n_can * area * CA * c)
+    cn = normal_force / (q_inf * area)
+    tension = q_inf * area * CA - m_p * G0 * c + m_p * radius * rate**2 * s
+    return phi, q_inf, cn, tension
+
+
 def maypole_orbit(t, *, mass_load, mass_canopy, riser_length, radius, rate, area, CA,
                   CN_alpha, rho, chi0=(0.0, np.pi)):
     """Steady maypole orbit of two canopies about the vertical through the load (case 8).
@@ -613,15 +628,10 @@ def maypole_orbit(t, *, mass_load, mass_canopy, riser_length, radius, rate, area
         raise ValueError("radius must be smaller than riser_length")
     chi0 = np.atleast_1d(np.asarray(chi0, dtype=float))
     n_can = chi0.size
-    m_l, m_p, ell = float(mass_load), float(mass_canopy), float(riser_length)
-    s = radius / ell
-    phi = float(np.arcsin(s))
+    ell = float(riser_length)
+    phi, q_inf, cn, tension = _maypole_balance(float(mass_load), float(mass_canopy), ell,
+                                               radius, rate, area, CA, n_can)
     c = float(np.cos(phi))
-    normal_force = m_p * (G0 * s + radius * rate**2 * c)          # q S C_N
-    weight = (m_l + n_can * m_p) * G0
-    q_inf = (weight - n_can * normal_force * s) / (n_can * area * CA * c)
-    cn = normal_force / (q_inf * area)
-    tension = q_inf * area * CA - m_p * G0 * c + m_p * radius * rate**2 * s
     chi_u = chi0[None, :] + rate * t[:, None]
     out = {
         "chi": np.arctan2(np.sin(chi_u), np.cos(chi_u)),
