@@ -159,5 +159,5 @@ def test_a_ground_above_the_start_is_refused_by_name(capsys, tmp_path):
     path.write_text('[meta]\nid = "high"\n[init]\nh = "300 m"\n[ground]\naltitude = "400 m"\n'
                     '[run]\nstop_time = "1 s"\nstep = "0.1 s"\n')
     err = one_line_error(*run(capsys, "run", str(path))[::2])
-    assert err == (f"parafmu run: error: {path}: ground.altitude = 400.0 is not accepted: a "
+    assert err == (f"parafmu run: error: {path}: [ground] altitude = 400 m: not accepted: a "
                    "finite number below init.h = 300 [m]: the capsule starts above the ground")

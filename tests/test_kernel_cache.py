@@ -105,7 +105,8 @@ if config["full"]:  # every module (every kernel decorated), two kernels compile
     result = []
     for h in (0.0, 1500.0, 30000.0):
         result += [float(v) for v in atmosphere.us1976(h)]
-        result.append(float(atmosphere.density(atmosphere.US1976, h, 0.0, 0.0, 0.0)))
+        us1976_code = sys.modules[name + ".choices"].AtmosphereModel.US1976
+        result.append(float(atmosphere.density(us1976_code, h, 0.0, 0.0, 0.0)))
 else:
     kernels = importlib.import_module(name + ".kernels")
     result = []
