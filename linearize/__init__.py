@@ -2,7 +2,7 @@
 
 >>> from parafmu.model import load_case
 >>> from parafmu.linearize import trim, linearize, modes
->>> point = trim(load_case("cases/case06a_pendulum_neutral.toml").params)  # doctest: +SKIP
+>>> point = trim(load_case("cases/case06b_pendulum_damped.toml").params)  # doctest: +SKIP
 >>> [m.name for m in modes(point)]                                       # doctest: +SKIP
 """
 
