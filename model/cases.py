@@ -33,6 +33,7 @@ from pathlib import Path
 from .parameters import (GEOMETRY_RTOL, GROUPS, MAX_CHUTES, RULES, TABLE_VALID, TABLES,
                          ChuteParameters, ParameterError, Parameters)
 from .units import Reading, UnitError, check_unit, decimals_tolerance, read
+from .units import shown as _shown
 
 _META_KEYS = {"id", "title", "appendix", "source", "assumptions", "figures"}
 _RUN_KEYS = {"stop_time", "step"}
@@ -137,18 +138,6 @@ def _read_toml(path: Path) -> dict:
         raise CaseError(f"{path}: not a case file: values nested too deeply") from None
     except ValueError as exc:  # an integer of more than 4300 digits
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
-
-
-def _shown(value) -> str:
-    """A TOML value in a message, shortened (nested lists are not printed whole)."""
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    text = value if isinstance(value, str) else repr(value)
-    return text if len(text) <= 40 else text[:20] + "…" + text[-8:]
 
 
 def _float(number) -> float:

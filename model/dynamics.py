@@ -211,18 +211,26 @@ def rigid_tensions(X, r, glob, chutes, work, matrix):
 
 
 @inline
-def locked_tensions(glob, chutes, work):
-    """The fixed system: the axial part of each canopy's constraint force when every
-    body moves with the centre of mass (see the module text)."""
-    n = chutes.shape[0]
+def _total_force(glob, chutes, work):
+    """The system's mass [kg] and the external force on it [N] (weights and
+    aerodynamics), NED: what moves the fixed system's centre of mass."""
     m0 = glob[G.capsule_mass]
     total = m0
     sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
-    for i in range(n):
+    for i in range(chutes.shape[0]):
         total += chutes[i, C.mass]
         sum_n += work[i, W.force_n]
         sum_e += work[i, W.force_e]
         sum_d += work[i, W.force_d]
+    return total, sum_n, sum_e, sum_d
+
+
+@inline
+def locked_tensions(glob, chutes, work):
+    """The fixed system: the axial part of each canopy's constraint force when every
+    body moves with the centre of mass (see the module text)."""
+    n = chutes.shape[0]
+    total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work)
     for i in range(n):
         share = chutes[i, C.mass] / total
         work[i, W.tension] = (work[i, W.axis_n] * (work[i, W.force_n] - share * sum_n)
@@ -249,13 +257,7 @@ def accelerations(glob, chutes, work, acc):
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
     if int(glob[G.riser_model]) == RiserModel.LOCKED:
-        total = m0
-        a0, a1, a2 = 0.0, 0.0, m0 * G0
-        for i in range(n):
-            total += chutes[i, C.mass]
-            a0 += work[i, W.force_n]
-            a1 += work[i, W.force_e]
-            a2 += work[i, W.force_d]
+        total, a0, a1, a2 = _total_force(glob, chutes, work)
         a0, a1, a2 = a0 / total, a1 / total, a2 / total
         for b in range(n + 1):
             acc[b, 0], acc[b, 1], acc[b, 2] = a0, a1, a2

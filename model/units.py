@@ -131,7 +131,7 @@ def read(text, unit: str, key: str) -> Reading:
     needs_unit = not target.dimensionless or angle > 0   # angles must say deg or rad
     accepts_unit = not target.dimensionless or angle != 0  # 1/rad may be given per deg
     if isinstance(text, bool) or not isinstance(text, (int, float, str)):
-        raise UnitError(f"{key}: expected {_wanted(unit)}, got {_shown(text)}")
+        raise UnitError(f"{key}: expected {_wanted(unit)}, got {shown(text, kind_only=True)}")
     if isinstance(text, (int, float)):
         number = _finite(text, key, text)
         if needs_unit:
@@ -307,14 +307,17 @@ def _brief(value) -> str:
     return text if len(text) <= 40 else text[:20] + "…" + text[-8:]
 
 
-def _shown(value) -> str:
+def shown(value, kind_only: bool = False) -> str:
+    """A TOML value in a message: tables, lists and Booleans by what they are; other
+    values as written, shortened (a TOML integer may have 4000 digits), or with
+    ``kind_only`` by their type's name."""
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, bool):
         return "true" if value else "false"
-    return type(value).__name__
+    return type(value).__name__ if kind_only else _brief(value)
 
 
 def convert(value: float, unit: str, to: str) -> float:
