@@ -12,7 +12,10 @@ Prints, per scenario:
 * the same for a do-nothing FMU made the same way (parafmu's binary, a compiled step
   that only advances the clock, as many outputs: ``null_slave.py``), and
   (FMU - do-nothing FMU) / direct model: what the FMU adds over the host's and the
-  binary's own cost, against the model called directly (bar: <= 1.3);
+  binary's own cost, against the model called directly (bar: <= 1.3); and the same
+  with a do-nothing FMU that has the FMU's whole interface and gets the same start
+  values (the host then reads the same model description and sets the same values:
+  the difference is the model's own initialisation and steps);
 * the FMU in parafmu's C host (``fmu_src/c/fmi2_host.c``): the real-time factor of its
   fmi2DoStep + fmi2GetReal calls (every output, written to CSV outside the timing)
   (bar: >= 5000x; the issue states it for fmusim, whose own recording costs more: see
@@ -69,6 +72,25 @@ def null_fmu(folder: Path, outputs: int) -> Path:
     script = folder / "parafmu_bench_null.py"
     script.write_text(NULL_SLAVE.format(n=outputs))
     return Path(FmuBuilder.build_FMU(script, dest=folder))
+
+
+def null_interface_fmu(folder: Path, n_chutes: int = 2) -> Path:
+    """Build the do-nothing FMU with the capsule FMU's whole interface (``null_slave.py``
+    with ``VARIABLES``): the same model description and start values, no model."""
+    from parafmu.fmu_src import packaging
+    from parafmu.model.interface import fmu_values, variables
+    from parafmu.model.parameters import ChuteParameters, Parameters
+    starts = fmu_values(Parameters(chutes=(ChuteParameters(),) * n_chutes))
+    rows = [(name, kind, causality, starts.get(name, 0.0 if kind == "Real" else 0), unit)
+            for name, causality, kind, unit in variables(n_chutes)]
+    rows = [(n, k, c, bool(v) if k == "Boolean" else int(v) if k == "Integer" else float(v), u)
+            for n, k, c, v, u in rows]
+    source = Path(__file__).with_name("null_slave.py").read_text()
+    slave = folder / "null_interface_slave.py"
+    slave.write_text(source.replace("VARIABLES = None", f"VARIABLES = {rows!r}"))
+    return packaging.build(folder / "null_interface", model_identifier="NullInterface",
+                           slave_module=slave, slave_class="NullSlave",
+                           description="do-nothing FMU with the capsule's interface (benchmark)")
 
 
 def null_parafmu_fmu(folder: Path, outputs: int) -> Path:
@@ -164,8 +186,9 @@ def main(argv=None) -> int:
     fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
     floor = null_fmu(Path(tmp), 3)
     null = null_parafmu_fmu(Path(tmp), 42)
+    null_iface = null_interface_fmu(Path(tmp))
     for name, params in scenarios():
-        run_scenario(name, params, fmu, floor, null, args.repeat)
+        run_scenario(name, params, fmu, floor, null, null_iface, args.repeat)
     linearisation(args.repeat)
     if args.endurance:
         endurance(fmu, args.cycles, args.steps, null)
@@ -258,7 +281,7 @@ def linearisation(repeat):
         print(f"{name:26s} {kind:8s}: {elapsed * 1e3:7.1f} ms  ({len(found)} modes)")
 
 
-def run_scenario(name, params, fmu, floor, null, repeat):
+def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
     import fmpy
     from scipy.integrate import solve_ivp
 
@@ -310,6 +333,14 @@ def run_scenario(name, params, fmu, floor, null, repeat):
                                                    output_interval=step), repeat)
     t_null_3, _ = best(lambda: fmpy.simulate_fmu(null_dir, stop_time=stop, output_interval=step,
                                                  output=["y0", "y1", "y2"]), repeat)
+    iface_dir = fmpy.extract(str(null_iface))
+    fmpy.simulate_fmu(iface_dir, stop_time=1.0, output_interval=step, start_values=values)
+    t_iface_all, _ = best(lambda: fmpy.simulate_fmu(iface_dir, stop_time=stop,
+                                                    output_interval=step,
+                                                    start_values=values), repeat)
+    t_iface_3, _ = best(lambda: fmpy.simulate_fmu(iface_dir, stop_time=stop,
+                                                  output_interval=step, start_values=values,
+                                                  output=three), repeat)
     floor_dir = fmpy.extract(str(floor))
     slave_loop(floor_dir, {}, ["y0", "y1", "y2"], 1.0, step)
     t_loop_floor, _ = best(lambda: slave_loop(floor_dir, {}, ["y0", "y1", "y2"], stop, step),
@@ -337,6 +368,8 @@ def run_scenario(name, params, fmu, floor, null, repeat):
     row("FMU via fmpy, 3 outputs", t_fmu_3, f"   bar >= 1000x: {_verdict(rtf_3 >= 1000)}")
     row("do-nothing parafmu FMU via fmpy, all outputs", t_null_all)
     row("do-nothing parafmu FMU via fmpy, 3 outputs", t_null_3)
+    row("do-nothing FMU, the FMU's interface, all outputs", t_iface_all)
+    row("do-nothing FMU, the FMU's interface, 3 outputs", t_iface_3)
     row("FMU in parafmu's C host, all outputs", t_host,
         f"   bar >= 5000x: {_verdict(rtf_host >= 5000)}")
     row("do-nothing parafmu FMU in the C host", null_host)
@@ -347,6 +380,11 @@ def run_scenario(name, params, fmu, floor, null, repeat):
     print(f"{'solve_ivp, compiled f':44s}: {t_ivp_jit * 1e3:8.1f} ms")
     print(f"ratio (FMU - do-nothing FMU) / direct: 3 outputs {added_3:5.2f}, all outputs "
           f"{added_all:5.2f}   bar <= 1.3: {_verdict(added_3 <= 1.3)}")
+    added_iface_3 = (t_fmu_3 - t_iface_3) / t_direct
+    print(f"ratio (FMU - do-nothing FMU with the FMU's interface and start values) / direct: "
+          f"3 outputs {added_iface_3:5.2f}, all outputs "
+          f"{(t_fmu_all - t_iface_all) / t_direct:5.2f}   bar <= 1.3: "
+          f"{_verdict(added_iface_3 <= 1.3)} (what the model adds: its initialisation and steps)")
     print(f"ratio (FMU - do-nothing FMU) / direct in the C host: "
           f"{(t_host - null_host) / t_direct:5.2f} (the same step without fmpy's Python around it)")
     print(f"ratio FMU / do-nothing pythonfmu FMU, same FMU2Slave loop: {loop_ratio:5.2f}   "

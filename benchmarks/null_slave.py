@@ -1,9 +1,13 @@
 """A do-nothing slave made the way the capsule FMU is made: parafmu's FMI binary, value
 buffers, and a compiled step (a numba cfunc) that only advances the clock.
 
-Packaged by ``bench.py`` into ``NullParafmu.fmu`` with as many outputs as the capsule
-FMU has; its cost under a host is what the host, the FMI calls and the binary cost,
-without the model. ``OUTPUTS`` is replaced by the benchmark when it packages the file.
+Packaged by ``bench.py`` two ways: ``NullParafmu.fmu`` with as many outputs as the
+capsule FMU has (``OUTPUTS``), and ``NullInterface.fmu`` with the capsule FMU's whole
+interface (``VARIABLES``: every parameter, input and output, with the same names, types
+and units, so that a host reads the same model description and sets the same start
+values). Its cost under a host is what the host, the FMI calls and the binary cost,
+without the model. The benchmark replaces ``OUTPUTS`` or ``VARIABLES`` when it packages
+the file.
 """
 
 import numpy as np
@@ -11,6 +15,8 @@ import numpy as np
 from .fmi2 import Fmi2Slave
 
 OUTPUTS = 42
+#: (name, type, causality, start, unit) of every variable, or None: y0.. and u0..u2
+VARIABLES = None
 
 
 class NullSlave(Fmi2Slave):
@@ -18,6 +24,15 @@ class NullSlave(Fmi2Slave):
 
     def __init__(self, instance_name, resources, logging_on=False):
         super().__init__(instance_name, resources, logging_on)
+        if VARIABLES is not None:
+            for name, kind, causality, start, unit in VARIABLES:
+                variability = {"parameter": "fixed", "input": "continuous",
+                               "output": "continuous"}[causality]
+                self.declare(name, kind, causality, variability,
+                             None if causality == "output" else start, "unused",
+                             unit=unit or None,
+                             initial="calculated" if causality == "output" else None)
+            return
         for k in range(3):
             self.declare(f"u{k}", "Real", "input", "continuous", 0.0, "unused input [1]")
         for k in range(OUTPUTS):
