@@ -46,13 +46,13 @@ def _flyout_centre(r):
 
 def _maypole_cn(r, p):
     """C_N the orbit flown needs: m_p (g sin φ + R Ω² cos φ) / (q S)."""
-    from ..model.parameters import G0
     chute = p.chutes[0]
     phi = float(np.mean(r["chute[1].flyout"]))
     rate = np.polyfit(r["time"], np.unwrap(r["chute[1].azimuth"]), 1)[0]
     radius = chute.riser_length * math.sin(phi)
     q = float(np.mean(r["chute[1].q"]))
-    return chute.mass * (G0 * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.reference_area)
+    g = p.environment.gravity
+    return chute.mass * (g * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.reference_area)
 
 
 #: name → (function(result, params) → SI value, SI unit, meaning)

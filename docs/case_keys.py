@@ -25,7 +25,7 @@ REPORT_UNITS = {"m": "ft", "kg": "lb", "m/s": "ft/s", "m2": "ft2", "kg/m3": "slu
                 "N.s/m": "lbf*s/ft", "1/rad": "1/deg", "s": "s"}
 SECTIONS = {"capsule": "[capsule]", "chute": "[chute], [chute.<i>]", "atmosphere": "[atmosphere]",
             "aero": "[aero]", "riser": "[riser]", "windfield": "[windfield]", "init": "[init]",
-            "solver": "[solver]", "ground": "[ground]"}
+            "solver": "[solver]", "ground": "[ground]", "environment": "[environment]"}
 
 
 def _number(x: float) -> str:

@@ -45,7 +45,7 @@ from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
-from parafmu.model.report_units import G0, to_report
+from parafmu.model.report_units import to_report
 
 from .system import derivatives, nonlinear_system, output_list, outputs, turning_to_inertial
 
@@ -147,7 +147,7 @@ class Trim:
                 label = f"{name} residual acceleration (relative to the capsule)"
             else:
                 label = f"{name} residual acceleration"
-            rows.append((label, a, "m/s2", a / G0, "g"))
+            rows.append((label, a, "m/s2", a / self.params.environment.gravity, "g"))
         rows.append(("trim residual (relative to the body's forces)", self.residual, "1",
                      self.residual, "1"))
         rows.append(("trim tolerance", self.tolerance, "1", self.tolerance, "1"))
@@ -177,7 +177,7 @@ def terminal_velocity(params, flyouts=None) -> float:
     drag = sum(r * c.reference_area * _axial_coefficient(params, c) for r, c in zip(rho, params.chutes))
     if not drag > 0.0:
         return math.nan
-    return math.sqrt(2.0 * params.total_mass * G0 / drag)
+    return math.sqrt(2.0 * params.total_mass * params.environment.gravity / drag)
 
 
 def _guess_angles(params, kind):
@@ -268,14 +268,15 @@ class _Problem:
         names = output_list(self.n)
         xi = turning_to_inertial(x, self.rate) if self.rate else x
         scales = np.empty(self.n + 1)
-        capsule = self.masses[0] * G0
+        g = self.params.environment.gravity
+        capsule = self.masses[0] * g
         for i in range(1, self.n + 1):
             tension = y[names.index(f"chute[{i}].tension")]
             d = layout.positions(xi)[i] - layout.positions(xi)[0]
             e = d / (np.linalg.norm(d) or 1.0)
             m = self.masses[i]
-            aero = m * (acc[i] - np.array([0.0, 0.0, G0])) + tension * e
-            scales[i] = (m * G0 + abs(tension) + np.linalg.norm(aero)) / m
+            aero = m * (acc[i] - np.array([0.0, 0.0, g])) + tension * e
+            scales[i] = (m * g + abs(tension) + np.linalg.norm(aero)) / m
             capsule += abs(tension)
         scales[0] = capsule / self.masses[0]
         return scales

@@ -4,7 +4,9 @@ State x: for body b = 0 (capsule), 1..N (canopies) its position r_b and velocity
 NED [m, m/s], laid out as :mod:`.layout` declares. Input u: the external wind
 (N, E, D) [m/s].
 
-Each canopy i carries its weight m_i·g and the aerodynamic force F_i
+Gravity g = (0, 0, ``environment.gravity``) is uniform (Earth's 9.80665 m/s² by default;
+Mars or Titan by the parameter). Each canopy i carries its weight m_i·g and the
+aerodynamic force F_i
 (:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude); the capsule
 carries its weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
 e_i = d_i/|d_i|, d_i = r_i − r_0 (a canopy exactly on the attach point, d_i = 0, has no
@@ -36,7 +38,7 @@ from .atmosphere import density
 from .choices import RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
-from .parameters import G0, C, G
+from .parameters import C, G
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base
 from .workspace import W, workspace
@@ -98,6 +100,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     rho0, rho_a, rho_b = glob[G.atmosphere_rho0], glob[G.atmosphere_A], glob[G.atmosphere_B]
     angle = int(glob[G.aero_angle])
     q_fixed = glob[G.aero_q_fixed]
+    gravity = glob[G.environment_gravity]
     table_rows = count_rows(tables, AERO)
     profile_rows = count_rows(tables, PROFILE)
     base_n, base_e, base_d = wind_base(t, u, glob)
@@ -131,7 +134,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, q * chutes[i, C.area],
                                c_axial, c_normal, damping, angle)
         work[i, W.force_n], work[i, W.force_e] = f0, f1
-        work[i, W.force_d] = f2 + chutes[i, C.mass] * G0
+        work[i, W.force_d] = f2 + chutes[i, C.mass] * gravity
         work[i, W.alpha], work[i, W.q] = alpha, q
 
 
@@ -200,7 +203,7 @@ def rigid_tensions(X, r, glob, chutes, work, matrix):
         gdot = d0 * w0 + d1 * w1 + d2 * w2
         # canopy minus capsule specific force: gravity cancels
         d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
-                   + d2 * work[i, W.force_d]) / mi - d2 * G0
+                   + d2 * work[i, W.force_d]) / mi - d2 * glob[G.environment_gravity]
         g = 0.5 * (work[i, W.length] ** 2 - chutes[i, C.riser_length] ** 2)
         work[i, W.tension] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
             + beta * beta * g
@@ -216,7 +219,7 @@ def _total_force(glob, chutes, work):
     aerodynamics), NED: what moves the fixed system's centre of mass."""
     m0 = glob[G.capsule_mass]
     total = m0
-    sum_n, sum_e, sum_d = 0.0, 0.0, m0 * G0
+    sum_n, sum_e, sum_d = 0.0, 0.0, m0 * glob[G.environment_gravity]
     for i in range(chutes.shape[0]):
         total += chutes[i, C.mass]
         sum_n += work[i, W.force_n]
@@ -273,7 +276,7 @@ def accelerations(glob, chutes, work, acc):
         acc[i + 1, 0] = (work[i, W.force_n] - t0) * inverse
         acc[i + 1, 1] = (work[i, W.force_e] - t1) * inverse
         acc[i + 1, 2] = (work[i, W.force_d] - t2) * inverse
-    acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, G0 + p2 / m0
+    acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, glob[G.environment_gravity] + p2 / m0
 
 
 @inline

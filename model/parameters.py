@@ -380,6 +380,16 @@ class InitParameters(_Group):
 
 
 @dataclass(frozen=True)
+class EnvironmentParameters(_Group):
+    """The planet: gravity (the atmosphere's density law is ``atmosphere.*``)."""
+
+    gravity: float = real(G0, "m/s2", "gravitational acceleration, uniform (flat planet)",
+                          low=0.0, low_open=True, valid=(0.01, 30.0),
+                          why="from small moons (Enceladus 0.11) to beyond Jupiter's 24.8; "
+                              "Earth 9.80665, Mars 3.72076, Titan 1.352")
+
+
+@dataclass(frozen=True)
 class GroundParameters(_Group):
     """The ground: reaching it ends a descent."""
 
@@ -407,6 +417,7 @@ GROUPS: dict[str, type] = {
     "init": InitParameters,
     "solver": SolverParameters,
     "ground": GroundParameters,
+    "environment": EnvironmentParameters,
 }
 
 
@@ -481,7 +492,7 @@ class Parameters:
     ----------
     chutes : tuple of ChuteParameters
         One entry per parachute; their number is fixed when an FMU is built.
-    capsule, atmosphere, aero, riser, windfield, init, solver, ground
+    capsule, atmosphere, aero, riser, windfield, init, solver, ground, environment
         The parameter groups (see their classes for the fields and units).
 
     Raises
@@ -500,6 +511,7 @@ class Parameters:
     init: InitParameters = InitParameters()
     solver: SolverParameters = SolverParameters()
     ground: GroundParameters = GroundParameters()
+    environment: EnvironmentParameters = EnvironmentParameters()
 
     def __post_init__(self):
         chutes = tuple(self.chutes)

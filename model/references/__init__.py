@@ -17,7 +17,7 @@ from . import descent, swing
 def _cluster(p: Parameters) -> dict:
     """The fixed-system view of the parameters the descent references need."""
     chute = p.chutes[0]
-    return dict(mass=p.total_mass, weight=p.total_mass * G0,
+    return dict(mass=p.total_mass, weight=p.total_mass * p.environment.gravity,
                 area=sum(c.reference_area for c in p.chutes), cz=chute.CA)
 
 
@@ -61,6 +61,9 @@ def histories(case, t) -> dict[str, np.ndarray]:
         return {"h": h0 - r["v_term"] * t, "capsule.r_n": r["x"], "capsule.v_n": r["v_x"],
                 "capsule.a_n": r["a_x"]}
     if kind in _SWING:
+        if p.environment.gravity != G0:   # the swing references are written for Earth's g
+            raise ValueError(f"{case.path.name}: reference {kind!r} assumes standard gravity "
+                             f"{G0} m/s2; environment.gravity = {p.environment.gravity:g} m/s2")
         return _SWING[kind](p, t)
     raise KeyError(f"{case.path.name}: unknown reference kind {kind!r}")
 
