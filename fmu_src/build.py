@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from ..model.jit import compile_core
 from ..model.outputs import output_names
 from ..model.parameters import TABLES, ChuteParameters, Parameters
 from . import packaging
@@ -50,7 +51,9 @@ def core_digest(files) -> str:
 
 
 def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
-    """Build ``out_dir/CapsuleParachutes.fmu`` for ``chutes`` parachutes.
+    """Build ``out_dir/CapsuleParachutes.fmu`` for ``chutes`` parachutes, and compile the
+    numerical core it shares with this package (once per kernel sources, announced on
+    stderr: see :mod:`parafmu.model.jit`).
 
     Parameters
     ----------
@@ -77,10 +80,14 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
             shutil.copy2(path, core / path.name)
         digest = core_digest(core.glob("*.py"))
         progress(f"building {MODEL_IDENTIFIER}.fmu with {chutes} parachute(s), core {digest[:12]}")
-        return packaging.build(
+        fmu = packaging.build(
             out_dir, model_identifier=MODEL_IDENTIFIER, slave_module=HERE / "capsule_slave.py",
             slave_class="CapsuleParachutesSlave", description=DESCRIPTION,
             helpers=(HERE / "core_cache.py",), resources={"parafmu_core": core},
             info={"chutes": chutes, "core_sha256": digest},
             default_experiment={"startTime": 0, "stopTime": 100, "stepSize": 0.01},
             progress=progress)
+    # The FMU's copy shares the package's kernel cache: compiled now (announced on
+    # stderr when the cache is cold), the FMU's first run loads them.
+    compile_core()
+    return fmu

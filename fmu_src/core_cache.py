@@ -1,10 +1,12 @@
-"""Where the FMU's copy of the model package lives between runs, so its kernels stay compiled.
+"""Where the FMU's copy of the model package lives between runs.
 
 The FMU carries the model package in ``resources/parafmu_core``; a tool extracts the FMU
-afresh (often into a new temporary folder) for each run, so numba's kernel cache beside
-those sources would be lost every time. :func:`stable_copy` copies the package once into
-a per-user cache folder named by the sources' hash, where the kernels (cached by
-``jit.py`` in ``__pycache__`` beside the copy) are found again by the next run.
+afresh (often into a new temporary folder) for each run. :func:`stable_copy` copies the
+package once into a per-user cache folder named by the sources' hash, where Python's
+bytecode of the copy is kept for the next run. The compiled kernels are not kept
+beside the copy: ``jit.py`` keeps them in ``cache_root()/kernels-<hash16>``, keyed by
+the kernels' sources only and shared with the installed package (what one compiled,
+the other loads).
 
 Standard library only, and no import of the parafmu package: the FMU loads this file by
 its path from its ``resources`` folder.
@@ -12,8 +14,7 @@ its path from its ``resources`` folder.
 Fallbacks, in order (none raises):
 
 1. ``cache_root()/fmu-core-<hash16>/parafmu_core`` when it exists with the same sources,
-   even read-only (its compiled kernels are read there; ``jit.py`` saves the missing
-   ones in its own fallback folder);
+   even read-only;
 2. a new copy there when the cache root can be written;
 3. the same in this user's temporary folder ``<tmp>/parafmu-<uid>`` (mode 0700) when the
    cache root cannot be written (read-only home or ``$PARAFMU_CACHE_DIR``);

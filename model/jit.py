@@ -3,72 +3,132 @@
 The core's kernels are plain Python functions decorated with :func:`kernel` (compiled
 on their own, callable from Python) or :func:`inline` (small kernels, inlined into
 their callers: a call passing arrays costs more than they do). With numba installed
-they are compiled and cached on disk in ``__pycache__`` beside the sources; without
-it, or with ``PARAFMU_NO_JIT=1``, they run as ordinary Python: same equations, slower.
+they are compiled and cached on disk; without it, or with ``PARAFMU_NO_JIT=1``, they
+run as ordinary Python: same equations, slower.
 
-numba's cache checks only the file of the cached function, not the files of the
-kernels it inlines; so a cached kernel is valid only for the sources it was compiled
-from, all of them: the hash of this package's ``*.py`` files is the stamp of every
-cache index (a stale index, even a read-only one, is never used), and a writable
-``__pycache__`` is emptied of stale kernels (that hash is kept beside them).
+**One cache, keyed by the kernels' sources.** numba's cache checks only the file of
+the cached function, not the files of the kernels it inlines; so a cached kernel is
+valid only for all the sources it was compiled from. Those are the *kernel sources*
+(:func:`kernel_sources`): the package's modules that import from ``.jit``, and every
+module of the package they import, transitively (read from their ``import``
+statements, not listed by hand). Their hash (:data:`KERNEL_DIGEST`) is the stamp of
+every cache index and names the cache folder ``kernels-<hash16>``; a module outside
+them (``cases.py``, ``units.py``, ``simulation.py`` …) can change without any kernel
+being compiled again.
 
-The cache is this package's own, set on each of its kernels (numba's configuration,
-its locator classes and the host process's other numba functions are left alone).
-A kernel is looked for, in this order, in ``$NUMBA_CACHE_DIR`` (when set), in
-``__pycache__`` beside the sources, and in this user's temporary folder
-``<tmp>/parafmu-<uid>/kernels-<hash16>/<package>`` (keyed by the sources' hash, so
-that a package extracted afresh into a new folder reuses it); it is saved in the first
-of these that is writable. A read-only ``__pycache__`` is read, never written; when
-nothing is writable the kernels are compiled without being cached. A cache that
-cannot be read or written never fails a kernel: it is compiled instead. Index and
-data files are written to a temporary name and renamed, each data file named after
-its key, the index written last: processes compiling at once cannot corrupt them.
+The FMU carries its own copy of the package, imported under another name
+(``_parafmu_core_<hash>``); its kernels are the same when its kernel sources are, and
+it shares this cache with the installed package: a kernel's files are named by its
+module's last name and its qualified name (``dynamics.rhs_kernel-275.py311.nbi``), not
+by the package's import name, and the one thing numba's cache data names a module
+by, the kernel's environment (that module's globals, imported when loaded), is saved
+without the package's name and given back the loading copy's own module. What one
+copy compiled the other loads without compiling.
+
+A kernel is looked for, in this order, in ``$NUMBA_CACHE_DIR/parafmu`` (when set), in
+``$PARAFMU_CACHE_DIR``, else ``$XDG_CACHE_HOME/parafmu``, else ``~/.cache/parafmu``
+(the cache root, as ``fmu_src/core_cache.py``'s), and in this user's temporary folder
+``<tmp>/parafmu-<uid>`` (mode 0700), each in its ``kernels-<hash16>`` folder; it is
+saved in the first of these that is writable. A read-only folder is read, never
+written; when nothing is writable the kernels are compiled without being cached. A
+cache that cannot be read or written never fails a kernel: it is compiled instead.
+Index and data files are written to a temporary name and renamed, each data file
+named after its key, the index written last: processes compiling at once cannot
+corrupt them.
+
+**Compiling says so.** The first compile in a process compiles the whole core first
+(:func:`compile_core`: a short simulation through every kernel and the FMU's C step),
+so that a cold cache costs one wait, announced on stderr::
+
+    parafmu: compiling the numerical core (first run, about 100 s)...
+    parafmu: ... done in 97.3 s
+
+Nothing is printed when everything is loaded from the cache. With
+``PARAFMU_LAZY_JIT=1`` each kernel is compiled only when first called (each compile
+announced on its own): a process using a few kernels waits only for those.
+
+A cache root keeps the kernels of the last :data:`KEEP_FOLDERS` versions of the
+kernel sources (editing ``dynamics.py`` leaves no growing heap of old kernels).
 """
 
+import ast
+import contextlib
 import hashlib
 import inspect
 import os
 import stat
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 
 _HERE = Path(__file__).parent
-#: The package's import name: part of the temporary folder's name, because a cached
-#: kernel refers to its module by name (numba imports it when loading the kernel).
+#: The package's import name (``parafmu.model``, or the FMU copy's ``_parafmu_core_…``).
 _PACKAGE = __name__.rpartition(".")[0] or __name__
-_STAMP_FILE = "parafmu-sources.sha256"
+#: How long compiling the whole core takes on a cold cache (measured on a 2-core
+#: machine, loaded); only the estimate the message gives.
+COLD_SECONDS = 100
 
 
-def _sources_digest() -> str:
-    """sha256 of this package's ``*.py`` files (the FMU build's ``core_sha256``)."""
+def _relative_imports(path: Path) -> set:
+    """The sibling modules ``path`` imports (``from .x import …``, ``from . import x``)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module:
+                names.add(node.module.split(".")[0])
+            else:
+                names.update(alias.name for alias in node.names)
+    return names
+
+
+def kernel_sources(folder: Path = _HERE) -> list:
+    """The package's files its kernels are compiled from, sorted by name.
+
+    Parameters
+    ----------
+    folder : Path
+        The package's folder.
+
+    Returns
+    -------
+    list of Path
+        ``jit.py``, the modules that import from it, and the modules of the package
+        those import, transitively.
+    """
+    modules = {path.stem: path for path in folder.glob("*.py")}
+    imports = {name: _relative_imports(path) & modules.keys() for name, path in modules.items()}
+    wanted = {"jit"} | {name for name, used in imports.items() if "jit" in used}
+    pending = list(wanted)
+    while pending:
+        for name in imports[pending.pop()] - wanted:
+            wanted.add(name)
+            pending.append(name)
+    return sorted(modules[name] for name in wanted)
+
+
+def sources_digest(files) -> str:
+    """sha256 over the names and contents of ``files``."""
     digest = hashlib.sha256()
-    for path in sorted(_HERE.glob("*.py")):
+    for path in sorted(files, key=lambda p: p.name):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
 
 
-_DIGEST = _sources_digest()
+#: The stamp of the kernels' cache: the hash of :func:`kernel_sources`.
+KERNEL_DIGEST = sources_digest(kernel_sources())
+_FOLDER = f"kernels-{KERNEL_DIGEST[:16]}"
 
 
-def _drop_stale_cache() -> None:
-    """Delete the kernels of other sources from a writable ``__pycache__``.
+def cache_root() -> Path:
+    """``$PARAFMU_CACHE_DIR``, else ``$XDG_CACHE_HOME/parafmu``, else ``~/.cache/parafmu``.
 
-    Only housekeeping: a stale index is ignored anyway (its stamp differs)."""
-    cache = _HERE / "__pycache__"
-    stamp = cache / _STAMP_FILE
-    try:
-        if stamp.exists() and stamp.read_text() == _DIGEST:
-            return
-        cache.mkdir(exist_ok=True)
-        for stale in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            stale.unlink(missing_ok=True)
-        partial = cache / f"{_STAMP_FILE}.{os.getpid()}.tmp"
-        partial.write_text(_DIGEST)
-        os.replace(partial, stamp)
-    except OSError:  # read-only: nothing to clean there
-        pass
+    The same as ``fmu_src/core_cache.py``'s (which cannot import this package)."""
+    if os.environ.get("PARAFMU_CACHE_DIR"):
+        return Path(os.environ["PARAFMU_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "parafmu"
 
 
 def _private_temp_root(create: bool):
@@ -91,13 +151,30 @@ def _private_temp_root(create: bool):
     return root
 
 
+def cache_folders() -> list:
+    """The kernels' folders, in the order they are searched (see the module's text);
+    None stands for the one in the temporary folder (found when it is used)."""
+    folders = []
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "parafmu" / _FOLDER)
+    try:
+        folders.append(cache_root() / _FOLDER)
+    except (OSError, RuntimeError):  # no home folder to expand "~" with
+        pass
+    folders.append(None)
+    return folders
+
+
 def _fallback_folder(create: bool):
     """The kernels' folder in this user's temporary folder, or None."""
     root = _private_temp_root(create)
-    return None if root is None else root / f"kernels-{_DIGEST[:16]}" / _PACKAGE
+    return None if root is None else root / _FOLDER
 
 
 _WRITABLE: dict = {}
+#: How many kernel folders (of as many versions of the kernel sources) a cache root
+#: keeps: creating one deletes the least recently written beyond these.
+KEEP_FOLDERS = 4
 
 
 def _writable(folder: Path) -> bool:
@@ -105,13 +182,130 @@ def _writable(folder: Path) -> bool:
     key = str(folder)
     if key not in _WRITABLE:
         try:
+            created = not folder.is_dir()
             folder.mkdir(parents=True, exist_ok=True)
             tempfile.TemporaryFile(dir=folder).close()
             _WRITABLE[key] = True
+            if created:
+                _prune(folder.parent)
         except OSError:
             _WRITABLE[key] = False
     return _WRITABLE[key]
 
+
+def _prune(root: Path) -> None:
+    """Delete the kernel folders of ``root`` beyond the :data:`KEEP_FOLDERS` last
+    written (kernels of sources edited since: only a cache, compiled again if needed)."""
+    import shutil
+
+    try:
+        folders = sorted(root.glob("kernels-*"), key=lambda f: f.stat().st_mtime, reverse=True)
+    except OSError:
+        return
+    for old in folders[KEEP_FOLDERS:]:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+# -- what is compiling: the message on stderr ------------------------------------------
+
+class _Progress:
+    """The compiles of this process: nested sessions, a message at the first cache
+    miss of the outermost one and at its end."""
+
+    def __init__(self):
+        self.depth = 0
+        self.started = None   # when the outermost session's first miss happened
+        self.core = "no"      # compile_core: "no", "running" or "done"
+
+    def missed(self):
+        """A kernel is about to be compiled (its cache had it not)."""
+        if self.started is None:
+            self.started = time.perf_counter()
+            what = ("the numerical core (first run, about %d s)" % COLD_SECONDS
+                    if self.core == "running" else "a kernel of the numerical core")
+            _say(f"parafmu: compiling {what}...")
+
+    @contextlib.contextmanager
+    def session(self):
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+            if self.depth == 0 and self.started is not None:
+                _say(f"parafmu: ... done in {time.perf_counter() - self.started:.1f} s")
+                self.started = None
+
+
+def _say(message: str) -> None:
+    """One line on stderr, at once (an FMU's host may buffer or lack stderr)."""
+    try:
+        print(message, file=sys.stderr, flush=True)
+    except Exception:  # no usable stderr: compiling goes on silently
+        pass
+
+
+_PROGRESS = _Progress()
+
+
+def compile_core() -> None:
+    """Compile (or load from the cache) every kernel of the core, once per process.
+
+    Runs a default model for two steps through the Python paths (initial state,
+    outputs, one step, a run, the right-hand side) and compiles the FMU's C step:
+    the signatures the package and the FMU use. Called by the first compile of any
+    kernel, and by ``parafmu build``. Never raises (a failure leaves each kernel to be
+    compiled when it is called, as without it).
+    """
+    if not JIT or _PROGRESS.core != "no" or os.environ.get("PARAFMU_LAZY_JIT"):
+        return
+    _PROGRESS.core = "running"
+    try:
+        with _PROGRESS.session():
+            _run_every_kernel()
+    except Exception:  # e.g. a package without the core (the tests' small packages)
+        pass
+    finally:
+        _PROGRESS.core = "done"
+
+
+def _run_every_kernel() -> None:
+    import importlib
+
+    def sibling(name):
+        return importlib.import_module(f"{_PACKAGE}.{name}")
+
+    parameters = sibling("parameters")
+    simulator = sibling("simulation").Simulator(parameters.Parameters())
+    simulator.step(0.01)
+    simulator.run(simulator.time + 0.02, 0.01)
+    sibling("dynamics").rhs(0.0, simulator.x, simulator.u, simulator.params)
+    sibling("cstep").step_function()
+
+
+# -- the kernels' cache --------------------------------------------------------------
+
+def _portable(env):
+    """A kernel's environment as plain data, its module named within the package."""
+    module = env.globals.get("__name__") or ""
+    if module.startswith(_PACKAGE + "."):
+        module = "." + module[len(_PACKAGE) + 1:]
+    return ("parafmu-environment", module, list(env.consts), env.env_name)
+
+
+def _local(saved):
+    """The environment :func:`_portable` saved, over this copy's module of that name."""
+    from numba.core.environment import _rebuild_env
+
+    _, module, consts, env_name = saved
+    if module.startswith("."):
+        module = _PACKAGE + module
+    return _rebuild_env(module, consts, env_name)
+
+
+#: Where :meth:`CompileResult._reduce`'s payload holds the environment and the
+#: referenced environments.
+_ENV, _REFERENCED_ENVS = 2, 8
 
 _CACHE_CLASS = []
 
@@ -120,27 +314,24 @@ def _kernel_cache_class():
     """numba's per-function cache, with this package's folders (built once, lazily)."""
     if _CACHE_CLASS:
         return _CACHE_CLASS[0]
-    from numba.core import caching, config
+    from numba.core import caching
 
     class KernelLocator(caching._CacheLocator):
-        """The folders of a kernel of this package; its stamp: the package's hash."""
+        """The folders of a kernel of this package; its stamp: the kernels' hash."""
 
         def __init__(self, py_func, py_file):
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
-            self.folders = [Path(py_file).parent / "__pycache__", None]  # None: temp folder
-            if config.CACHE_DIR:
-                self.folders.insert(0, Path(config.CACHE_DIR)
-                                    / self.get_suitable_cache_subpath(py_file))
+            self.folders = cache_folders()
 
         def ensure_cache_path(self):
             """Nothing to prepare: :class:`KernelFiles` picks a writable folder."""
 
         def get_cache_path(self):
-            return str(self.folders[0])
+            return str(next((f for f in self.folders if f is not None), ""))
 
         def get_source_stamp(self):
-            return _DIGEST
+            return KERNEL_DIGEST
 
         def get_disambiguator(self):
             return str(self._lineno)
@@ -157,13 +348,24 @@ def _kernel_cache_class():
             source = inspect.getfile(py_func)
             self._locator = KernelLocator(py_func, source)
             qualname = getattr(py_func, "__qualname__", py_func.__name__)
-            # The module's full name, not numba's file name: a kernel cached under one
-            # import name of the package is not loaded under another (loading it would
-            # import the module of that name).
-            module = (getattr(py_func, "__module__", None)
-                      or os.path.splitext(os.path.basename(source))[0])
+            # The module's last name, not the package's import name: the installed
+            # package and the FMU's copy share the files (see the module's text).
+            module = (getattr(py_func, "__module__", None) or "").rpartition(".")[2]
+            module = module or os.path.splitext(os.path.basename(source))[0]
             self._filename_base = self.get_filename_base(
                 f"{module}.{qualname}", getattr(sys, "abiflags", ""))
+
+        def reduce(self, cres):
+            payload = list(super().reduce(cres))
+            payload[_ENV] = _portable(payload[_ENV])
+            payload[_REFERENCED_ENVS] = tuple(_portable(e) for e in payload[_REFERENCED_ENVS])
+            return tuple(payload)
+
+        def rebuild(self, target_context, payload):
+            payload = list(payload)
+            payload[_ENV] = _local(payload[_ENV])
+            payload[_REFERENCED_ENVS] = tuple(_local(e) for e in payload[_REFERENCED_ENVS])
+            return super().rebuild(target_context, tuple(payload))
 
     class IndexDataFile(caching.IndexDataCacheFile):
         """numba's index and data files, the data file named by its key and saved first.
@@ -208,7 +410,7 @@ def _kernel_cache_class():
             for folder in self._candidates(create=False):
                 try:
                     data = self._file(folder).load(key)
-                except Exception:  # unreadable, or compiled under another module name
+                except Exception:  # unreadable
                     data = None
                 if data is not None:
                     self.used = folder
@@ -243,7 +445,7 @@ def _kernel_cache_class():
         def __init__(self, py_func):
             super().__init__(py_func)
             self._cache_file = KernelFiles(self._impl.locator.folders,
-                                           self._impl.filename_base, _DIGEST)
+                                           self._impl.filename_base, KERNEL_DIGEST)
 
         @property
         def cache_path(self):
@@ -252,9 +454,12 @@ def _kernel_cache_class():
 
         def load_overload(self, sig, target_context):
             try:
-                return super().load_overload(sig, target_context)
+                loaded = super().load_overload(sig, target_context)
             except Exception:  # a broken cache entry: compiled instead
-                return None
+                loaded = None
+            if loaded is None:
+                _PROGRESS.missed()
+            return loaded
 
         def save_overload(self, sig, data):
             try:
@@ -267,7 +472,8 @@ def _kernel_cache_class():
 
 
 def _with_cache(dispatcher):
-    """Give a numba dispatcher of this package its on-disk cache; never raises."""
+    """Give a numba dispatcher of this package its on-disk cache, and its first
+    compile the whole core's (:func:`compile_core`); never raises."""
     try:
         dispatcher._cache = _kernel_cache_class()(dispatcher.py_func)
     except Exception:  # a numba whose caching internals differ: its own cache, if it can
@@ -275,6 +481,15 @@ def _with_cache(dispatcher):
             dispatcher.enable_caching()
         except Exception:  # e.g. "no locator available": not cached
             pass
+    compile_for_args = dispatcher._compile_for_args
+
+    def compile_announced(*args, **kws):
+        # called by numba's dispatcher when a call's types have no compiled version
+        compile_core()
+        with _PROGRESS.session():
+            return compile_for_args(*args, **kws)
+
+    dispatcher._compile_for_args = compile_announced
     return dispatcher
 
 
@@ -289,8 +504,6 @@ try:  # pragma: no cover - exercised by whichever branch the machine has
             dispatcher = _numba_njit(**options)(fn)
             return _with_cache(dispatcher) if cache else dispatcher
         return decorate
-
-    _drop_stale_cache()
 
     def kernel(fn):
         """Compile ``fn`` with numba (no Python objects, cached)."""
@@ -310,19 +523,28 @@ except ImportError:  # pragma: no cover
     JIT = False
 
 
+_C_FUNCTIONS: dict = {}
+
+
 def c_function(signature):
     """Compile ``fn`` as a C function (a numba ``cfunc`` of ``signature``), cached on
-    disk like the kernels; needs numba (``JIT``)."""
+    disk like the kernels; needs numba (``JIT``). One per function and signature in a
+    process (the first also compiles the whole core, :func:`compile_core`)."""
     def decorate(fn):
         from numba.core import sigutils
         from numba.core.ccallback import CFunc
 
-        compiled = CFunc(fn, sigutils.normalize_signature(signature), locals={},
-                         options={"error_model": "numpy"})
-        try:
-            compiled._cache = _kernel_cache_class()(fn)
-        except Exception:  # a numba whose caching internals differ: not cached
-            pass
-        compiled.compile()
-        return compiled
+        compile_core()
+        key = (fn, str(signature))
+        if key not in _C_FUNCTIONS:
+            compiled = CFunc(fn, sigutils.normalize_signature(signature), locals={},
+                             options={"error_model": "numpy"})
+            try:
+                compiled._cache = _kernel_cache_class()(fn)
+            except Exception:  # a numba whose caching internals differ: not cached
+                pass
+            with _PROGRESS.session():
+                compiled.compile()
+            _C_FUNCTIONS[key] = compiled
+        return _C_FUNCTIONS[key]
     return decorate

@@ -102,10 +102,13 @@ def test_read_only_home_with_a_kernel_cache_runs_without_compiling(fmu, tmp_path
     run((read_model_description(str(fmu)), extract(str(fmu))), {})
     with zipfile.ZipFile(fmu) as archive:
         digest = json.loads(archive.read("resources/parafmu_fmu/parafmu_build.json"))["core_sha256"]
-    compiled = cache_root() / f"fmu-core-{digest[:16]}"
+    from parafmu.model.jit import KERNEL_DIGEST   # the FMU's kernels are the package's
+    copy = cache_root() / f"fmu-core-{digest[:16]}"
+    compiled = cache_root() / f"kernels-{KERNEL_DIGEST[:16]}"
     assert any(compiled.rglob("*.nbi")), f"no compiled kernels under {compiled}"
     home, tmp = tmp_path / "home", tmp_path / "tmp"
-    shutil.copytree(compiled, home / ".cache" / "parafmu" / compiled.name)
+    for folder in (copy, compiled):
+        shutil.copytree(folder, home / ".cache" / "parafmu" / folder.name)
     tmp.mkdir()
     for path in [home, *home.rglob("*")]:
         path.chmod(path.stat().st_mode & ~0o222)

@@ -15,8 +15,13 @@ uid 0, so the interpreter under a private ``/root`` stays reachable, which a swi
 write a read-only folder, and fails (not skips) otherwise.
 
 Most cases use a small package (``jit.py`` and two kernel modules: a kernel inlining a
-kernel of another file, the case numba's own stale check misses); one case imports the
-FMU's whole core (all its kernels decorated) and compiles its atmosphere.
+kernel of another file, the case numba's own stale check misses, and a module that is
+not a kernel source); the cases of the whole model import it (all its kernels
+decorated) and compile its atmosphere only (``PARAFMU_LAZY_JIT``: not the whole core).
+
+The cache is one per version of the kernel sources, shared by every copy of the
+package whatever its import name (the installed package and the FMU's copy): a child
+importing another copy of the same kernels compiles nothing.
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ SETPRIV = shutil.which("setpriv")
 NO_OVERRIDE = "--bounding-set=-dac_override,-dac_read_search"
 #: Model modules the FMU does not carry (as fmu_src/build.py).
 HOST_ONLY = {"cases.py", "units.py"}
+#: The small package's kernel sources: jit.py and the two modules importing it
+#: (notes.py imports helpers.py, not jit.py, and no kernel source imports it).
+MINI_KERNEL_SOURCES = ("helpers.py", "jit.py", "kernels.py")
 
 HELPERS = '''\
 from .jit import inline
@@ -53,6 +61,13 @@ SCALE = {scale}
 @inline
 def weight(x):
     return SCALE * x + 1.0
+'''
+
+NOTES = '''\
+"""Not a kernel source: uses a kernel module, as cases.py uses parameters.py."""
+from .helpers import SCALE
+
+TEXT = "weights scaled by %g" % SCALE
 '''
 
 KERNELS = '''\
@@ -135,12 +150,22 @@ print(json.dumps(dict(folder=folder, result=result, hits=hits, misses=misses,
 '''
 
 
-def core_digest(folder: Path) -> str:
-    """The FMU build's ``core_sha256`` of a package folder (also jit.py's stamp)."""
+def digest_of(folder: Path, names) -> str:
+    """sha256 over the names and contents of the files ``names`` of ``folder``."""
     digest = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    for name in sorted(names):
+        digest.update(name.encode() + b"\0" + (folder / name).read_bytes())
     return digest.hexdigest()
+
+
+def core_digest(folder: Path) -> str:
+    """The FMU build's ``core_sha256`` of a package folder: all its ``*.py``."""
+    return digest_of(folder, [p.name for p in folder.glob("*.py")])
+
+
+def kernels_folder(root: Path, folder: Path, names=MINI_KERNEL_SOURCES) -> Path:
+    """Where jit.py keeps the kernels of the package ``folder`` under ``root``."""
+    return root / f"kernels-{digest_of(folder, names)[:16]}"
 
 
 def _walk(path: Path):
@@ -185,16 +210,16 @@ class Child:
 
     def env(self, home: Path, tmp: Path, cache_dir: Path | None = None) -> dict:
         env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": str(home),
-               "TMPDIR": str(tmp), "LANG": "C.UTF-8"}
+               "TMPDIR": str(tmp), "LANG": "C.UTF-8", "PARAFMU_LAZY_JIT": "1"}
         if cache_dir is not None:
             env["PARAFMU_CACHE_DIR"] = str(cache_dir)
         return env
 
     def start(self, env: dict, source: Path, *, fmu: bool = True, full: bool = False,
-              kinds=("float64",), at: float = 0.0) -> subprocess.Popen:
+              kinds=("float64",), at: float = 0.0, name: str | None = None) -> subprocess.Popen:
         config = dict(source=str(source), fmu=fmu, full=full, kinds=list(kinds), at=at,
                       core_cache=str(CORE_CACHE), digest=core_digest(source),
-                      name=f"_parafmu_core_{core_digest(source)[:16]}")
+                      name=name or f"_parafmu_core_{core_digest(source)[:16]}")
         return subprocess.Popen(self.command(sys.executable, str(self.script),
                                              json.dumps(config)),
                                 env=env, cwd=str(self.base), stdout=subprocess.PIPE,
@@ -252,6 +277,7 @@ def mini_package(folder: Path, scale: float = 3.0) -> Path:
     (folder / "__init__.py").write_text('"""A small copy of the model package\'s jit."""\n')
     (folder / "helpers.py").write_text(HELPERS.format(scale=scale))
     (folder / "kernels.py").write_text(KERNELS)
+    (folder / "notes.py").write_text(NOTES)
     return folder
 
 
@@ -311,6 +337,8 @@ def test_read_only_root_with_cache_loads_without_compiling(child, where):
     assert all(under(p, root) for p in second["paths"]), second["paths"]
     assert second["result"] == first["result"]
     assert not (fallback_root(tmp, child) / f"fmu-core-{core_digest(source)[:16]}").exists()
+    assert second["stderr"] == "", "a warm cache is silent"
+    assert "parafmu: compiling" in first["stderr"] and "... done in" in first["stderr"]
     # a signature the read-only cache lacks: compiled and saved in the temp folder,
     # then loaded from there (the others still from the read-only cache)
     more = child.run(env, source, kinds=("float64", "int64"))
@@ -318,7 +346,7 @@ def test_read_only_root_with_cache_loads_without_compiling(child, where):
     last = child.run(env, source, kinds=("float64", "int64"))
     assert last["misses"] == 0 and last["result"] == more["result"]
     assert all(under(p, fallback_root(tmp, child)) for p in last["paths"]), last["paths"]
-    assert list((fallback_root(tmp, child) / f"kernels-{core_digest(source)[:16]}").rglob("*.nbi"))
+    assert list(kernels_folder(fallback_root(tmp, child), source).glob("*.nbi"))
 
 
 @pytest.mark.parametrize("where", ["home", "PARAFMU_CACHE_DIR"])
@@ -339,43 +367,138 @@ def test_read_only_empty_root_compiles_once(child, where):
     assert stat.S_IMODE(fallback_root(tmp, child).stat().st_mode) == 0o700
 
 
-def test_read_only_stale_cache_is_not_used(child):
-    """A read-only __pycache__ compiled from other sources (a kernel inlined from
-    another file changed): not used; the kernels are compiled and saved in the temp
-    folder, used by the next run."""
-    package = mini_package(child.base / "pkg")
-    tmp = child.writable(child.base / "tmp")
-    home = child.readonly(child.base / "home")
-    env = child.env(home, tmp)
-    child.writable(package)
+def cache_files(folder: Path) -> set:
+    """The names of the cache files (index and data) in ``folder``."""
+    return {p.name for p in folder.glob("*.nb[ic]")}
+
+
+def test_edited_kernel_source_is_compiled_again(child):
+    """An edited helper inlined into the kernels of another file (kernels.py unchanged):
+    the kernels are compiled again, in the folder of the new sources; the next run
+    loads them."""
+    package = child.writable(mini_package(child.base / "pkg"))
+    home = child.writable(child.base / "home")
+    env = child.env(home, child.writable(child.base / "tmp"))
+    root = home / ".cache" / "parafmu"
     old = child.run(env, package, fmu=False)
     assert old["misses"] > 0 and old["result"] == pytest.approx(expected(3.0))
-    assert all(under(p, package / "__pycache__") for p in old["paths"])
-    edit_source(package / "helpers.py", HELPERS.format(scale=5.0))  # kernels.py unchanged
-    child.readonly(package)
+    assert all(under(p, kernels_folder(root, package)) for p in old["paths"]), old["paths"]
+    old_folder = kernels_folder(root, package)
+    edit_source(package / "helpers.py", HELPERS.format(scale=5.0))
     new = child.run(env, package, fmu=False)
     assert new["result"] == pytest.approx(expected(5.0)), "the stale cache was used"
     assert new["misses"] > 0 and new["hits"] == 0
+    assert kernels_folder(root, package) != old_folder
+    assert all(under(p, kernels_folder(root, package)) for p in new["paths"]), new["paths"]
     again = child.run(env, package, fmu=False)
     assert again["misses"] == 0 and again["hits"] > 0, again
     assert again["result"] == new["result"]
-    assert all(under(p, fallback_root(tmp, child)) for p in again["paths"]), again["paths"]
 
 
-def test_writable_stale_cache_is_replaced(child):
+def test_edited_module_outside_the_kernels_keeps_them(child):
+    """notes.py imports a kernel module but is none (as cases.py): editing it compiles
+    nothing."""
+    from parafmu.model.jit import kernel_sources
+
     package = child.writable(mini_package(child.base / "pkg"))
-    env = child.env(child.readonly(child.base / "home"), child.writable(child.base / "tmp"))
-    assert child.run(env, package, fmu=False)["result"] == pytest.approx(expected(3.0))
-    old_files = {p.name for p in (package / "__pycache__").glob("*.nb[ic]")}
-    edit_source(package / "helpers.py", HELPERS.format(scale=5.0))
-    new = child.run(env, package, fmu=False)
-    assert new["result"] == pytest.approx(expected(5.0)) and new["hits"] == 0
-    assert all(under(p, package / "__pycache__") for p in new["paths"])
-    again = child.run(env, package, fmu=False)
-    assert again["misses"] == 0 and again["hits"] > 0
-    # the kernels of the old sources were deleted (no garbage left by changed kernels)
-    files = {p.name for p in (package / "__pycache__").glob("*.nb[ic]")}
-    assert len(files) == len(old_files)
+    assert kernel_sources(package) == [package / name for name in MINI_KERNEL_SOURCES]
+    env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
+    first = child.run(env, package, fmu=False)
+    assert first["misses"] > 0
+    edit_source(package / "notes.py", NOTES.replace("scaled by", "multiplied by"))
+    second = child.run(env, package, fmu=False)
+    assert second["misses"] == 0 and second["hits"] > 0, second
+    assert second["paths"] == first["paths"] and second["result"] == first["result"]
+
+
+def test_kernel_sources_of_the_model():
+    """The model's kernel sources: every module defining a kernel, and parameters.py
+    (the kernels read its index constants); not the loaders and drivers around them."""
+    import re
+
+    from parafmu.model import jit
+
+    names = {path.name for path in jit.kernel_sources()}
+    defining = {path.name for path in (ROOT / "model").glob("*.py")
+                if re.search(r"^@(kernel|inline)$|c_function\(", path.read_text(), re.M)}
+    assert {"dynamics.py", "integrator.py", "cstep.py", "atmosphere.py"} <= defining
+    assert defining <= names and {"jit.py", "parameters.py", "workspace.py"} <= names
+    assert not names & {"cases.py", "units.py", "simulation.py", "initial.py", "__init__.py"}
+    assert jit.KERNEL_DIGEST == digest_of(ROOT / "model", names)
+
+
+def test_old_kernel_folders_are_pruned(child):
+    """A cache root keeps the kernels of the last KEEP_FOLDERS versions of the sources."""
+    from parafmu.model.jit import KEEP_FOLDERS
+
+    package = child.writable(mini_package(child.base / "pkg"))
+    home = child.writable(child.base / "home")
+    root = home / ".cache" / "parafmu"
+    old = [root / f"kernels-{k:016d}" for k in range(KEEP_FOLDERS + 1)]
+    for k, folder in enumerate(old):   # written 10, 9, ... hours ago
+        folder.mkdir(parents=True)
+        (folder / "x.nbi").write_bytes(b"")
+        os.utime(folder, (time.time() - 36000 + 3600 * k,) * 2)
+    child.run(child.env(home, child.writable(child.base / "tmp")), package, fmu=False)
+    kept = sorted(p.name for p in root.glob("kernels-*"))
+    assert kept == sorted([kernels_folder(root, package).name]
+                          + [f.name for f in old[-(KEEP_FOLDERS - 1):]])
+
+
+def test_another_copy_under_another_name_compiles_nothing(child):
+    """What the package compiled, the FMU's copy (another folder, another import name)
+    loads, and the other way round: no kernel compiled, no cache file added."""
+    package = child.writable(mini_package(child.base / "pkg"))
+    source = resources(child)
+    home = child.writable(child.base / "home")
+    env = child.env(home, child.writable(child.base / "tmp"))
+    folder = kernels_folder(home / ".cache" / "parafmu", package)
+    first = child.run(env, package, fmu=False, name="installed_package")
+    assert first["misses"] > 0 and first["result"] == pytest.approx(expected())
+    files = cache_files(folder)
+    assert files
+    fmu = child.run(env, source)   # as the FMU: its stable copy, _parafmu_core_<hash>
+    assert not under(fmu["folder"], package) and "_parafmu_core_" not in "installed_package"
+    assert fmu["misses"] == 0 and fmu["hits"] == first["misses"], fmu
+    assert fmu["result"] == first["result"] and cache_files(folder) == files
+    assert fmu["stderr"] == "", "nothing compiled: nothing said"
+    # a signature only the FMU compiled: loaded by the package
+    more = child.run(env, source, kinds=("int64",))
+    assert more["misses"] > 0
+    back = child.run(env, package, fmu=False, name="installed_package", kinds=("int64",))
+    assert back["misses"] == 0 and back["result"] == more["result"]
+
+
+def full_model(folder: Path) -> Path:
+    """A copy of the whole model package (cases.py and units.py included)."""
+    folder.mkdir(parents=True)
+    for path in sorted((ROOT / "model").glob("*.py")):
+        shutil.copy2(path, folder / path.name)
+    return folder
+
+
+def test_model_kernels_shared_by_the_package_and_the_fmu_copy(child):
+    """The whole model: the package (cases.py, units.py included) compiles, the FMU's
+    core (without them) loads; then editing cases.py compiles nothing either."""
+    from parafmu.model.jit import kernel_sources
+
+    package = child.writable(full_model(child.base / "pkg"))
+    names = [path.name for path in kernel_sources(package)]
+    source = resources(child, full=True)
+    home = child.writable(child.base / "home")
+    env = child.env(home, child.writable(child.base / "tmp"))
+    folder = kernels_folder(home / ".cache" / "parafmu", package, names)
+    first = child.run(env, package, fmu=False, full=True, name="installed_model")
+    assert first["misses"] > 0 and first["result"][3] == pytest.approx(1.225, rel=1e-3)
+    files = cache_files(folder)
+    fmu = child.run(env, source, full=True)
+    assert fmu["misses"] == 0 and fmu["hits"] > 0, fmu
+    assert fmu["result"] == first["result"] and cache_files(folder) == files
+    with open(package / "cases.py", "a") as cases:
+        cases.write("\n# an edit of the case loader\n")
+    edited = child.run(env, package, fmu=False, full=True, name="installed_model")
+    assert edited["misses"] == 0 and edited["hits"] > 0, edited
+    assert cache_files(folder) == files
 
 
 @pytest.mark.parametrize("temp", ["read-only", "writable by others"])
