@@ -1,4 +1,10 @@
-"""Shared fixtures: the FMU is built once per test session from the working tree."""
+"""Shared fixtures: the FMU is built once per test session from the working tree.
+
+Markers (pyproject.toml): ``fmu`` (builds or runs an FMU: given here to every test
+using the ``fmu`` or ``fmu_factory`` fixture, and by ``pytestmark`` to tests building
+FMUs otherwise), ``masters`` (libcosim, Ecos) and ``slow`` (over about 5 s), set in
+the test files. ``-m "not slow and not masters"`` is the quick development selection.
+"""
 
 import subprocess
 import sys
@@ -33,11 +39,17 @@ def fmu(fmu_factory) -> Path:
     return fmu_factory(2)
 
 
+def pytest_collection_modifyitems(items):
+    """Mark ``fmu`` every test that asks for a built FMU."""
+    for item in items:
+        if {"fmu", "fmu_factory"} & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.fmu)
+
+
 def case(name: str):
     """Load ``cases/<name>*.toml``."""
     (path,) = sorted(CASES.glob(f"{name}*.toml"))
     return load_case(path)
-
 
 
 def fmutool_check(fmu) -> str:

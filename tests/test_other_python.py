@@ -1,14 +1,20 @@
-"""The FMU built here runs in another installed Python, and says what it lacks.
+"""The FMU built here runs in another installed Python, and says what it lacks; it
+records the Python that built it.
 
 The FMU's binary uses the interpreter of the Python process that loads it (only
 functions of Python's stable ABI), so an FMU built by this venv's Python runs in a host
-of another minor version. The other Python is found on this machine (``python3.N`` on
-``PATH``, pyenv's versions); the test gets its own venv with fmpy (and later scipy)
-from PyPI.
+of another minor version. The other Python is looked for on this machine, wherever it
+is (``python3.N`` on ``PATH`` and in the usual install folders, pyenv's versions
+wherever ``pyenv root`` says); the test gets its own venv with fmpy (and later scipy)
+from PyPI. In a host without Python of its own the binary loads the build's libpython,
+which the FMU records: it must be the library this very process runs on.
 """
 
 import glob
 import json
+import re
+import sysconfig
+import zipfile
 import os
 import shutil
 import subprocess
@@ -41,10 +47,25 @@ _PROBE = "import sys, venv; print(sys.version_info[0], sys.version_info[1], sys.
 
 def _pyenv_pythons() -> list[str]:
     roots = [os.environ.get("PYENV_ROOT"), str(Path.home() / ".pyenv")]
+    if shutil.which("pyenv"):
+        try:
+            asked = subprocess.run(["pyenv", "root"], capture_output=True, text=True,
+                                   timeout=60, env=_host_env())
+            roots.append(asked.stdout.strip())
+        except (OSError, subprocess.TimeoutExpired):
+            pass
     found = []
     for root in filter(None, roots):
         found += sorted(glob.glob(os.path.join(root, "versions", "3.*", "bin", "python3")))
     return found
+
+
+def _installed_pythons() -> list[str]:
+    """``python3.N`` in the folders Pythons are installed to, besides ``PATH``."""
+    folders = ["/usr/bin", "/usr/local/bin", *glob.glob("/opt/*/bin"),
+               *glob.glob("/opt/python*/*/bin")]
+    return [path for folder in folders for minor in SUPPORTED
+            if os.access(path := os.path.join(folder, f"python3.{minor}"), os.X_OK)]
 
 
 def other_python_candidates() -> list[tuple[tuple[int, int], str]]:
@@ -52,7 +73,7 @@ def other_python_candidates() -> list[tuple[tuple[int, int], str]]:
     minor version to this one first (newer before older), none of this minor version."""
     here = sys.version_info[:2]
     paths = [shutil.which(f"python3.{minor}") for minor in SUPPORTED]
-    paths += _pyenv_pythons()
+    paths += _installed_pythons() + _pyenv_pythons()
     found = {}
     for path in filter(None, paths):
         try:
@@ -78,8 +99,9 @@ def other_venv(tmp_path_factory):
     candidates = other_python_candidates()
     if not candidates:
         pytest.fail(f"no other Python >= 3.10 than {sys.version.split()[0]} with the venv "
-                    "module found (looked for python3.10 ... python3.15 on PATH and under "
-                    "$PYENV_ROOT or ~/.pyenv/versions): install one to run this test, e.g. "
+                    "module found (looked for python3.10 ... python3.15 on PATH, in /usr/bin, "
+                    "/usr/local/bin and /opt, and in pyenv's versions): install one to run "
+                    "this test, e.g. "
                     "`pyenv install 3.12` or Debian's python3.N and python3.N-venv")
     _, python = candidates[0]
     venv = tmp_path_factory.mktemp("otherpy") / "venv"
@@ -122,3 +144,31 @@ def test_fmu_runs_in_another_python_and_names_what_is_missing(fmu, other_venv, t
     assert there["version"] == missing["version"]  # the host's own interpreter ran it
     assert there["h"] == pytest.approx(here["h"], rel=1e-12)
     assert there["h"][-1] == pytest.approx(1524.0 - 10.4219, rel=1e-6)
+
+
+def _mapped_libpython() -> Path:
+    """The libpython this process has mapped (Linux: /proc/self/maps), independently
+    of how the build looks for it."""
+    maps = Path("/proc/self/maps").read_text()
+    found = {line.split(None, 5)[5] for line in maps.splitlines()
+             if len(line.split(None, 5)) == 6
+             and re.search(r"/libpython3[^/]*\.so", line.split(None, 5)[5])}
+    assert len(found) == 1, f"this process maps {len(found)} libpython: {found}"
+    return Path(found.pop().strip())
+
+
+def test_fmu_records_the_builds_libpython(fmu):
+    """python.txt: the shared library this process runs on (as sysconfig names it), the
+    Python's home, and the site folder of the numpy this process imports."""
+    import numpy
+
+    with zipfile.ZipFile(fmu) as archive:
+        lines = archive.read("resources/parafmu_fmu/python.txt").decode().splitlines()
+    assert sysconfig.get_config_var("Py_ENABLE_SHARED"), "this Python has no libpython"
+    recorded = Path(lines[0])
+    assert recorded.is_absolute() and recorded.is_file(), lines[0]
+    assert recorded.name in {sysconfig.get_config_var("INSTSONAME"),
+                             sysconfig.get_config_var("LDLIBRARY")}
+    assert os.path.samefile(recorded, _mapped_libpython())
+    assert lines[1] == sys.base_prefix
+    assert str(Path(numpy.__file__).parents[1]) in lines[2:]
