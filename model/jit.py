@@ -40,8 +40,8 @@ corrupt them.
 (:func:`compile_core`: a short simulation through every kernel and the FMU's C step),
 so that a cold cache costs one wait, announced on stderr::
 
-    parafmu: compiling the numerical core (first run, about 100 s)...
-    parafmu: ... done in 97.3 s
+    parafmu: compiling the numerical core (first run, about 120 s)...
+    parafmu: ... done in 127.3 s
 
 Nothing is printed when everything is loaded from the cache. With
 ``PARAFMU_LAZY_JIT=1`` each kernel is compiled only when first called (each compile
@@ -66,9 +66,9 @@ from pathlib import Path
 _HERE = Path(__file__).parent
 #: The package's import name (``parafmu.model``, or the FMU copy's ``_parafmu_core_…``).
 _PACKAGE = __name__.rpartition(".")[0] or __name__
-#: How long compiling the whole core takes on a cold cache (measured on a 2-core
-#: machine, loaded); only the estimate the message gives.
-COLD_SECONDS = 100
+#: How long compiling the whole core takes on a cold cache (120 CPU seconds measured,
+#: 127 s on a loaded 2-core machine); only the estimate the message gives.
+COLD_SECONDS = 120
 
 
 def _relative_imports(path: Path) -> set:
@@ -263,24 +263,39 @@ def compile_core() -> None:
     try:
         with _PROGRESS.session():
             _run_every_kernel()
-    except Exception:  # e.g. a package without the core (the tests' small packages)
-        pass
     finally:
         _PROGRESS.core = "done"
 
 
 def _run_every_kernel() -> None:
+    """Each of the core's paths through its kernels, each on its own (one failing
+    leaves the others compiled, and its kernels to be compiled when called)."""
     import importlib
 
     def sibling(name):
         return importlib.import_module(f"{_PACKAGE}.{name}")
 
-    parameters = sibling("parameters")
-    simulator = sibling("simulation").Simulator(parameters.Parameters())
-    simulator.step(0.01)
-    simulator.run(simulator.time + 0.02, 0.01)
-    sibling("dynamics").rhs(0.0, simulator.x, simulator.u, simulator.params)
-    sibling("cstep").step_function()
+    state = {}
+
+    def simulator():
+        state["sim"] = sibling("simulation").Simulator(sibling("parameters").Parameters())
+
+    def steps():
+        state["sim"].step(0.01)
+        state["sim"].run(state["sim"].time + 0.02, 0.01)
+
+    def right_hand_side():
+        sim = state["sim"]
+        sibling("dynamics").f(0.0, sim.x, sim.u, sim.params)
+
+    def c_step():
+        sibling("cstep").step_function()
+
+    for path in (simulator, steps, right_hand_side, c_step):
+        try:
+            path()
+        except Exception:  # e.g. a package without the core (the tests' small packages)
+            pass
 
 
 # -- the kernels' cache --------------------------------------------------------------

@@ -616,3 +616,36 @@ def test_host_numba_is_left_alone(base):
     assert report["host_cache"] == "numba.core.caching"
     assert report["host_locator"].lstrip("_") == "InTreeCacheLocator"
     assert report["ours"] == "_kernel_cache_class.<locals>.KernelCache"
+
+
+CORE = r'''
+import importlib, json, sys
+from parafmu.model import jit
+jit.compile_core()
+names = [p.stem for p in jit.kernel_sources()]
+uncompiled, kernels = [], 0
+for name in names:
+    module = importlib.import_module("parafmu.model." + name)
+    for attr, obj in vars(module).items():
+        if getattr(obj, "__module__", None) != module.__name__ or not hasattr(obj, "py_func"):
+            continue
+        if obj.targetoptions.get("inline") == "always":
+            continue  # inlined into its callers, never compiled on its own
+        kernels += 1
+        if not obj.signatures:
+            uncompiled.append(f"{name}.{attr}")
+cstep = importlib.import_module("parafmu.model.cstep")
+print(json.dumps(dict(uncompiled=uncompiled, kernels=kernels, c_step=len(cstep._COMPILED))))
+'''
+
+
+def test_compile_core_compiles_every_kernel_and_the_c_step():
+    """compile_core leaves every kernel (not the inlined ones) and the FMU's C step
+    compiled: the first FMU run after ``parafmu build`` has nothing left to compile.
+    (In a child: loaded from this user's cache, compiled there first if cold.)"""
+    run = subprocess.run([sys.executable, "-c", CORE], capture_output=True, text=True,
+                         timeout=1200, cwd=str(ROOT))
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    assert report["kernels"] >= 6 and report["uncompiled"] == [], report
+    assert report["c_step"] == 1
