@@ -21,8 +21,9 @@ from parafmu.fmu_src import chost
 from parafmu.fmu_src.build import build_fmu
 from parafmu.fmu_src.chost import build_host, clean_env, run_host
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
-                                reason="fmi2_host loads binaries/linux64")
+pytestmark = [pytest.mark.fmu,   # FMUs built and run in the C host
+              pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                 reason="fmi2_host loads binaries/linux64")]
 
 WIND_START = {"base_n": 2.0, "step_n": 3.0, "step_time": 0.5}
 GROUND = {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True}

@@ -43,6 +43,7 @@ def test_plan_covers_every_group():
     assert env["PYTHONMALLOC"] == "debug" and "LD_PRELOAD" not in env
 
 
+@pytest.mark.slow
 def test_no_abnormal_exit(fmu, tmp_path):
     ctx = exit_crashes.prepare(fmu, tmp_path, progress=lambda _: None)
     # one process first: it compiles the kernels when they are not cached yet

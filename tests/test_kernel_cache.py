@@ -39,6 +39,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # child processes compiling kernels
+
 ROOT = Path(__file__).resolve().parents[1]
 JIT = ROOT / "model" / "jit.py"
 CORE_CACHE = ROOT / "fmu_src" / "core_cache.py"
@@ -618,34 +620,50 @@ def test_host_numba_is_left_alone(base):
     assert report["ours"] == "_kernel_cache_class.<locals>.KernelCache"
 
 
-CORE = r'''
-import importlib, json, sys
+
+PACKAGE_FIRST = r'''
 from parafmu.model import jit
-jit.compile_core()
-names = [p.stem for p in jit.kernel_sources()]
-uncompiled, kernels = [], 0
-for name in names:
-    module = importlib.import_module("parafmu.model." + name)
-    for attr, obj in vars(module).items():
-        if getattr(obj, "__module__", None) != module.__name__ or not hasattr(obj, "py_func"):
-            continue
-        if obj.targetoptions.get("inline") == "always":
-            continue  # inlined into its callers, never compiled on its own
-        kernels += 1
-        if not obj.signatures:
-            uncompiled.append(f"{name}.{attr}")
-cstep = importlib.import_module("parafmu.model.cstep")
-print(json.dumps(dict(uncompiled=uncompiled, kernels=kernels, c_step=len(cstep._COMPILED))))
+jit.compile_core()   # what parafmu build does
+'''
+
+FMU_SECOND = r'''
+import json, sys, fmpy
+r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.01)
+imported = sorted(m for m in sys.modules if m.startswith("parafmu."))
+assert not imported, f"the package was imported: {imported}"
+misses = hits = 0
+for name, module in list(sys.modules.items()):
+    if name.startswith("_parafmu_core_"):
+        for obj in vars(module).values():
+            if hasattr(obj, "stats") and hasattr(obj, "py_func"):
+                misses += sum(obj.stats.cache_misses.values())
+                hits += sum(obj.stats.cache_hits.values())
+print(json.dumps(dict(h=float(r["h"][-1]), misses=misses, hits=hits)))
 '''
 
 
-def test_compile_core_compiles_every_kernel_and_the_c_step():
-    """compile_core leaves every kernel (not the inlined ones) and the FMU's C step
-    compiled: the first FMU run after ``parafmu build`` has nothing left to compile.
-    (In a child: loaded from this user's cache, compiled there first if cold.)"""
-    run = subprocess.run([sys.executable, "-c", CORE], capture_output=True, text=True,
-                         timeout=1200, cwd=str(ROOT))
-    assert run.returncode == 0, run.stderr
-    report = json.loads(run.stdout.strip().splitlines()[-1])
-    assert report["kernels"] >= 6 and report["uncompiled"] == [], report
-    assert report["c_step"] == 1
+@pytest.mark.slow
+def test_fmu_loads_what_the_package_compiled(fmu, tmp_path):
+    """The whole core, cold: a process of the package compiles it (compile_core, as
+    parafmu build), then an fmpy process runs the FMU, which imports its own copy under
+    its own name: it compiles nothing (no cache miss, no file added, nothing said)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PARAFMU_LAZY_JIT")}
+    env.update(PARAFMU_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path))
+    first = subprocess.run([sys.executable, "-c", PACKAGE_FIRST], capture_output=True,
+                           text=True, timeout=1800, env=env, cwd=str(tmp_path))
+    assert first.returncode == 0, first.stderr
+    assert "parafmu: compiling the numerical core (first run" in first.stderr, first.stderr
+    assert "parafmu: ... done in" in first.stderr
+    (kernels,) = (tmp_path / "cache").glob("kernels-*")
+    files = {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()}
+    assert any(name.startswith("cstep._step") for name in files)   # the FMU's C step
+    second = subprocess.run([sys.executable, "-c", FMU_SECOND, str(fmu)], capture_output=True,
+                            text=True, timeout=600, env=env, cwd=str(tmp_path))
+    assert second.returncode == 0, second.stderr
+    report = json.loads(second.stdout.strip().splitlines()[-1])
+    assert "parafmu: compiling" not in second.stderr, second.stderr
+    assert report["misses"] == 0 and report["hits"] > 0, report
+    assert {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()} == files
+    # the default system released at rest at 1524 m (5,000 ft): after 1 s it has
+    # fallen, less than in free fall (drag and the risers only hold the capsule back)
+    assert 1524.0 - 0.5 * 9.80665 < report["h"] < 1524.0, report

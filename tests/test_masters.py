@@ -33,6 +33,8 @@ from parafmu.app.runner import IncompleteRun, run_case_fmu
 from parafmu.fmu_src.build_wind import build_wind_fmu
 from parafmu.model.parameters import replace_windfield
 
+pytestmark = [pytest.mark.masters, pytest.mark.fmu]
+
 TOLERANCE = 1e-9
 CASES = ["case01", "case02", "case03", "case04", "case05", "case06a", "case06b", "case06c",
          "case07"]

@@ -242,6 +242,7 @@ def test_three_canopy_pendulum_frequency_matches_a_free_decay_of_the_fmu(fmu_fac
     assert sigma / math.hypot(omega, sigma) == pytest.approx(pendulum.zeta, rel=0.02)
 
 
+@pytest.mark.slow
 def test_margins_keep_what_they_computed_when_a_search_fails():
     """Orion-like cluster: the loop's margins are computed; the C_N_alpha search needs
     trims at C_N_alpha = -0.5, where the cone has no equilibrium: it fails and says so,

@@ -128,6 +128,7 @@ def host(python, fmu, tmp_path):
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_fmu_runs_in_another_python_and_names_what_is_missing(fmu, other_venv, tmp_path):
     built_by = sys.version_info[:2]
     # fmpy brings numpy, but not scipy: the FMU says so instead of failing obscurely
