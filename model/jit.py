@@ -21,9 +21,9 @@ The FMU carries its own copy of the package, imported under another name
 it shares this cache with the installed package: a kernel's files are named by its
 module's last name and its qualified name (``dynamics.rhs_kernel-275.py311.nbi``), not
 by the package's import name, and the one thing numba's cache data names a module
-by, the kernel's environment (that module's globals, imported when loaded), is saved
-without the package's name and given back the loading copy's own module. What one
-copy compiled the other loads without compiling.
+by (the kernel's environment, that module's globals, and its descriptor, whose module
+numba imports to make the kernel callable) is given the loading copy's own module.
+What one copy compiled the other loads without compiling, or importing the other.
 
 A kernel is looked for, in this order, in ``$NUMBA_CACHE_DIR/parafmu`` (when set), in
 ``$PARAFMU_CACHE_DIR``, else ``$XDG_CACHE_HOME/parafmu``, else ``~/.cache/parafmu``
@@ -318,9 +318,9 @@ def _local(saved):
     return _rebuild_env(module, consts, env_name)
 
 
-#: Where :meth:`CompileResult._reduce`'s payload holds the environment and the
-#: referenced environments.
-_ENV, _REFERENCED_ENVS = 2, 8
+#: Where :meth:`CompileResult._reduce`'s payload holds the function's descriptor, its
+#: environment and the referenced environments.
+_FNDESC, _ENV, _REFERENCED_ENVS = 1, 2, 8
 
 _CACHE_CLASS = []
 
@@ -378,6 +378,10 @@ def _kernel_cache_class():
 
         def rebuild(self, target_context, payload):
             payload = list(payload)
+            # the function's module, which numba imports to make the kernel callable:
+            # this copy's module of that name, not the compiling copy's
+            fndesc = payload[_FNDESC]
+            fndesc.modname = f"{_PACKAGE}.{fndesc.modname.rpartition('.')[2]}"
             payload[_ENV] = _local(payload[_ENV])
             payload[_REFERENCED_ENVS] = tuple(_local(e) for e in payload[_REFERENCED_ENVS])
             return super().rebuild(target_context, tuple(payload))
