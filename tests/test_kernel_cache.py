@@ -122,7 +122,7 @@ if config["full"]:  # every module (every kernel decorated), two kernels compile
     result = []
     for h in (0.0, 1500.0, 30000.0):
         result += [float(v) for v in atmosphere.us1976(h)]
-        us1976_code = sys.modules[name + ".choices"].AtmosphereModel.US1976
+        us1976_code = int(sys.modules[name + ".choices"].AtmosphereModel.US1976)  # an int: the enum class differs per copy
         result.append(float(atmosphere.density(us1976_code, h, 0.0, 0.0, 0.0)))
 else:
     kernels = importlib.import_module(name + ".kernels")
