@@ -47,7 +47,10 @@ _PROBE = "import sys, venv; print(sys.version_info[0], sys.version_info[1], sys.
 
 def _pyenv_pythons() -> list[str]:
     roots = [os.environ.get("PYENV_ROOT"), str(Path.home() / ".pyenv")]
-    if shutil.which("pyenv"):
+    executable = shutil.which("pyenv")
+    if executable:   # <root>/bin/pyenv (a HOME elsewhere does not move the installation)
+        roots.append(str(Path(executable).resolve().parents[1]))
+    if executable:
         try:
             asked = subprocess.run(["pyenv", "root"], capture_output=True, text=True,
                                    timeout=60, env=_host_env())
@@ -147,15 +150,24 @@ def test_fmu_runs_in_another_python_and_names_what_is_missing(fmu, other_venv, t
     assert there["h"][-1] == pytest.approx(1524.0 - 10.4219, rel=1e-6)
 
 
-def _mapped_libpython() -> Path:
-    """The libpython this process has mapped (Linux: /proc/self/maps), independently
-    of how the build looks for it."""
+def _mapped_libpythons() -> set[Path]:
+    """The libpython files this process has mapped (Linux: /proc/self/maps),
+    independently of how the build looks for it: none for an interpreter with libpython
+    linked in statically (Debian's /usr/bin/python3)."""
     maps = Path("/proc/self/maps").read_text()
-    found = {line.split(None, 5)[5] for line in maps.splitlines()
-             if len(line.split(None, 5)) == 6
-             and re.search(r"/libpython3[^/]*\.so", line.split(None, 5)[5])}
-    assert len(found) == 1, f"this process maps {len(found)} libpython: {found}"
-    return Path(found.pop().strip())
+    return {Path(line.split(None, 5)[5].strip()) for line in maps.splitlines()
+            if len(line.split(None, 5)) == 6
+            and re.search(r"/libpython3[^/]*\.so", line.split(None, 5)[5])}
+
+
+def _library_version(path: Path) -> str:
+    """Py_GetVersion() of a libpython, loaded in a process of its own."""
+    code = ("import ctypes, sys; lib = ctypes.CDLL(sys.argv[1]); "
+            "lib.Py_GetVersion.restype = ctypes.c_char_p; print(lib.Py_GetVersion().decode())")
+    run = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    return run.stdout.strip()
 
 
 def test_fmu_records_the_builds_libpython(fmu):
@@ -170,6 +182,10 @@ def test_fmu_records_the_builds_libpython(fmu):
     assert recorded.is_absolute() and recorded.is_file(), lines[0]
     assert recorded.name in {sysconfig.get_config_var("INSTSONAME"),
                              sysconfig.get_config_var("LDLIBRARY")}
-    assert os.path.samefile(recorded, _mapped_libpython())
+    mapped = _mapped_libpythons()
+    if mapped:   # the interpreter runs on a shared libpython: that one
+        assert len(mapped) == 1 and os.path.samefile(recorded, mapped.pop()), mapped
+    # either way, the library is this Python's version (a C host will run on it)
+    assert _library_version(recorded).split()[0] == sys.version.split()[0]
     assert lines[1] == sys.base_prefix
     assert str(Path(numpy.__file__).parents[1]) in lines[2:]
