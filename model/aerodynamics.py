@@ -24,6 +24,20 @@ downdraft overflowed within a second). So, with C_N ≥ 0, the aerodynamic force
 accelerates a canopy along its motion through the air. Only the ``geometric``
 definition with ``q_fixed`` keeps the law as stated: its force is prescribed,
 independent of the flow.
+Beyond the linear range (``wind`` definition, the linear law: no table), the static
+coefficients turn into the resultant along the relative wind w = cos α·e + sin α·n::
+
+    C_A(α) = (1 − s)·C_A + s·C_A·cos α,   C_N(α) = (1 − s)·C_N,lin(α) + s·C_A·sin α,
+    s = smoothstep((α − α_L)/(2α_L)) (0 up to α_L = ``aero.linear_limit``, 1 from 3α_L)
+
+so that at any angle the force stays bounded and, past 3α_L, is the canopy's drag
+q·S·C_A along w: the bluff-body limit of point-mass parachute models (drag along the
+relative wind, C_D = C_A), which never lets the canopies lift a system in still air.
+With C_Nα = C_A (the default) the linear law is this resultant's expansion to first
+order in α; the linear law unchanged at large α would carry the full axial force C_A
+along a riser the flow meets almost side-on (at α = 79° a drop at 50 m/s across and
+10 m/s down climbed 14 m). Inside α_L the law is exactly the linear one.
+
 The C_Nα̇ term is non-dimensionalised with ℓ_ref/(2V), ℓ_ref = D0 by default and
 V = √(2q/ρ); the appendix does not state this choice, it is recorded in the cases.
 
@@ -140,3 +154,16 @@ def force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs, c_axial, c_normal, damp
         f1 -= turning * r1
         f2 -= turning * r2
     return f0, f1, f2
+
+
+@inline
+def beyond_linear(c_axial, c_normal, alpha, c_drag, limit):
+    """The static coefficients past the linear range (see the module text): the linear
+    ones (c_axial, c_normal) up to ``limit`` [rad], the resultant along the relative
+    wind C_D·(cos α, sin α) from 3·limit, a smoothstep between."""
+    if alpha <= limit:
+        return c_axial, c_normal
+    x = min((alpha - limit) / (2.0 * limit), 1.0)
+    s = x * x * (3.0 - 2.0 * x)
+    return ((1.0 - s) * c_axial + s * c_drag * math.cos(alpha),
+            (1.0 - s) * c_normal + s * c_drag * math.sin(alpha))

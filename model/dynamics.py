@@ -33,9 +33,9 @@ import math
 
 import numpy as np
 
-from .aerodynamics import damping_factor, flow, force
+from .aerodynamics import beyond_linear, damping_factor, flow, force
 from .atmosphere import density
-from .choices import RiserModel
+from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
@@ -101,6 +101,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     angle = int(glob[G.aero_angle])
     q_fixed = glob[G.aero_q_fixed]
     gravity = glob[G.environment_gravity]
+    linear_limit = glob[G.aero_linear_limit]
     table_rows = count_rows(tables, AERO)
     profile_rows = count_rows(tables, PROFILE)
     base_n, base_e, base_d = wind_base(t, u, glob)
@@ -130,6 +131,9 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
             c_axial, c_normal = _static_coefficients(chutes, i, tables, table_rows, alpha)
             if behind:  # the air meets the canopy from behind: the axial force opposes it
                 c_axial = -c_axial
+            if angle == AeroAngle.WIND and table_rows == 0:   # bounded at any angle
+                c_axial, c_normal = beyond_linear(c_axial, c_normal, alpha, chutes[i, C.CA],
+                                                  linear_limit)
             damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, q * chutes[i, C.area],
                                c_axial, c_normal, damping, angle)

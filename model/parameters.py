@@ -331,6 +331,15 @@ class AeroParameters(_Group):
     q_fixed: float = real(0.0, "Pa", "fixed dynamic pressure q_inf (0: computed from the air speed)",
                           low=0.0, valid=(0.0, 1e6),
                           why="parachutes open below 1e5 Pa; 1e6 Pa is 1.3 km/s at sea level")
+    linear_limit: float = real(math.radians(20.0), "rad",
+                               "angle of attack to which the linear C_N law holds (wind "
+                               "definition, no table); from there to 3x it the coefficients "
+                               "turn into the resultant along the relative wind, C_A cos(alpha), "
+                               "C_A sin(alpha)",
+                               low=0.0, low_open=True,
+                               valid=(math.radians(1.0), math.radians(60.0)),
+                               why="from 1 deg to 60 deg (the resultant then from 180 deg): "
+                                   "a parachute's linear range is some 10 to 20 deg")
     table: tuple = field(default=(), metadata=dict(
         description="canopy aerodynamics for all canopies: (alpha [rad], C_A, C_N) rows, "
                     "alpha increasing; when given it replaces C_A and the static part of "

@@ -59,11 +59,26 @@ def test_locked_risers_in_a_downdraft_faster_than_the_descent_run_finite():
     flow from behind, as a drag does: the system falls with the air, and recovers."""
     values = {"riser.model": 2, "windfield.d": 16.10538564228429,
               "chute[1].init_flyout_rate": 0.12951808412793048}
-    kind, result = outcome(values)
+    kind, result = outcome(values, stop_time=1.5)
     assert kind == "ran"
     assert min(result["chute[1].alpha"][0], result["chute[2].alpha"][0]) > math.pi / 2
-    # the drag acts with the weight: the system catches up with the air within 1 s
-    assert result["capsule.vrel_d"][-1] > -0.1
+    # the drag acts with the weight: the system has caught up with the air by 1.5 s
+    # (a drag-only point mass does at 1.06 s: see the next test)
+    assert result["capsule.vrel_d"][-1] > 0.0
+
+
+def test_locked_system_at_rest_in_a_downdraft_catches_up_as_a_drag_only_point_mass():
+    """From rest in a downdraft w the relative speed obeys dv/dt = g (1 + v²/V²) while the
+    air comes from below (V the terminal speed): v = V tan(g t/V − atan(w/V))."""
+    w = 16.10538564228429
+    p = Parameters().with_values({"riser.model": 2, "windfield.d": w})
+    r = Simulator(p).run(1.0, 0.01)
+    g = p.environment.gravity
+    v_term = math.sqrt(2 * p.total_mass * g
+                       / (p.atmosphere.rho0 * sum(c.reference_area for c in p.chutes) * p.chutes[0].CA))
+    t = r["time"]
+    closed = v_term * np.tan(g * t / v_term - math.atan(w / v_term))
+    assert np.max(np.abs(r["capsule.vrel_d"] - closed)) <= 1e-6 * w
 
 
 @pytest.mark.parametrize("riser_model", [0, 1, 2])
