@@ -116,18 +116,25 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
         up_x[k] += step
         down_x[k] -= step
         C[:, k] = (signals(up_x) - signals(down_x)) / (2 * step)
-    # the common coefficient fed back: the canopies' mean normal-force coefficient
-    gains = np.zeros((1, 2 * n))
-    for i, chute in enumerate(params.chutes, 1):
-        altitude = -r0[i][2]
-        rho = density(int(params.atmosphere.model), altitude, params.atmosphere.rho0,
-                      params.atmosphere.A, params.atmosphere.B)
-        v_ref = math.sqrt(2 * y[f"chute[{i}].q"] / rho)     # V = sqrt(2q/rho) at canopy i
-        gains[0, 2 * (i - 1):2 * i] = np.array(
-            [chute.CN_alpha, chute.CN_alphadot * chute.damping_length / (2 * v_ref)]) / n
+    gains = _mean_coefficient_gains(params, y, r0)
     # kept as a state space: its frequency response is exact, where a transfer
     # function of this order would drown in cancelling near-zero coefficients
     return control.ss(A, B, -gains @ C, 0.0), point
+
+
+def _mean_coefficient_gains(params, y, positions) -> np.ndarray:
+    """The feedback row of the loop: the canopies' mean normal-force coefficient from
+    each one's (α_i, θ̇_i), [C_Nα,i, C_Nα̇,i·ℓ_ref,i/(2V_i)]/N, with V_i = √(2q_i/ρ_i) at
+    canopy i (``positions``: the bodies' positions at the trim, y its outputs)."""
+    n = params.n_chutes
+    gains = np.zeros((1, 2 * n))
+    for i, chute in enumerate(params.chutes, 1):
+        rho = density(int(params.atmosphere.model), -positions[i][2], params.atmosphere.rho0,
+                      params.atmosphere.A, params.atmosphere.B)
+        v_ref = math.sqrt(2 * y[f"chute[{i}].q"] / rho)
+        gains[0, 2 * (i - 1):2 * i] = np.array(
+            [chute.CN_alpha, chute.CN_alphadot * chute.damping_length / (2 * v_ref)]) / n
+    return gains
 
 
 def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE) -> Margins:

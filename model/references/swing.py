@@ -445,22 +445,18 @@ def symmetric_flyout(t, *, mass_load, mass_canopy, riser_length, q_inf, area, CA
                    atol=np.array([1e-15, 1e-15, 1e-12 * v_scale, 1e-13 * v_scale]))
     phi, phi_dot, z, zd = y
     pdd, zdd, tension = _flyout_accels(phi, phi_dot, *args)
+    return {"phi": phi, "phi_dot": phi_dot, "phi_ddot": pdd, "z_load": z, "v_load_d": zd,
+            "a_load_d": zdd, **_scissors_canopies(phi, phi_dot, z, zd, ell),
+            "tension": tension}
+
+
+def _scissors_canopies(phi, phi_dot, z, zd, ell) -> dict:
+    """The two canopies' velocities and positions in the swing plane, mirror images
+    about the load's vertical (load at h = 0, depth z, riser angle phi)."""
     c, s = np.cos(phi), np.sin(phi)
-    return {
-        "phi": phi,
-        "phi_dot": phi_dot,
-        "phi_ddot": pdd,
-        "z_load": z,
-        "v_load_d": zd,
-        "a_load_d": zdd,
-        "v_canopy1_h": ell * phi_dot * c,
-        "v_canopy2_h": -ell * phi_dot * c,
-        "v_canopy_d": zd + ell * phi_dot * s,
-        "r_canopy1_h": ell * s,
-        "r_canopy2_h": -ell * s,
-        "r_canopy_d": z - ell * c,
-        "tension": tension,
-    }
+    return {"v_canopy1_h": ell * phi_dot * c, "v_canopy2_h": -ell * phi_dot * c,
+            "v_canopy_d": zd + ell * phi_dot * s, "r_canopy1_h": ell * s,
+            "r_canopy2_h": -ell * s, "r_canopy_d": z - ell * c}
 
 
 def flyout_equilibrium(*, mass_load, mass_canopy, riser_length, q_inf, area, CA, CN_alpha,
