@@ -7,8 +7,10 @@ NED [m, m/s], laid out as :mod:`.layout` declares. Input u: the external wind
 Gravity g = (0, 0, ``environment.gravity``) is uniform (Earth's 9.80665 m/s² by default;
 Mars or Titan by the parameter). Each canopy i carries its weight m_i·g and the
 aerodynamic force F_i
-(:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude); the capsule
-carries its weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
+(:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude), scaled while
+the canopy inflates (``chute[i].fill_start`` ≥ 0) by its share of the full drag area,
+((t − t_s)/t_fill)^n from 0 at t_s to 1 at t_s + t_fill; the capsule carries its
+weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
 e_i = d_i/|d_i|, d_i = r_i − r_0 (a canopy exactly on the attach point, d_i = 0, has no
 direction: e_i is then taken vertical, up, and not turning)::
 
@@ -59,6 +61,18 @@ def norm3(a, b, c):
         a, b, c = a / scale, b / scale, c / scale
         return scale * math.sqrt(a * a + b * b + c * c)
     return math.sqrt(square)
+
+
+@inline
+def inflation(t, start, fill_time, exponent):
+    """The inflating canopy's share of its full drag area at time t [s]: 0 before
+    ``start``, ((t − start)/t_fill)^n while it fills, 1 after (the inflation law of
+    Pflanz's opening-load analysis, from zero drag area)."""
+    if t <= start:
+        return 0.0
+    if t >= start + fill_time:
+        return 1.0
+    return ((t - start) / fill_time) ** exponent
 
 
 @inline
@@ -135,7 +149,11 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                 c_axial, c_normal = beyond_linear(c_axial, c_normal, alpha, chutes[i, C.CA],
                                                   linear_limit)
             damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)
-            f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, q * chutes[i, C.area],
+            qs = q * chutes[i, C.area]
+            if chutes[i, C.fill_start] >= 0.0:   # inflating: a share of the full drag area
+                qs *= inflation(t, chutes[i, C.fill_start], chutes[i, C.fill_time],
+                                chutes[i, C.fill_exponent])
+            f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
         work[i, W.force_n], work[i, W.force_e] = f0, f1
         work[i, W.force_d] = f2 + chutes[i, C.mass] * gravity

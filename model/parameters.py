@@ -285,6 +285,16 @@ class ChuteParameters(_Group):
                                    valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
     init_azimuth_rate: float = real(0.0, "rad/s", "initial rate of the azimuth angle",
                                     valid=(-10.0, 10.0), why="swings of at most 10 rad/s")
+    fill_start: float = real(-1.0, "s", "time the canopy starts inflating from zero drag "
+                             "area (negative: open from the start)",
+                             valid=(-1e6, 1e6), why="a mission's day is 1e5 s")
+    fill_time: float = real(1.0, "s", "inflation time t_fill: the drag area grows as "
+                            "((t - fill_start)/t_fill)^n to its full value",
+                            low=0.0, low_open=True, valid=(1e-3, 1e3),
+                            why="canopies fill in a few milliseconds (drogues) to minutes")
+    fill_exponent: float = real(1.0, "1", "inflation exponent n of the drag-area growth",
+                                low=0.0, low_open=True, valid=(0.1, 12.0),
+                                why="Pflanz's fill curves use n from 1/2 to 6 and more")
 
     # The canopy's size is one fact, S0 = pi D0^2 / 4: either field may be given (the
     # other 0), and every consumer reads these derived values (checked by
@@ -393,9 +403,9 @@ class EnvironmentParameters(_Group):
     """The planet: gravity (the atmosphere's density law is ``atmosphere.*``)."""
 
     gravity: float = real(G0, "m/s2", "gravitational acceleration, uniform (flat planet)",
-                          low=0.0, low_open=True, valid=(0.01, 30.0),
-                          why="from small moons (Enceladus 0.11) to beyond Jupiter's 24.8; "
-                              "Earth 9.80665, Mars 3.72076, Titan 1.352")
+                          low=0.0, valid=(0.0, 30.0),
+                          why="from none (opening-load studies, Pflanz) and small moons to "
+                              "beyond Jupiter's 24.8; Earth 9.80665, Mars 3.72076, Titan 1.352")
 
 
 @dataclass(frozen=True)

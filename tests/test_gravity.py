@@ -40,11 +40,12 @@ def test_free_fall_without_drag_accelerates_at_the_planets_gravity():
     assert r["h"][-1] == pytest.approx(5000.0 - 0.5 * MARS, rel=1e-12)
 
 
-@pytest.mark.parametrize("value", [0.0, -9.8, 0.005, 31.0, math.inf, math.nan])
+@pytest.mark.parametrize("value", [-9.8, -1e-9, 31.0, math.inf, math.nan])
 def test_gravity_out_of_range_is_refused_by_name(value):
     with pytest.raises(ParameterError, match=r"environment\.gravity"):
         Parameters().with_values({"environment.gravity": value})
 
 
-def test_earth_is_the_default():
+def test_earth_is_the_default_and_none_is_allowed():
     assert Parameters().environment.gravity == 9.80665
+    assert Parameters().with_values({"environment.gravity": 0.0}).environment.gravity == 0.0
