@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model.outputs import CHUTE_OUTPUTS, GLOBAL_OUTPUTS
+from ..model import report_units
 from ..model.report_units import UNITS, report_unit
 from .figures import DERIVED_UNITS
 
@@ -102,5 +103,4 @@ def display_unit(unit: str) -> str:
 
 def to_report(values, unit: str):
     """Values in SI ``unit`` converted to the report's unit, and that unit."""
-    name, size = report_unit(unit)
-    return np.asarray(values) / size, name
+    return report_units.to_report(np.asarray(values), unit)

@@ -26,9 +26,7 @@ from .labels import REPORT_UNITS, Quantity, describe, display_unit, to_report
 from .panels import (ZOOM_PERIODS, error_limits, error_ticks, oscillation_period,
                      plain_ticks, running_range, value_limits, windows)
 
-DISPLAY = REPORT_UNITS   # the former name of the SI → report unit table
-__all__ = ["Comparison", "comparisons", "comparison_figure", "case_figure", "to_report",
-           "DISPLAY"]
+__all__ = ["Comparison", "comparisons", "comparison_figure", "case_figure", "to_report"]
 
 _FMU = dict(color="tab:blue", lw=2.2, label="parafmu FMU")
 _REFERENCE = dict(color="tab:red", lw=1.4, ls="--", label="analytic reference")

@@ -141,9 +141,7 @@ def in_units(table, system: str):
         return out
     for name, unit in table.attrs["units"].items():
         if unit in REPORT_UNITS:
-            target, size = REPORT_UNITS[unit]
-            out[name] = table[name] / size
-            out.attrs["units"][name] = target
+            out[name], out.attrs["units"][name] = report_units.to_report(table[name], unit)
     if table.attrs.get("touchdown"):
         out.attrs["touchdown"] = touchdown(out)
     return out

@@ -31,16 +31,10 @@ import numpy as np
 from parafmu.model import layout
 from parafmu.model.dynamics import f
 from parafmu.model.interface import INPUT_NAMES
-from parafmu.model.layout import body_name
 from parafmu.model.outputs import compute_outputs, output_names
 from parafmu.model.workspace import workspace
 
 INPUTS = list(INPUT_NAMES)
-
-
-def body_names(n_chutes: int) -> list[str]:
-    """``capsule``, ``chute[1]`` … ``chute[N]``: the bodies in state order."""
-    return [body_name(b) for b in range(n_chutes + 1)]
 
 
 def state_names(n_chutes: int) -> list[str]:

@@ -138,8 +138,8 @@ class Trim:
             rows.append(("orbit rate", self.rate, "rad/s"))
         rows = [(name, value, unit, *to_report(value, unit)) for name, value, unit in rows]
         left = self.residual_accelerations()
-        for b, name in enumerate(["capsule"] + [f"chute[{i}]" for i in
-                                                range(1, self.params.n_chutes + 1)]):
+        for b in range(self.params.n_chutes + 1):
+            name = layout.body_name(b)
             a = float(np.linalg.norm(left[b]))
             if b == 0 and self.q_fixed:
                 label = "common acceleration (q prescribed: not balanced)"
@@ -396,7 +396,7 @@ def _starting_states(params, kind):
 
 def _not_found(kind, problem, residual, acc, worst, tolerance) -> "TrimError":
     """The error of a solve that did not reach the tolerance, naming the worst body."""
-    body = "capsule" if worst == 0 else f"chute[{worst}]"
+    body = layout.body_name(worst)
     left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
     return TrimError(
         f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
