@@ -77,10 +77,10 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
     """
     axes, rates, lengths = [], [], []
     for c in params.chutes:
-        e, de_f, de_a = _direction(c.init_flyout, c.init_azimuth)
+        e, rate = _swing_velocity(c, c.init_flyout, c.init_azimuth, c.riser_length)
         axes.append(e)
         lengths.append(c.riser_length)
-        rates.append(c.riser_length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
+        rates.append(rate)
     model = params.riser.model
     u = np.asarray(u, dtype=float)
     if params.init.equilibrium and model != RiserModel.LOCKED:
@@ -174,9 +174,15 @@ def _kicks(params, dirs, lengths) -> list:
         # a vertical riser has no azimuth of its own: the given one says where the
         # flyout rate moves the canopy
         azimuth = math.atan2(e[1], e[0]) if horizontal > 1e-9 else c.init_azimuth
-        _, de_f, de_a = _direction(flyout, azimuth)
-        kicks.append(length * (c.init_flyout_rate * de_f + c.init_azimuth_rate * de_a))
+        kicks.append(_swing_velocity(c, flyout, azimuth, length)[1])
     return kicks
+
+
+def _swing_velocity(chute, flyout, azimuth, length):
+    """The riser direction e at (flyout, azimuth) and the canopy's velocity relative to
+    the capsule from its given rates, ℓ·(φ̇·∂e/∂φ + χ̇·∂e/∂χ)."""
+    e, de_f, de_a = _direction(flyout, azimuth)
+    return e, length * (chute.init_flyout_rate * de_f + chute.init_azimuth_rate * de_a)
 
 
 def _tangent(e: np.ndarray) -> np.ndarray:
