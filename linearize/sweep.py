@@ -11,7 +11,7 @@ carry one ``track`` number, and the figure joins a track's points.
 :func:`find_neutral` scans C_Nα̇ outward from ``center`` (0 by default) in both
 directions, following every mode, oscillatory or real, and returns the first value at
 which any of them crosses into the right half-plane (Re λ from ≤ 0 to > 0, refined by
-Brent's method on that mode), with the mode's name; :func:`neutral_cn_alphadot` is
+regula falsi on that mode, followed by continuity), with the mode's name; :func:`neutral_cn_alphadot` is
 its value.
 
 With the prescribed (geometric) aerodynamics the only damping of the swing is the
@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
+from scipy.optimize import linear_sum_assignment
 
 from .modes import DEGENERATE, NOISE, SWING_FAMILY, modes
 from .trim import TOLERANCE, trim
@@ -225,8 +225,8 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
     step, ± 2·step … up to ± limit, both sides) by :func:`follow`; those already
     unstable at the centre are set aside (followed, but not watched). Where a watched
     mode is stable (or not yet listed) at one scanned value and unstable at the next,
-    Brent's method finds the root of its Re λ, the mode followed through all the
-    model's eigenvalues by its eigenvector; the crossing nearest the centre is
+    regula falsi finds the root of its Re λ, the mode followed by continuity (see
+    :func:`_refine`); the crossing nearest the centre is
     returned, with the mode's name. A mode neutral at the centre and unstable at the
     first step gives the centre itself. A mode that turns unstable and stable again
     within one step is not seen: make ``step`` smaller.
@@ -250,7 +250,8 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
             far, mapping = follow(at, near_value, near, far_value)
             far_flags = _carry(near_flags, mapping)
             if _growth(near, near_flags)[0] <= 0.0 < _growth(far, far_flags)[0]:
-                brackets.append((near_value, near, near_flags, far_value, far, far_flags))
+                brackets.append((near_value, near, near_flags, far_value, far, far_flags,
+                                 mapping))
             sides[sign] = (far_value, far, far_flags)
         if brackets:
             break
@@ -261,11 +262,12 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
             f"{center:g} ± {limit:g}" + (f" (unstable throughout: {', '.join(unstable)})"
                                          if unstable else ""))
     results = []
-    for near_value, near, near_flags, far_value, far, far_flags in brackets:
-        for culprit, flag in zip(far, far_flags):
+    for near_value, near, near_flags, far_value, far, far_flags, mapping in brackets:
+        for j, (culprit, flag) in enumerate(zip(far, far_flags)):
             if flag or not culprit.eigenvalue.real > _limit(culprit):
                 continue
-            value, lam = _refine(params, kind, tolerance, culprit, near_value, far_value, xtol)
+            value, lam = _refine(at, (near_value, near, mapping[j]), (far_value, far, j),
+                                 xtol)
             # named where it crosses (the listed mode nearest in shape)
             there = modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
             name = max(there, key=lambda m: abs(np.vdot(culprit.vector, m.vector)) ** 2
@@ -275,25 +277,67 @@ def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center
     return min(results, key=lambda r: (abs(r.value - center), -r.eigenvalue.imag))
 
 
-def _refine(params, kind, tolerance, culprit, near_value, far_value, xtol):
-    """Where ``culprit`` (unstable at ``far_value``) has Re λ = 0, followed through
-    every eigenvalue of the linear model (also those too slow to be listed, so that a
-    mode whose λ passes through zero is followed there) by its eigenvector."""
-    from .modes import linearize
+def _refine(at, stable, unstable, xtol, iterations=100):
+    """Where the mode followed from ``stable`` to ``unstable`` has Re λ = 0.
 
-    def eigenvalue(value):
-        point = trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance)
-        values, vectors = np.linalg.eig(np.asarray(linearize(point).A))
-        unit = vectors / np.linalg.norm(vectors, axis=0)
-        mac = np.abs(culprit.vector.conj() @ unit) ** 2
-        return complex(values[int(np.argmax(mac))])
+    Each end is (C_Nα̇, its modes, the mode's index in them, or None at the stable end
+    for a mode that appeared within the step). The mode is followed into each trial
+    value by :func:`follow` from the stable end (continuity of eigenvalue and shape,
+    with halving where the match is not certain — a shape alone is not enough: a real
+    mode nearing zero takes the shape of the symmetry's zero eigenvalue beside it, and
+    a symmetric cluster's repeated eigenvalues have any basis of their eigenspace), and
+    the trial values come from the Illinois variant of regula falsi on its Re λ
+    (bisection where the mode is not seen: a real mode too slow to be listed, i.e.
+    within the listing's noise of its crossing, counts as crossed). Returns the value
+    and the mode's eigenvalue there."""
+    (a, modes_a, index_a), (b, modes_b, index_b) = stable, unstable
+    if index_a is None:      # born within the step (from among the too slow to list)
+        # located to the listing's threshold on |λ| only: 20 halvings are plenty
+        return _appearance(at, a, (b, modes_b, index_b), xtol, 20)
+    fa = modes_a[index_a].eigenvalue.real
+    fb = modes_b[index_b].eigenvalue.real
+    if fa >= 0.0:            # neutral to round-off where the scan left it
+        return a, complex(modes_a[index_a].eigenvalue)
+    side = 0
+    for _ in range(iterations):
+        if abs(b - a) <= xtol:
+            break
+        trial = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not min(a, b) < trial < max(a, b):
+            trial = 0.5 * (a + b)
+        found, mapping = follow(at, a, modes_a, trial)
+        seen = [k for k, i in enumerate(mapping) if i == index_a]
+        ft = found[seen[0]].eigenvalue.real if seen else math.inf
+        if ft > 0.0:         # crossed between a and the trial: the trial is the new b
+            b, fb, modes_b, index_b = trial, ft if seen else fb, found, seen[0] if seen else None
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa, modes_a, index_a = trial, ft, found, seen[0]
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        if not seen:
+            fb = 0.5 * fb    # unseen: fall back toward bisection
+    return 0.5 * (a + b), complex(modes_a[index_a].eigenvalue)
 
-    near = eigenvalue(near_value).real
-    if near >= 0.0:          # neutral to round-off where the scan left it
-        return near_value, eigenvalue(near_value)
-    a, b = sorted((near_value, far_value))
-    value = brentq(lambda v: eigenvalue(v).real, a, b, xtol=xtol)
-    return value, eigenvalue(value)
+
+def _appearance(at, a, unstable, xtol, iterations):
+    """Bisection for where a mode unstable at b, not listed at a (a real mode too slow
+    to be listed there), is first listed and unstable: it is followed back from b."""
+    b, modes_b, index_b = unstable
+    for _ in range(iterations):
+        if abs(b - a) <= xtol:
+            break
+        trial = 0.5 * (a + b)
+        found, mapping = follow(at, b, modes_b, trial)
+        seen = [k for k, i in enumerate(mapping) if i == index_b]
+        if seen and found[seen[0]].eigenvalue.real > 0.0:
+            b, modes_b, index_b = trial, found, seen[0]
+        else:
+            a = trial
+    return 0.5 * (a + b), complex(modes_b[index_b].eigenvalue)
 
 
 def neutral_cn_alphadot(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12,
