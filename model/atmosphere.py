@@ -77,3 +77,28 @@ def density(model, h, rho0, a, b):
     if model == AtmosphereModel.EXPONENTIAL:
         return a * math.exp(-b * h)
     return us1976(h)[0]
+
+
+@inline
+def us1976_slope(h):
+    """dρ/dh [kg/m4] of US1976 at altitude h [m]: hydrostatic within a layer,
+    dP/dH = −g0·ρ and dT/dH = L_b, so dρ/dH = −ρ·(g0/(R·T) + L_b/T), times
+    dH/dh = (r0/(r0 + h))²."""
+    geo = EARTH_RADIUS * h / (EARTH_RADIUS + h)
+    k = 0
+    while k < _TOP_LAYER and geo >= _BASES[k + 1]:
+        k += 1
+    rho, temp, _ = us1976(h)
+    ratio = EARTH_RADIUS / (EARTH_RADIUS + h)
+    return -rho * (G0 / (_R_AIR * temp) + _LAPSE[k] / temp) * ratio * ratio
+
+
+@inline
+def density_slope(model, h, rho, b):
+    """dρ/dh [kg/m4] at altitude h [m] where the density is ``rho``: 0 (constant),
+    −B·ρ (exponential), the hydrostatic slope of US1976."""
+    if model == AtmosphereModel.CONSTANT:
+        return 0.0
+    if model == AtmosphereModel.EXPONENTIAL:
+        return -b * rho
+    return us1976_slope(h)

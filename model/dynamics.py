@@ -16,6 +16,17 @@ direction: e_i is then taken vertical, up, and not turning)::
 
     m_i·a_i = m_i·g + F_i − T_i·e_i,     m_0·a_0 = m_0·g + Σ T_i·e_i
 
+A canopy with enclosed or added air (``chute[i].enclosed_volume``,
+``added_volume_axial``, ``added_volume_normal``; :mod:`.air_mass`) has the inertia
+m_i·I + M_i and the extra force M_i·ẇ − Ṁ_i·v + F_couple,i (the capsule takes
+−F_couple,i)::
+
+    (m_i·I + M_i)·a_i = m_i·g + F_i + [M_i·ẇ − Ṁ_i·v + F_couple,i] − T_i·e_i,
+    m_0·a_0 = m_0·g + Σ (T_i·e_i − F_couple,i)
+
+The riser models below then use the canopy's inertia along its riser, m_i + m_A,i,
+where they divide by m_i, and the fixed system moves with (Σ m_b·I + Σ M_i)·a = Σ F.
+
 Riser models (``riser.model``):
 
 ``elastic`` (1)
@@ -36,13 +47,14 @@ import math
 import numpy as np
 
 from .aerodynamics import beyond_linear, damping_factor, flow, force
-from .atmosphere import density
+from .air_mass import air_force, air_masses, apply_inverse, has_air_mass, solve3
+from .atmosphere import density, density_slope
 from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
 from .tables import AERO, PROFILE, count_rows, interpolate
-from .wind import wind_add_profile, wind_base
+from .wind import wind_add_profile, wind_base, wind_profile_slope
 from .workspace import W, workspace
 
 #: Baumgarte rate of the rigid-riser constraint [1/s]: drift decays at this rate,
@@ -155,9 +167,47 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                                 chutes[i, C.fill_exponent])
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
+        if has_air_mass(chutes, i):
+            f0, f1, f2 = _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b,
+                                        altitude, rho, cn - an, ce - ae, cd - ad, cd,
+                                        f0, f1, f2)
         work[i, W.force_n], work[i, W.force_e] = f0, f1
         work[i, W.force_d] = f2 + chutes[i, C.mass] * gravity
         work[i, W.alpha], work[i, W.q] = alpha, q
+
+
+@inline
+def _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
+                   v0, v1, v2, sink, f0, f1, f2):
+    """The aerodynamic force (f0, f1, f2) plus canopy i's air-mass force beyond −M·a
+    (:mod:`.air_mass`); its air masses and couple into work[i]. ``sink`` is the
+    canopy's inertial v_d (the altitude falls at that rate), v its velocity relative
+    to the air."""
+    m_axial, m_normal = air_masses(chutes, i, rho)
+    climb = -sink
+    dw0, dw1, dw2 = wind_profile_slope(altitude, tables, profile_rows)
+    rho_rate_ratio = density_slope(model, altitude, rho, rho_b) / rho * climb
+    a0, a1, a2, c0, c1, c2 = air_force(
+        m_axial, m_normal, work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d],
+        work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d], work[i, W.length],
+        v0, v1, v2, dw0 * climb, dw1 * climb, dw2 * climb, rho_rate_ratio)
+    work[i, W.air_axial], work[i, W.air_normal] = m_axial, m_normal
+    work[i, W.couple_n], work[i, W.couple_e], work[i, W.couple_d] = c0, c1, c2
+    return f0 + a0, f1 + a1, f2 + a2
+
+
+@inline
+def _couple_sum(chutes, work):
+    """Σ of the canopies' air-mass couples F_couple [N] (the capsule takes −Σ), and
+    whether any canopy has air mass."""
+    s0, s1, s2, any_air = 0.0, 0.0, 0.0, False
+    for i in range(chutes.shape[0]):
+        if has_air_mass(chutes, i):
+            any_air = True
+            s0 += work[i, W.couple_n]
+            s1 += work[i, W.couple_e]
+            s2 += work[i, W.couple_d]
+    return s0, s1, s2, any_air
 
 
 @inline
@@ -219,13 +269,19 @@ def rigid_tensions(X, r, glob, chutes, work, matrix):
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
     beta = CONSTRAINT_RATE
+    s0, s1, s2, any_air = _couple_sum(chutes, work)
     for i in range(n):
+        # the canopy's inertia along its riser: its mass, plus its axial air mass
         mi = chutes[i, C.mass]
+        if has_air_mass(chutes, i):
+            mi = mi + work[i, W.air_axial]
         d0, d1, d2, w0, w1, w2 = _relative(X, r, i)
         gdot = d0 * w0 + d1 * w1 + d2 * w2
         # canopy minus capsule specific force: gravity cancels
         d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
                    + d2 * work[i, W.force_d]) / mi - d2 * glob[G.environment_gravity]
+        if any_air:   # the capsule's share of the air-mass couples, −Σ F_couple
+            d_dot_f += (d0 * s0 + d1 * s1 + d2 * s2) / m0
         g = 0.5 * (work[i, W.length] ** 2 - chutes[i, C.riser_length] ** 2)
         work[i, W.tension] = (w0 * w0 + w1 * w1 + w2 * w2) + d_dot_f + 2.0 * beta * gdot \
             + beta * beta * g
@@ -251,11 +307,42 @@ def _total_force(glob, chutes, work):
 
 
 @inline
+def _locked_acceleration(glob, chutes, work):
+    """The fixed system's common acceleration with air masses: (Σ m_b·I + Σ M_i)·a =
+    Σ F (weights, aerodynamics and the air masses' forces; the couples cancel)."""
+    total, b0, b1, b2 = _total_force(glob, chutes, work)
+    s0, s1, s2, _ = _couple_sum(chutes, work)
+    a00 = a11 = a22 = total
+    a01 = a02 = a12 = 0.0
+    for i in range(chutes.shape[0]):
+        if not has_air_mass(chutes, i):
+            continue
+        m_normal, beta = work[i, W.air_normal], work[i, W.air_axial] - work[i, W.air_normal]
+        e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
+        a00 += m_normal + beta * e0 * e0
+        a11 += m_normal + beta * e1 * e1
+        a22 += m_normal + beta * e2 * e2
+        a01 += beta * e0 * e1
+        a02 += beta * e0 * e2
+        a12 += beta * e1 * e2
+    return solve3(a00, a01, a02, a11, a12, a22, b0 - s0, b1 - s1, b2 - s2)
+
+
+@inline
 def locked_tensions(glob, chutes, work):
     """The fixed system: the axial part of each canopy's constraint force when every
     body moves with the centre of mass (see the module text)."""
     n = chutes.shape[0]
     total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work)
+    if _couple_sum(chutes, work)[3]:
+        a0, a1, a2 = _locked_acceleration(glob, chutes, work)
+        for i in range(n):
+            inertia = chutes[i, C.mass] + (work[i, W.air_axial] if has_air_mass(chutes, i) else 0.0)
+            work[i, W.tension] = (work[i, W.axis_n] * work[i, W.force_n]
+                                  + work[i, W.axis_e] * work[i, W.force_e]
+                                  + work[i, W.axis_d] * work[i, W.force_d]) - inertia * (
+                work[i, W.axis_n] * a0 + work[i, W.axis_e] * a1 + work[i, W.axis_d] * a2)
+        return
     for i in range(n):
         share = chutes[i, C.mass] / total
         work[i, W.tension] = (work[i, W.axis_n] * (work[i, W.force_n] - share * sum_n)
@@ -281,23 +368,35 @@ def accelerations(glob, chutes, work, acc):
     """Body accelerations acc[b] (b = 0 capsule, 1..N canopies) [m/s2]."""
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
+    s0, s1, s2, any_air = _couple_sum(chutes, work)
     if int(glob[G.riser_model]) == RiserModel.LOCKED:
-        total, a0, a1, a2 = _total_force(glob, chutes, work)
-        a0, a1, a2 = a0 / total, a1 / total, a2 / total
+        if any_air:
+            a0, a1, a2 = _locked_acceleration(glob, chutes, work)
+        else:
+            total, a0, a1, a2 = _total_force(glob, chutes, work)
+            a0, a1, a2 = a0 / total, a1 / total, a2 / total
         for b in range(n + 1):
             acc[b, 0], acc[b, 1], acc[b, 2] = a0, a1, a2
         return
     p0, p1, p2 = 0.0, 0.0, 0.0   # the riser pulls on the capsule, sum of T_i e_i [N]
     for i in range(n):
         t = work[i, W.tension]
-        t0, t1, t2 = t * work[i, W.axis_n], t * work[i, W.axis_e], t * work[i, W.axis_d]
+        e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
+        t0, t1, t2 = t * e0, t * e1, t * e2
         p0 += t0
         p1 += t1
         p2 += t2
+        if has_air_mass(chutes, i):   # (m_i·I + M)·a = F − T·e
+            acc[i + 1, 0], acc[i + 1, 1], acc[i + 1, 2] = apply_inverse(
+                chutes[i, C.mass], work[i, W.air_axial], work[i, W.air_normal], e0, e1, e2,
+                work[i, W.force_n] - t0, work[i, W.force_e] - t1, work[i, W.force_d] - t2)
+            continue
         inverse = 1.0 / chutes[i, C.mass]
         acc[i + 1, 0] = (work[i, W.force_n] - t0) * inverse
         acc[i + 1, 1] = (work[i, W.force_e] - t1) * inverse
         acc[i + 1, 2] = (work[i, W.force_d] - t2) * inverse
+    if any_air:   # the capsule takes −Σ F_couple
+        p0, p1, p2 = p0 - s0, p1 - s1, p2 - s2
     acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, glob[G.environment_gravity] + p2 / m0
 
 

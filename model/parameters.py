@@ -204,6 +204,8 @@ class _Group:
 #: Coefficients of the force laws: parachutes have |C| of order 1.
 _COEFFICIENT = (-10.0, 10.0)
 _COEFFICIENT_WHY = "parachute force coefficients are of order 1"
+_AIR_VOLUME_WHY = ("a 116 ft main (D0 35 m) holds about 1e4 m3 of air; 1e7 m3 is a canopy "
+                   "300 m across")
 #: Speeds of a parachute system and of the air: at most 1 km/s (incompressible flow).
 _SPEED = (-1000.0, 1000.0)
 _SPEED_WHY = "the aerodynamics are those of incompressible flow; parachutes fly below 1 km/s"
@@ -295,6 +297,15 @@ class ChuteParameters(_Group):
     fill_exponent: float = real(1.0, "1", "inflation exponent n of the drag-area growth",
                                 low=0.0, low_open=True, valid=(0.1, 12.0),
                                 why="Pflanz's fill curves use n from 1/2 to 6 and more")
+    enclosed_volume: float = real(0.0, "m3", "volume of air carried inside the canopy "
+                                  "(inertia rho V, no net weight; 0: none)",
+                                  low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
+    added_volume_axial: float = real(0.0, "m3", "added (apparent) air volume along the "
+                                     "riser axis: added mass rho V_A (0: none)",
+                                     low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
+    added_volume_normal: float = real(0.0, "m3", "added (apparent) air volume normal to "
+                                      "the riser axis: added mass rho V_N (0: none)",
+                                      low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
 
     # The canopy's size is one fact, S0 = pi D0^2 / 4: either field may be given (the
     # other 0), and every consumer reads these derived values (checked by

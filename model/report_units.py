@@ -31,6 +31,7 @@ DEG = math.pi / 180.0
 UNITS = {
     "m": ("Length", {"m": 1}, (("ft", FT),)),
     "m2": ("Area", {"m": 2}, (("ft2", FT**2),)),
+    "m3": ("Volume", {"m": 3}, (("ft3", FT**3),)),
     "m/s": ("Velocity", {"m": 1, "s": -1}, (("ft/s", FT),)),
     "m/s2": ("Acceleration", {"m": 1, "s": -2}, (("ft/s2", FT),)),
     "kg": ("Mass", {"kg": 1}, (("lb", LBM), ("slug", SLUG))),

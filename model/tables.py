@@ -78,3 +78,17 @@ def interpolate(tables, which, count, x, column):
         k += 1
     w = (x - tables[which, k, 0]) / (tables[which, k + 1, 0] - tables[which, k, 0])
     return tables[which, k, column] + w * (tables[which, k + 1, column] - tables[which, k, column])
+
+
+@inline
+def slope(tables, which, count, x, column):
+    """d/dx of :func:`interpolate` at x: the slope of the row interval holding x (at a
+    row, the interval above it), 0 outside the table (held there)."""
+    last = count - 1
+    if count < 2 or x < tables[which, 0, 0] or x >= tables[which, last, 0]:
+        return 0.0
+    k = 0
+    while tables[which, k + 1, 0] <= x:
+        k += 1
+    return ((tables[which, k + 1, column] - tables[which, k, column])
+            / (tables[which, k + 1, 0] - tables[which, k, 0]))

@@ -8,7 +8,7 @@ u is the external wind (the FMU's ``wind.n|e|d`` inputs), held over a step.
 
 from .jit import inline
 from .parameters import G
-from .tables import PROFILE, count_rows, interpolate
+from .tables import PROFILE, count_rows, interpolate, slope
 
 
 @inline
@@ -39,3 +39,12 @@ def wind_at(t, h, u, glob, tables):
     """Air velocity (N, E, D) [m/s] at time t [s] and altitude h [m], as a tuple."""
     wn, we, wd = wind_base(t, u, glob)
     return wind_add_profile(wn, we, wd, h, tables, count_rows(tables, PROFILE))
+
+
+@inline
+def wind_profile_slope(h, tables, count):
+    """d/dh of the profile wind (N, E, D) [1/s] at altitude h (0 outside the table)."""
+    if count == 0:
+        return 0.0, 0.0, 0.0
+    return (slope(tables, PROFILE, count, h, 1), slope(tables, PROFILE, count, h, 2),
+            slope(tables, PROFILE, count, h, 3))

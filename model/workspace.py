@@ -6,8 +6,9 @@ an array view, costs more than a canopy's whole force computation):
 ``work`` (N × len(W))
     one row per canopy, its columns named by :data:`W`: the external force on the
     canopy (aerodynamics + weight), the riser axis e and its rate ė, the riser
-    length, the angle of attack, dynamic pressure, density, riser tension and the
-    air velocity at the canopy.
+    length, the angle of attack, dynamic pressure, density, riser tension, the
+    air velocity at the canopy, and (a canopy with air mass only: see
+    :mod:`.air_mass`) its air masses along and normal to the axis and the couple.
 ``acc`` ((N+1) × 3)
     body accelerations, capsule first.
 ``matrix`` (N·N)
@@ -29,7 +30,8 @@ from .jit import JIT
 W = IntEnum("W", {name: k for k, name in enumerate((
     "force_n", "force_e", "force_d", "axis_n", "axis_e", "axis_d",
     "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension",
-    "wind_n", "wind_e", "wind_d"))})
+    "wind_n", "wind_e", "wind_d", "air_axial", "air_normal", "couple_n", "couple_e",
+    "couple_d"))})
 
 
 def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -305,10 +305,13 @@ def test_random_parameter_sets_keep_the_invariant():
     rng = np.random.default_rng(20261215)
     declared = [(n, m) for n, m in _declared() if n != "solver.max_step"]
     counts = {"refused": 0, "stopped": 0, "ran": 0}
+    # about 15 parameters changed per draw, however many are declared (more changed
+    # at once mostly draw refused combinations)
+    rate = 15.0 / len(declared)
     for draw in range(200):
         values = {}
         for name, meta in declared:
-            if rng.random() < 0.25:
+            if rng.random() < rate:
                 values[name] = _draw_value(rng, meta)
         if rng.random() < 0.5:   # from 1 ms to the 0.02 s step (to 1 s: few substeps)
             values["solver.max_step"] = float(10 ** rng.uniform(-3, 0))

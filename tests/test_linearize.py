@@ -192,7 +192,10 @@ def test_gain_margin_agrees_with_the_stiffness_parameter_margin():
 
 @pytest.mark.parametrize("name, kind, extra", [
     ("case06b", "descent", {}), ("case07", "flyout", {}),
-    ("case01", "descent", {"riser.model": "rigid"})])
+    ("case01", "descent", {"riser.model": "rigid"}),
+    ("case06b", "descent", {f"chute[{i}].{k}": v for i in (1, 2) for k, v in (
+        ("enclosed_volume", 2000.0), ("added_volume_axial", 3000.0),
+        ("added_volume_normal", 600.0))})])
 def test_fmu_black_box_linearisation_agrees_with_the_model(fmu, name, kind, extra):
     """Swing-mode eigenvalues of the FMU (finite differences through its parameters,
     outputs and get/set state) match the model's linearisation within 1e-4."""
