@@ -37,3 +37,19 @@ class RiserModel(IntEnum):
 def names(enum: type[IntEnum]) -> tuple[str, ...]:
     """The case-file spellings of an enumeration's members, in code order."""
     return tuple(member.name.lower() for member in sorted(enum))
+
+
+class DisreefTrigger(IntEnum):
+    """``chute[i].reef<k>_trigger``: what a reefed stage's disreef time counts from
+    (:mod:`.reefing`)."""
+
+    TIME = 0          #: an absolute time [s]
+    LINE_STRETCH = 1  #: a time after line stretch (``fill_start``; 0 for a canopy open from the start)
+
+
+#: Most reefed stages a canopy may have before it opens in full.
+MAX_REEF_STAGES = 3
+#: ``chute[i].reef_stages``: how many reefed stages the canopy passes through (0: none,
+#: the canopy inflates straight to full); the members are named by the count in words.
+ReefStages = IntEnum("ReefStages", {word: k for k, word in enumerate(
+    ("NONE", "ONE", "TWO", "THREE", "FOUR", "FIVE")[:MAX_REEF_STAGES + 1])})

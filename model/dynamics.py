@@ -8,9 +8,9 @@ Gravity g = (0, 0, ``environment.gravity``) is uniform (Earth's 9.80665 m/s² by
 Mars or Titan by the parameter). Each canopy i carries its weight m_i·g and the
 aerodynamic force F_i
 (:mod:`.aerodynamics`, with ρ and the wind at the canopy's own altitude), scaled while
-the canopy inflates (``chute[i].fill_start`` ≥ 0) by its share of the full drag area,
-((t − t_s)/t_fill)^n from 0 at t_s to 1 at t_s + t_fill; the capsule carries its
-weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
+the canopy inflates (``chute[i].fill_start`` ≥ 0) or is reefed (``reef_stages`` > 0) by
+its share of the full drag area (:mod:`.reefing`; without reefing ((t − t_s)/t_fill)^n
+from 0 at t_s to 1 at t_s + t_fill); the capsule carries its weight. Riser i joins the capsule to canopy i with tension T_i ≥ 0 along
 e_i = d_i/|d_i|, d_i = r_i − r_0 (a canopy exactly on the attach point, d_i = 0, has no
 direction: e_i is then taken vertical, up, and not turning)::
 
@@ -41,6 +41,7 @@ from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
+from .reefing import drag_area_schedule
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base
 from .workspace import W, workspace
@@ -64,15 +65,10 @@ def norm3(a, b, c):
 
 
 @inline
-def inflation(t, start, fill_time, exponent):
-    """The inflating canopy's share of its full drag area at time t [s]: 0 before
-    ``start``, ((t − start)/t_fill)^n while it fills, 1 after (the inflation law of
-    Pflanz's opening-load analysis, from zero drag area)."""
-    if t <= start:
-        return 0.0
-    if t >= start + fill_time:
-        return 1.0
-    return ((t - start) / fill_time) ** exponent
+def drag_area_share(t, chutes, i):
+    """Canopy i's share of its full drag area C_A·S0 at time t (:mod:`.reefing`)."""
+    share, _, _ = drag_area_schedule(t, chutes, i)
+    return share
 
 
 @inline
@@ -150,9 +146,8 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                                                   linear_limit)
             damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)
             qs = q * chutes[i, C.area]
-            if chutes[i, C.fill_start] >= 0.0:   # inflating: a share of the full drag area
-                qs *= inflation(t, chutes[i, C.fill_start], chutes[i, C.fill_time],
-                                chutes[i, C.fill_exponent])
+            if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+                qs *= drag_area_share(t, chutes, i)   # inflating or reefed
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
         work[i, W.force_n], work[i, W.force_e] = f0, f1

@@ -24,7 +24,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .choices import AeroAngle, AtmosphereModel, RiserModel, names
+from .choices import (MAX_REEF_STAGES, AeroAngle, AtmosphereModel, DisreefTrigger,
+                      ReefStages, RiserModel, names)
 # gravity and the report's units (for the defaults) are declared in .report_units
 from .report_units import FT, G0, LBF, LBM, SLUG, SLUG_PER_FT3  # noqa: F401
 
@@ -237,7 +238,57 @@ class CapsuleParameters(_Group):
                        why="parachute loads weigh 100 g to 1000 t")
 
 
+# The reefed stages of a canopy (:mod:`.reefing`): the fields of one stage, declared
+# once, and added to :class:`ChuteParameters` for each stage k = 1..MAX_REEF_STAGES as
+# ``reef<k>_<field>`` (so the packed columns of a stage follow each other, stage after
+# stage: :data:`REEF_STAGE_FIELDS` columns apart).
+def _reef_stage(k: int) -> dict:
+    """The declarations of reefed stage k's fields, by their name after ``reef<k>_``."""
+    return {
+        "ratio": real(1.0, "1", f"reefed stage {k}: area ratio S/S0 to the full canopy",
+                      low=0.0, low_open=True, high=1.0),
+        "CA": real(0.85, "1", f"reefed stage {k}: axial force coefficient C_A of the reefed "
+                   "canopy, on its own area S (its drag area is ratio * CA * S0)",
+                   valid=(0.0, 10.0),
+                   why="a drag coefficient: parachutes have 0.3 to 1.5"),
+        "trigger": choice(DisreefTrigger.LINE_STRETCH,
+                          f"reefed stage {k}: what its disreef time counts from"),
+        "disreef": real(4.0 * k, "s", f"reefed stage {k}: disreef time, absolute or after line "
+                        f"stretch (reef{k}_trigger); line stretch is fill_start, or t = 0 for "
+                        "a canopy open from the start",
+                        valid=(-1e6, 1e6), why="a mission's day is 1e5 s"),
+        "fill_time": real(1.0, "s", f"reefed stage {k}: time to fill, after its disreef, to "
+                          "the next stage (or the full canopy)",
+                          low=0.0, low_open=True, valid=(1e-3, 1e3),
+                          why="canopies fill in a few milliseconds (drogues) to minutes"),
+        "fill_exponent": real(1.0, "1", f"reefed stage {k}: exponent n of the drag-area growth "
+                              "to the next stage after its disreef",
+                              low=0.0, low_open=True, valid=(0.1, 12.0),
+                              why="Pflanz's fill curves use n from 1/2 to 6 and more"),
+    }
+
+
+#: Number of fields (packed columns) of one reefed stage.
+REEF_STAGE_FIELDS = len(_reef_stage(1))
+
+
+def reef_field(k: int, name: str) -> str:
+    """The field (and FMU/case-file key) of reefed stage k: ``reef2_ratio``."""
+    return f"reef{k}_{name}"
+
+
+def _with_reef_stages(cls):
+    """Add the fields of every reefed stage (see :func:`_reef_stage`) to ``cls``."""
+    for k in range(1, MAX_REEF_STAGES + 1):
+        for name, declaration in _reef_stage(k).items():
+            key = reef_field(k, name)
+            cls.__annotations__[key] = int if declaration.metadata["kind"] == "enum" else float
+            setattr(cls, key, declaration)
+    return cls
+
+
 @dataclass(frozen=True)
+@_with_reef_stages
 class ChuteParameters(_Group):
     """One main parachute: canopy particle, aerodynamics and its riser."""
 
@@ -295,6 +346,10 @@ class ChuteParameters(_Group):
     fill_exponent: float = real(1.0, "1", "inflation exponent n of the drag-area growth",
                                 low=0.0, low_open=True, valid=(0.1, 12.0),
                                 why="Pflanz's fill curves use n from 1/2 to 6 and more")
+    reef_stages: int = choice(ReefStages.NONE, "number of reefed stages before the full "
+                              f"canopy (0..{MAX_REEF_STAGES}; each stage's reef<k>_* fields)")
+    # reef<k>_ratio, _CA, _trigger, _disreef, _fill_time, _fill_exponent for k = 1..3
+    # follow (added by _with_reef_stages)
 
     # The canopy's size is one fact, S0 = pi D0^2 / 4: either field may be given (the
     # other 0), and every consumer reads these derived values (checked by
@@ -493,6 +548,49 @@ def _check_geometry(prefix: str, chute: "ChuteParameters") -> None:
                              "a canopy of 1e-3 .. 1e5 m2 reference area (D0 of 3.6 cm to 357 m)")
 
 
+def line_stretch(chute: "ChuteParameters") -> float:
+    """Time of line stretch [s]: when inflation begins (``fill_start``), or 0 for a
+    canopy open from the start (``fill_start`` < 0)."""
+    return chute.fill_start if chute.fill_start >= 0.0 else 0.0
+
+
+def disreef_times(chute: "ChuteParameters") -> list[float]:
+    """The absolute disreef time [s] of each of the canopy's reefed stages."""
+    stretch = line_stretch(chute)
+    return [getattr(chute, reef_field(k, "disreef"))
+            + (stretch if getattr(chute, reef_field(k, "trigger")) == DisreefTrigger.LINE_STRETCH
+               else 0.0)
+            for k in range(1, chute.reef_stages + 1)]
+
+
+def _check_reefing(prefix: str, chute: "ChuteParameters") -> None:
+    """A drag-area schedule that runs in order: each stage disreefs once the transition
+    into it has ended (so the drag area is continuous, one growth law at a time)."""
+    if chute.reef_stages == 0:
+        return
+    if chute.CA <= 0.0:
+        raise ParameterError(f"{prefix}.CA", chute.CA,
+                             f"> 0 with {prefix}.reef_stages = {chute.reef_stages}: the "
+                             "reefed stages' drag areas are shares of the full canopy's C_A S0")
+    stretch = line_stretch(chute)
+    # the end of the transition into stage 1: the initial inflation, or line stretch
+    end = chute.fill_start + chute.fill_time if chute.fill_start >= 0.0 else stretch
+    before = (f"the initial inflation ends at t = {end:g} s" if chute.fill_start >= 0.0
+              else "the canopy is open (reefed) from t = 0")
+    for k, tau in enumerate(disreef_times(chute), start=1):
+        key = reef_field(k, "disreef")
+        relative = getattr(chute, reef_field(k, "trigger")) == DisreefTrigger.LINE_STRETCH
+        if tau < end:
+            frame = (f"after line stretch at t = {stretch:g} s" if relative
+                     else "(an absolute time)")
+            raise ParameterError(
+                f"{prefix}.{key}", getattr(chute, key),
+                f">= {end - stretch if relative else end:g} [s] {frame}: the stages disreef "
+                f"in order, each once the transition into it has ended ({before})")
+        end = tau + getattr(chute, reef_field(k, "fill_time"))
+        before = f"the disreef of stage {k} at t = {tau:g} s fills until t = {end:g} s"
+
+
 def _value(params: "Parameters", name: str) -> Any:
     prefix, key = name.split(".")
     return getattr(getattr(params, prefix), key)
@@ -540,6 +638,7 @@ class Parameters:
         set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
         for i, chute in enumerate(self.chutes):
             _check_geometry(f"chute[{i + 1}]", chute)
+            _check_reefing(f"chute[{i + 1}]", chute)
         for prefix in GROUPS:
             set_(self, prefix, getattr(self, prefix)._validated(prefix))
         for name in TABLES:

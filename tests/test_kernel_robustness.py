@@ -301,11 +301,13 @@ def _draw_table(rng, name):
 
 
 def test_random_parameter_sets_keep_the_invariant():
-    """About 200 draws across the declared ranges (a seeded generator), 0.5 s runs."""
+    """About 400 draws across the declared ranges (a seeded generator), 0.5 s runs (400:
+    with the reefing schedule's 38 parameters most draws are refused, and each outcome
+    must still be seen)."""
     rng = np.random.default_rng(20261215)
     declared = [(n, m) for n, m in _declared() if n != "solver.max_step"]
     counts = {"refused": 0, "stopped": 0, "ran": 0}
-    for draw in range(200):
+    for draw in range(400):
         values = {}
         for name, meta in declared:
             if rng.random() < 0.25:
@@ -320,7 +322,12 @@ def test_random_parameter_sets_keep_the_invariant():
         if kind == "refused":
             named = result.name.split("[")[0] if result.name.startswith(tuple(TABLES)) \
                 else result.name
+            chute = result.name.partition(".")[0]
+            # the checks across values name the value that depends on the others: a
+            # flyout on the equilibrium, a disreef time (or C_A) on a reefing schedule
             assert named in values or named in TABLES or result.name in (
-                "init.equilibrium",) or result.name.endswith("init_flyout"), (values, result)
+                "init.equilibrium",) or result.name.endswith("init_flyout") or (
+                result.name.endswith(("_disreef", ".CA"))
+                and f"{chute}.reef_stages" in values), (values, result)
     # the draws exercise all three outcomes
     assert all(count >= 10 for count in counts.values()), counts
