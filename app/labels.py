@@ -57,6 +57,9 @@ LABELS = {
     "chute[{i}].q": "canopy {i} dynamic pressure",
     "chute[{i}].prox_distance": "canopy {i} distance to the nearest canopy",
     "chute[{i}].prox_angle": "canopy {i} proximity angle",
+    "chute[{i}].drag_area": "canopy {i} drag area",
+    "chute[{i}].stage": "canopy {i} reefing stage",
+    "chute[{i}].peak_tension": "riser {i} peak tension so far",
 }
 
 _SI_UNITS = {name: unit for name, unit, _ in GLOBAL_OUTPUTS + CHUTE_OUTPUTS} | DERIVED_UNITS

@@ -33,6 +33,7 @@ Prints, per scenario:
 from __future__ import annotations
 
 import argparse
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -98,7 +99,8 @@ def null_parafmu_fmu(folder: Path, outputs: int) -> Path:
     from parafmu.fmu_src import packaging
     source = Path(__file__).with_name("null_slave.py").read_text()
     slave = folder / "null_slave.py"
-    slave.write_text(source.replace("OUTPUTS = 42", f"OUTPUTS = {outputs}"))
+    slave.write_text(re.sub(r"^OUTPUTS = \d+$", f"OUTPUTS = {outputs}", source, count=1,
+                            flags=re.MULTILINE))
     return packaging.build(folder / "null", model_identifier="NullParafmu", slave_module=slave,
                            slave_class="NullSlave", description="do-nothing FMU (benchmark)")
 
@@ -181,11 +183,12 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=200000)
     args = parser.parse_args(argv)
     from parafmu.fmu_src.build import build_fmu
+    from parafmu.model.outputs import output_names
 
     tmp = tempfile.mkdtemp(prefix="parafmu-bench-")
     fmu = Path(args.fmu) if args.fmu else build_fmu(tmp, progress=lambda m: None)
     floor = null_fmu(Path(tmp), 3)
-    null = null_parafmu_fmu(Path(tmp), 42)
+    null = null_parafmu_fmu(Path(tmp), len(output_names(2)))   # the built FMU's two canopies
     null_iface = null_interface_fmu(Path(tmp))
     for name, params in scenarios():
         run_scenario(name, params, fmu, floor, null, null_iface, args.repeat)
@@ -287,6 +290,7 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
 
     from parafmu.app.runner import start_values
     from parafmu.model.dynamics import f
+    from parafmu.model.outputs import output_names
     from parafmu.model.simulation import Simulator
 
     stop, step = 100.0, 0.01
@@ -325,7 +329,7 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
     t_ivp_jit, sol_jit = best(lambda: ivp(f, params), max(1, repeat // 2))
     assert sol.nfev == sol_jit.nfev
 
-    assert len(r_fmu.dtype.names) - 1 == 42
+    assert len(r_fmu.dtype.names) - 1 == len(output_names(params.n_chutes))
     three = ["h", "capsule.v_d", "chute[1].tension"]
     null_dir = fmpy.extract(str(null))
     fmpy.simulate_fmu(null_dir, stop_time=1.0, output_interval=step)

@@ -14,7 +14,8 @@ import numpy as np
 
 from .fmi2 import Fmi2Slave
 
-OUTPUTS = 42
+#: the capsule FMU's number of outputs (bench.py writes it: len(output_names(2)))
+OUTPUTS = 48
 #: (name, type, causality, start, unit) of every variable, or None: y0.. and u0..u2
 VARIABLES = None
 

@@ -213,21 +213,21 @@ class CapsuleParachutesSlave(Fmi2Slave):
         self.clock[0] = sim.time
         return Status.OK
 
-    # -- FMU state: the value buffers and clock (in the base class) and the model's
-    #    state vector ------------------------------------------------------------
+    # -- FMU state: the value buffers and clock (in the base class), the model's
+    #    state vector and the run's memory (each riser's peak tension) ----------------
 
     def state_extra(self):
         return {"simulating": self._sim is not None}
 
     def state_arrays(self):
-        return [] if self._sim is None else [self._sim.x]
+        return [] if self._sim is None else [self._sim.x, self._sim.peak_tension]
 
     def restore_extra(self, extra, arrays):
         if not extra.get("simulating"):
             self._sim = None
             self.set_compiled_step(None, None, [])
             return
-        (x,) = arrays
+        x, peak_tension = arrays
         sim = self._sim
         params = self._current_parameters_or_error()
         if sim is None or sim.params != params or sim.x.shape != x.shape:
@@ -236,6 +236,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
             if sim.x.shape != x.shape:
                 raise SlaveError("the FMU state's model state has the wrong size")
         sim.x[:] = x
+        sim.peak_tension = peak_tension
         sim.time = float(self.clock[0])
         self._attach(sim)
 
@@ -247,7 +248,9 @@ class CapsuleParachutesSlave(Fmi2Slave):
 
     def check_state(self, data):
         _, _, _, _, _, arrays, extra = self._decode_state(data)
-        if extra.get("simulating") and (len(arrays) != 1 or arrays[0].size != 6 * (self.n_chutes + 1)):
+        expected = [6 * (self.n_chutes + 1), self.n_chutes]   # x, the peak tensions
+        if extra.get("simulating") and [a.size for a in arrays] != expected:
             raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
-                             f"of {sum(a.size for a in arrays)} values, "
-                             f"{6 * (self.n_chutes + 1)} expected")
+                             f"of {' + '.join(str(a.size) for a in arrays) or 0} values, "
+                             f"{' + '.join(map(str, expected))} expected (state, peak "
+                             "tensions)")

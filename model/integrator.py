@@ -7,6 +7,13 @@ Fixed steps make a run reproducible bit for bit and cheap to roll back. A step w
 end state or outputs are non-finite, or whose end state is below ground, is undone
 (state and outputs as they were) and reported by its status code.
 
+Each riser's peak tension so far is the run's memory (``work``'s ``peak_tension``,
+:mod:`.workspace`): a step raises a trial copy at every substep's point, t + k·h
+(the RK4 stage evaluated there, and the end), and keeps it only if the step is kept.
+The drag-area schedule's instants (line stretch, disreefs, the ends of fills) are not
+stepped to: the drag area is continuous there and only its rate jumps, which costs RK4
+an O(h³) error in the step across it (none when the instant is a substep's point).
+
 The outputs at the end of a step need f(t, x, u) there, which is also the first stage
 of the next step: it is kept (rows 5 and 6 of ``stages``) and used when the next step
 starts from exactly that time, state and input — bit for bit the value it would
@@ -22,7 +29,7 @@ from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import G
-from .workspace import borrow, workspace
+from .workspace import W, borrow, workspace
 
 OK, NON_FINITE, GROUND = 0, 1, 2
 
@@ -116,6 +123,10 @@ def _rk4(t, x, h, steps, kept, t_final, u, glob, chutes, tables, stages, work, a
                     stages[INCREMENT, j] += weight * stages[K, j]
                 continue
         rhs_row(te, stages, STAGE, K, u, glob, chutes, tables, work, acc, matrix)
+        if stage == 0:   # at a substep's point (and at the end): the peak riser tensions
+            for i in range(chutes.shape[0]):
+                if work[i, W.tension] > work[i, W.peak_trial]:
+                    work[i, W.peak_trial] = work[i, W.tension]
         if final:
             return
         weight = _B[stage]
@@ -124,6 +135,16 @@ def _rk4(t, x, h, steps, kept, t_final, u, glob, chutes, tables, stages, work, a
         if stage == 3:
             for j in range(n):
                 x[j] += h * stages[INCREMENT, j]
+
+
+@inline
+def _settle_peaks(work, keep):
+    """End of a step: its peak riser tensions kept (``keep``) or dropped (a step undone)."""
+    for i in range(work.shape[0]):
+        if keep:
+            work[i, W.peak_tension] = work[i, W.peak_trial]
+        else:
+            work[i, W.peak_trial] = work[i, W.peak_tension]
 
 
 @inline
@@ -177,7 +198,9 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
     if status != OK:
         for j in range(n):
             x[j] = stages[BACKUP, j]
+        _settle_peaks(work, False)
         return status
+    _settle_peaks(work, True)
     # keep f(t_end, x, u), evaluated for the outputs, for the next step's first stage
     stages[CACHE_KEY, 0] = 1.0
     stages[CACHE_KEY, 1] = t_end

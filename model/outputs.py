@@ -13,6 +13,14 @@ Definitions:
   ``chute[i].prox_angle`` Appendix J: φ_prox = atan2(Δr·ĵ, Δr·k̂), Δr = r_i − r_other,
   in canopy i's wind axes î = −e_i (canopy to load), ĵ = −î × v_rel/|…|, k̂ = î × ĵ
   (0 where ĵ is undefined: flow along the axis, or a single canopy).
+* ``chute[i].drag_area`` φ(t)·C_A·S0 and ``chute[i].stage`` from the canopy's drag-area
+  schedule (:mod:`.reefing`; C_A is ``chute[i].CA``, also with an aerodynamic table).
+* ``chute[i].peak_tension`` max T_i over the run since initialisation, sampled at every
+  integration (RK4) substep's end, t0 + k·h with h ≤ ``solver.max_step``, which include
+  the communication points (not at the RK4 stages inside a substep). It is memory, kept
+  by the integrator (:mod:`.integrator`): a rejected step leaves it as it was, the FMU
+  state holds it, and between steps it is the larger of that memory and the tension at
+  the current point (at the start: the initial tension).
 """
 
 import math
@@ -22,7 +30,8 @@ from .atmosphere import density
 from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body
-from .parameters import G
+from .parameters import C, G
+from .reefing import drag_area_schedule
 from .wind import wind_at
 from .workspace import W
 
@@ -60,6 +69,12 @@ CHUTE_OUTPUTS = (
     ("chute[{i}].q", "Pa", "dynamic pressure at the canopy"),
     ("chute[{i}].prox_distance", "m", "distance to the nearest other canopy"),
     ("chute[{i}].prox_angle", "rad", "proximity angle in the canopy's wind axes (Appendix J)"),
+    ("chute[{i}].drag_area", "m2", "drag area C_A S in use: the full C_A S0 times the "
+     "canopy's share (inflation, reefing)"),
+    ("chute[{i}].stage", "1", "drag-area stage: 0 before line stretch, k in reefed stage k, "
+     "reef_stages + 1 full"),
+    ("chute[{i}].peak_tension", "N", "largest riser tension so far, over the integration "
+     "steps' points since initialisation"),
 )
 N_GLOBAL = len(GLOBAL_OUTPUTS)
 N_CHUTE = len(CHUTE_OUTPUTS)
@@ -134,11 +149,11 @@ def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, Y, k_out):
         mean_d += X[r, b + S.r_d] - X[r, S.r_d]
     Y[k_out, O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d)
     for i in range(n):
-        _chute_outputs(X, r, i, work, Y, k_out, chute_block(i + 1))
+        _chute_outputs(t, X, r, i, chutes, work, Y, k_out, chute_block(i + 1))
 
 
 @inline
-def _chute_outputs(X, r, i, work, Y, k_out, k):
+def _chute_outputs(t, X, r, i, chutes, work, Y, k_out, k):
     """Canopy i's (0-based) outputs into Y[k_out, k:k + N_CHUTE]."""
     n = work.shape[0]
     b = body(i + 1)
@@ -156,6 +171,11 @@ def _chute_outputs(X, r, i, work, Y, k_out, k):
     distance, angle = _proximity(X, r, i, n, work)
     Y[k_out, k + OC.prox_distance] = distance
     Y[k_out, k + OC.prox_angle] = angle
+    share, _, stage = drag_area_schedule(t, chutes, i)
+    Y[k_out, k + OC.drag_area] = share * chutes[i, C.CA] * chutes[i, C.area]
+    Y[k_out, k + OC.stage] = stage
+    Y[k_out, k + OC.peak_tension] = max(work[i, W.tension],
+                                        max(work[i, W.peak_tension], work[i, W.peak_trial]))
 
 
 @inline

@@ -14,6 +14,7 @@ from .initial import initial_state
 from .integrator import GROUND, NON_FINITE, OK, advance, run_steps, stepper_workspace
 from .outputs import compute_outputs, output_names
 from .parameters import Parameters
+from .workspace import W
 
 
 class DomainError(RuntimeError):
@@ -53,6 +54,18 @@ class Simulator:
         message = domain_violation(self.x, self.y, self.names, ground=ground)
         if message:
             raise DomainError(f"initial outputs: {message}")
+        self.peak_tension = self.workspace[1][:, W.tension]   # the run starts here
+
+    @property
+    def peak_tension(self) -> np.ndarray:
+        """Each riser's peak tension so far [N] (a copy): the run's memory that the
+        ``chute[i].peak_tension`` outputs show (:mod:`.integrator`)."""
+        return self.workspace[1][:, W.peak_tension].copy()
+
+    @peak_tension.setter
+    def peak_tension(self, values) -> None:
+        work = self.workspace[1]
+        work[:, W.peak_tension] = work[:, W.peak_trial] = values
 
     def update_outputs(self) -> np.ndarray:
         """Recompute the output vector ``y`` at the current state and input."""

@@ -7,7 +7,9 @@ an array view, costs more than a canopy's whole force computation):
     one row per canopy, its columns named by :data:`W`: the external force on the
     canopy (aerodynamics + weight), the riser axis e and its rate ė, the riser
     length, the angle of attack, dynamic pressure, density, riser tension and the
-    air velocity at the canopy.
+    air velocity at the canopy; and, not scratch but the run's memory (kept by
+    :mod:`.integrator`), each riser's peak tension so far (``peak_tension``) and the
+    peak including the step under way (``peak_trial``, equal to it between steps).
 ``acc`` ((N+1) × 3)
     body accelerations, capsule first.
 ``matrix`` (N·N)
@@ -29,13 +31,15 @@ from .jit import JIT
 W = IntEnum("W", {name: k for k, name in enumerate((
     "force_n", "force_e", "force_d", "axis_n", "axis_e", "axis_d",
     "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension",
-    "wind_n", "wind_e", "wind_d"))})
+    "wind_n", "wind_e", "wind_d", "peak_tension", "peak_trial"))})
 
 
 def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The scratch arrays (work, acc, matrix) for N canopies."""
-    return (np.zeros((n_chutes, len(W))), np.zeros((n_chutes + 1, 3)),
-            np.zeros(n_chutes * n_chutes))
+    """The scratch arrays (work, acc, matrix) for N canopies; the peak tensions start
+    at -inf (nothing seen yet)."""
+    work = np.zeros((n_chutes, len(W)))
+    work[:, W.peak_tension] = work[:, W.peak_trial] = -np.inf
+    return work, np.zeros((n_chutes + 1, 3)), np.zeros(n_chutes * n_chutes)
 
 
 if JIT:
