@@ -326,3 +326,16 @@ def test_a_discarded_step_leaves_the_peak_tension_as_it_was(fmu):
     after = _steps(inst, outputs, 8 * dt, 16, dt)
     assert np.array_equal(np.vstack([before, after]), expected)
     inst.close()
+
+
+def test_the_peak_tension_starts_again_at_initialisation(fmu):
+    """fmi2Reset and a new initialisation: the peak is the new start's tension (0: the
+    canopies have no drag area before line stretch), not the last run's."""
+    params = base_parameters()
+    inst, peaks = _instance(fmu, params, "reset")
+    _steps(inst, inst.outputs(), 0.0, 64, 16 * STEP)
+    assert min(inst.slave.getReal(peaks)) > 1e4
+    inst.slave.reset()
+    inst.initialise(fmu_values(params))
+    assert inst.slave.getReal(peaks) == [0.0, 0.0]
+    inst.close()
