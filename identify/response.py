@@ -1,0 +1,198 @@
+"""The model's response at the measurement times, and its output sensitivities.
+
+The direct model (:class:`parafmu.model.simulation.Simulator`, one compiled call per
+run) is run from t = 0 to the last sample at the case's communication step; each
+signal is read at its own sample times by linear interpolation (exact on the step
+grid, where synthetic sensors sample). A bias parameter adds to its signal.
+
+Output sensitivities are central differences,
+
+    ∂y/∂θ_j ≈ [y(θ + h_j e_j) − y(θ − h_j e_j)] / (2 h_j),   h_j = δ·max(|θ_j|, 1),
+
+δ = 1e-4 (a truncation error of order δ² relative, far below the noise; the fixed-step
+RK4 integrator makes y a smooth function of θ, so no adaptive-step noise limits δ); at
+a bound the difference is taken one-sided inside it. A bias's sensitivity is 1 on its
+signal, without a run. The 2p runs of one Jacobian are independent and are run by a
+pool: threads (the compiled kernel releases the GIL), processes, or in turn.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as futures
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.parameters import ParameterError, Parameters
+from ..model.simulation import DomainError, Simulator
+from .data import TestData
+from .free import Free
+
+#: Relative step of the central differences.
+DELTA = 1e-4
+#: The pools a problem may run its simulations in.
+EXECUTORS = ("threads", "processes", "serial")
+
+
+class ModelRunError(RuntimeError):
+    """The model could not run with some parameter values (outside its domain)."""
+
+
+def run_outputs(params: Parameters, stop: float, step: float, names) -> dict:
+    """The model's outputs ``names`` on the communication grid 0, step, … ≥ stop.
+
+    Returns
+    -------
+    dict
+        ``time`` and each name → ndarray.
+
+    Raises
+    ------
+    ModelRunError
+        The run leaves the model's domain (the ground, non-finite states).
+    """
+    steps = int(np.ceil(stop / step - 1e-9))
+    try:
+        table = Simulator(params).run(steps * step, step)
+    except DomainError as exc:
+        raise ModelRunError(str(exc)) from None
+    return {"time": np.array(table["time"])} | {n: np.array(table[n]) for n in names}
+
+
+@dataclass
+class Predicted:
+    """The model's signals at the samples: name → values (one per sample)."""
+
+    values: dict
+
+
+class Problem:
+    """The model, the free parameters and the measurement times of one identification.
+
+    Parameters
+    ----------
+    params : Parameters
+        The model; its values are the start values of the free parameters.
+    free : list of Free
+    test : TestData
+    step : float
+        Communication step of the model runs [s].
+    executor : {"threads", "processes", "serial"}
+        Where the runs of one Jacobian go.
+    workers : int
+        Pool size.
+    """
+
+    def __init__(self, params: Parameters, free: list[Free], test: TestData, step: float,
+                 executor: str = "threads", workers: int = 2):
+        if executor not in EXECUTORS:
+            raise ValueError(f"executor = {executor!r}: accepted {', '.join(EXECUTORS)}")
+        self.params, self.free, self.test, self.step = params, free, test, step
+        self.signals = test.names
+        self.times = {n: test.samples(n)[0] for n in self.signals}
+        self.measured = {n: test.samples(n)[1] for n in self.signals}
+        self.stop = max(t[-1] for t in self.times.values())
+        self.runs = 0
+        self.executor, self.workers = executor, workers
+        self._pool = None
+
+    # -- parameter vectors ------------------------------------------------------------
+
+    @property
+    def start(self) -> np.ndarray:
+        return np.array([f.start for f in self.free])
+
+    @property
+    def low(self) -> np.ndarray:
+        return np.array([f.low for f in self.free])
+
+    @property
+    def high(self) -> np.ndarray:
+        return np.array([f.high for f in self.free])
+
+    def parameters(self, theta) -> Parameters:
+        """The model with the free (non-bias) parameters set to ``theta``.
+
+        Raises
+        ------
+        ModelRunError
+            A value the model does not accept (its ParameterError's text).
+        """
+        values = {target: float(v) for f, v in zip(self.free, theta) for target in f.targets}
+        try:
+            return self.params.with_values(values)
+        except ParameterError as exc:
+            raise ModelRunError(str(exc)) from None
+
+    # -- runs -------------------------------------------------------------------------
+
+    def _sample(self, run: dict, theta) -> Predicted:
+        out = {n: np.interp(self.times[n], run["time"], run[n]) for n in self.signals}
+        for f, v in zip(self.free, theta):
+            if f.is_bias:
+                out[f.signal] = out[f.signal] + v
+        return Predicted(out)
+
+    def _runs(self, parameter_sets: list) -> list:
+        """Run the model for each parameter set (in the pool); the sampled runs."""
+        self.runs += len(parameter_sets)
+        job = (self.stop, self.step, self.signals)
+        if self.executor == "serial" or len(parameter_sets) == 1:
+            return [run_outputs(p, *job) for p in parameter_sets]
+        pool = self._get_pool()
+        return list(pool.map(run_outputs, parameter_sets, *([j] * len(parameter_sets)
+                                                              for j in job)))
+
+    def _get_pool(self):
+        if self._pool is None:
+            cls = (futures.ThreadPoolExecutor if self.executor == "threads"
+                   else futures.ProcessPoolExecutor)
+            self._pool = cls(max_workers=self.workers)
+        return self._pool
+
+    def close(self) -> None:
+        """Shut the pool down."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def predict(self, theta) -> Predicted:
+        """The model's signals at ``theta`` (one run).
+
+        Raises
+        ------
+        ModelRunError
+        """
+        (run,) = self._runs([self.parameters(theta)])
+        return self._sample(run, theta)
+
+    def sensitivities(self, theta) -> tuple[Predicted, dict]:
+        """The prediction at ``theta`` and the sensitivities ∂y/∂θ, per signal an array
+        (samples × parameters): one run plus two per model parameter, in the pool.
+
+        Raises
+        ------
+        ModelRunError
+        """
+        theta = np.asarray(theta, float)
+        model = [j for j, f in enumerate(self.free) if not f.is_bias]
+        points, sets = [], [self.parameters(theta)]
+        for j in model:
+            h = DELTA * max(abs(theta[j]), 1.0)
+            up, down = theta.copy(), theta.copy()
+            up[j] = min(theta[j] + h, self.free[j].high)
+            down[j] = max(theta[j] - h, self.free[j].low)
+            points.append((j, up[j] - down[j]))
+            sets += [self.parameters(up), self.parameters(down)]
+        runs = self._runs(sets)
+        nominal = self._sample(runs[0], theta)
+        sens = {n: np.zeros((len(self.times[n]), len(theta))) for n in self.signals}
+        for k, (j, width) in enumerate(points):
+            up, down = runs[1 + 2 * k], runs[2 + 2 * k]
+            for n in self.signals:
+                sens[n][:, j] = (np.interp(self.times[n], up["time"], up[n])
+                                 - np.interp(self.times[n], down["time"], down[n])) / width
+        for j, f in enumerate(self.free):
+            if f.is_bias:
+                sens[f.signal][:, j] = 1.0
+        return nominal, sens
