@@ -5,6 +5,9 @@
                      [--interval SECONDS] [--plot [FILE.png]] [--verbose]
     parafmu verify [--fmu FILE] [--report DIR] [CASE ...]
     parafmu trim | linearize | modes | sweep | margins CASE [--kind K] [--json]
+    parafmu simulate-test CASE --noise NOISE --seed S [--turbulence SIGMA_W] --out TEST.csv
+    parafmu identify TEST.csv --case CASE --free A,B,... [--method oe|ee] [--json]
+                     [--report DIR]
 
 A user error (a bad case file, option or FMU) is one line ``parafmu <command>: error:
 ...`` and exit status 2; a run the FMU stopped early is one line and exit status 1.
@@ -134,6 +137,8 @@ def main(argv=None) -> int:
     p.set_defaults(func=_verify)
     from ..linearize.cli import add_parsers
     add_parsers(sub)
+    from ..identify.cli import add_parsers as add_identify_parsers
+    add_identify_parsers(sub)
     args = parser.parse_args(argv)
     from ..fmu_src.packaging import BuildError
     from .runner import IncompleteRun

@@ -1,0 +1,130 @@
+"""One call from a drop test to estimates: :func:`identify`.
+
+``method="oe"`` (default) is output-error maximum likelihood (:mod:`.output_error`)
+started from equation-error values where those are available (:mod:`.equation_error`:
+the canopy's shared C_A, C_Nα, C_Nα̇, C_N0, α_trim from the load's accelerometers or
+canopy tracks), else from the case's values. ``method="ee"`` gives the equation-error
+estimates alone, with their least-squares standard errors, and the model's residuals
+at them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .data import TestData, check_signals
+from .equation_error import SUPPORTED, EquationErrorUnavailable, equation_error
+from .free import Free, resolve
+from .output_error import Estimate, output_error
+from .response import Problem
+from . import uncertainty
+
+#: Where the start values come from.
+STARTS = ("auto", "ee", "case")
+
+
+def identify(test: TestData, case, free, *, method: str = "oe", start: str = "auto",
+             bounds=None, executor: str = "threads", workers: int = 2,
+             max_iterations: int = 30, progress=None) -> Estimate:
+    """Estimate model parameters from a drop test.
+
+    Parameters
+    ----------
+    test : TestData
+        The measurements (:func:`parafmu.identify.read_test`, :func:`simulate_test`).
+    case : parafmu.model.cases.Case
+        The model: its parameters (start values of the free ones) and its step.
+    free : list of str
+        Free parameters: ``chute.X`` (all canopies), ``chute[i].X``, ``group.X``,
+        ``bias.SIGNAL`` (see :mod:`parafmu.identify.free`).
+    method : {"oe", "ee"}
+        Output-error maximum likelihood, or equation-error least squares.
+    start : {"auto", "ee", "case"}
+        Start values of output error: equation error where it applies (``auto``: when
+        it cannot, the case's values; ``ee``: it must), or the case's values.
+    bounds : dict, optional
+        Name → (low, high) [SI] narrowing a parameter's declared range.
+    executor : {"threads", "processes", "serial"}
+        Where the sensitivity runs go.
+    workers : int
+        Size of the pool.
+    max_iterations : int
+        Most output-error iterations.
+    progress : callable, optional
+        Receives a line of text per iteration.
+
+    Returns
+    -------
+    Estimate
+
+    Raises
+    ------
+    ValueError
+        An unknown free parameter or option, data that do not fit the model
+        (:class:`parafmu.identify.DataError`), equation error asked for where it does
+        not apply.
+    """
+    if method not in ("oe", "ee"):
+        raise ValueError(f"method = {method!r}: accepted oe (output error) or ee "
+                         "(equation error)")
+    if start not in STARTS:
+        raise ValueError(f"start = {start!r}: accepted {', '.join(STARTS)}")
+    params = case.params
+    check_signals(test, params.n_chutes)
+    frees = resolve(params, free, test.names, bounds)
+    if method == "ee":
+        return _equation_error_estimate(test, case, frees, executor, workers)
+    problem_params = params
+    if start in ("auto", "ee"):
+        wanted = [f.name for f in frees if f.name in SUPPORTED]
+        try:
+            values = equation_error(test, params, wanted).values if wanted else {}
+        except EquationErrorUnavailable:
+            if start == "ee":
+                raise
+            values = {}
+        frees = [_started(f, values.get(f.name)) for f in frees]
+        if progress and values:
+            progress("equation-error start values: " + ", ".join(
+                f"{k} = {v:.6g}" for k, v in values.items()))
+    problem = Problem(problem_params, frees, test, case.step, executor, workers)
+    try:
+        return output_error(problem, max_iterations=max_iterations, progress=progress)
+    finally:
+        problem.close()
+
+
+def _started(f: Free, value) -> Free:
+    """``f`` starting at ``value`` (kept inside its bounds), or unchanged."""
+    if value is None or not np.isfinite(value):
+        return f
+    value = min(max(float(value), f.low), f.high)
+    return Free(f.name, f.targets, f.signal, f.unit, value, f.low, f.high)
+
+
+def _equation_error_estimate(test, case, frees, executor, workers) -> Estimate:
+    names = [f.name for f in frees]
+    other = [n for n in names if n not in SUPPORTED]
+    if other:
+        raise ValueError(f"--method ee estimates {', '.join(SUPPORTED)} only; "
+                         f"{other[0]} needs output error (--method oe)")
+    result = equation_error(test, case.params, names)
+    values = np.array([result.values[n] for n in names])
+    std = np.array([result.std.get(n, np.nan) for n in names])
+    cov = np.diag(std ** 2)
+    for j, a in enumerate(names):
+        for k, b in enumerate(names):
+            if j != k and (a, b) in result.covariance:
+                cov[j, k] = result.covariance[(a, b)]
+    frees = [_started(f, result.values[f.name]) for f in frees]
+    problem = Problem(case.params, frees, test, case.step, "serial", 1)
+    predicted = problem.predict(values)
+    residuals = {n: problem.measured[n] - predicted.values[n] for n in problem.signals}
+    rho = uncertainty.correlation(cov)
+    return Estimate(names=names, units=[f.unit for f in frees], values=values, std=std,
+                    crb=std, covariance=cov, correlation=rho,
+                    noise_std={n: float(np.sqrt(np.mean(v * v))) for n, v in residuals.items()},
+                    residual_rms={n: float(np.sqrt(np.mean(v * v))) for n, v in residuals.items()},
+                    iterations=0, converged=True, reason="equation error: one least-squares "
+                    "solve", runs=problem.runs, warnings=uncertainty.poorly_separated(names, rho),
+                    start=values, predicted=predicted.values)

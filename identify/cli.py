@@ -1,0 +1,143 @@
+"""The ``parafmu simulate-test`` and ``parafmu identify`` subcommands.
+
+    parafmu simulate-test CASE --noise NOISE --seed S [--turbulence SIGMA_W]
+                          [--fmu FILE] --out TEST.csv
+    parafmu identify TEST.csv --case CASE --free chute.CN_alpha,chute.CA,...
+                     [--method oe|ee] [--start auto|ee|case] [--json] [--report DIR]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+
+def turbulence_intensity(text: str) -> float:
+    """``--turbulence``: σ_w as a number [m/s] or a quantity (``"3 ft/s"``).
+
+    Raises
+    ------
+    ValueError
+        Not a speed, or negative.
+    """
+    from ..model.units import read
+    try:
+        value = float(text)
+    except ValueError:
+        value = read(text, "m/s", "--turbulence").value
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"--turbulence {text!r}: must be a finite speed >= 0 (sigma_w, m/s)")
+    return value
+
+
+def _simulate_test(args) -> int:
+    from ..model.cases import load_case
+    from .data import write_test
+    from .noise import read_noise, sample_every
+    from .synthetic import simulate_test
+
+    case = load_case(args.case)
+    sensors = read_noise(args.noise, case.params.n_chutes)
+    for sensor in sensors:            # said before the run
+        sample_every(sensor, case.step)
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise ValueError(f"--out {out}: the folder {out.parent} does not exist")
+    sigma = turbulence_intensity(args.turbulence) if args.turbulence is not None else 0.0
+    test = simulate_test(case, sensors, args.seed, turbulence=sigma, fmu=args.fmu)
+    write_test(test, out)
+    print(f"{case.id}: {len(sensors)} signals, {len(test.time)} rows to "
+          f"t = {test.time[-1]:.6g} s (seed {args.seed}"
+          + (f", Dryden sigma_w = {sigma:g} m/s" if sigma else "") + f") written to {out}")
+    return 0
+
+
+def _identify(args) -> int:
+    from ..model.cases import load_case
+    from .api import identify
+    from .data import read_test
+    from .response import ModelRunError
+
+    case = load_case(args.case)
+    test = read_test(args.test, case.params.n_chutes)
+    free = [name.strip() for name in args.free.split(",") if name.strip()]
+    report = Path(args.report) if args.report else None
+    if report is not None and report.exists() and not report.is_dir():
+        raise ValueError(f"--report {report}: exists and is not a folder")
+    progress = None if args.json else (lambda line: print(line, file=sys.stderr))
+    begin = time.perf_counter()
+    try:
+        est = identify(test, case, free, method=args.method, start=args.start,
+                       executor=args.executor, progress=progress)
+    except ModelRunError as exc:
+        raise ValueError(f"the model cannot run: {exc}") from None
+    seconds = time.perf_counter() - begin
+    for warning in est.warnings:
+        print(f"parafmu identify: warning: {warning}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(est.as_dict(), indent=2))
+    else:
+        print(table_text(est, case.id, args.method, seconds))
+    if report is not None:
+        from .report import write_report
+        written = write_report(est, test, report, title=f"{case.id}: {case.title}",
+                               method=args.method, seconds=seconds)
+        print(f"report written to {written}", file=sys.stderr if args.json else sys.stdout)
+    return 0 if est.converged else 1
+
+
+def table_text(est, case_id: str, method: str, seconds: float) -> str:
+    """The printed summary of an estimate: parameters, correlations, residuals."""
+    how = ("output error" if method == "oe" else "equation error")
+    state = (f"converged in {est.iterations} iterations" if est.converged
+             else f"NOT converged: {est.reason}")
+    lines = [f"{case_id}: {how}, {state} ({est.runs} model runs, {seconds:.2f} s)", ""]
+    width = max(len(n) for n in est.names + ["parameter"])
+    lines.append(f"{'parameter':<{width}}  {'estimate':>12}  {'std':>10}  {'std %':>7}  "
+                 f"{'CRB white':>10}  unit")
+    for n, v, s, c, u in zip(est.names, est.values, est.std, est.crb, est.units):
+        rel = f"{100 * s / abs(v):7.3f}" if v else "      -"
+        lines.append(f"{n:<{width}}  {v:12.6g}  {s:10.3g}  {rel}  {c:10.3g}  {u}")
+    if len(est.names) > 1:
+        lines += ["", "correlation"]
+        for n, row in zip(est.names, est.correlation):
+            lines.append(f"{n:<{width}}  " + "  ".join(f"{x:+6.3f}" for x in row))
+    lines += ["", "residual RMS (SI)"]
+    for n, r in est.residual_rms.items():
+        lines.append(f"  {n:<16} {r:.4g}")
+    return "\n".join(lines)
+
+
+def add_parsers(sub) -> None:
+    """Register ``simulate-test`` and ``identify`` on an argparse subparsers object."""
+    p = sub.add_parser("simulate-test", help="a synthetic drop test: a case through the "
+                                             "FMU, sampled by noisy sensors")
+    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("--noise", required=True,
+                   help="noise file (TOML: per signal sigma, rate, bias)")
+    p.add_argument("--seed", type=int, required=True, help="seed of the noise and turbulence")
+    p.add_argument("--turbulence", metavar="SIGMA_W",
+                   help="Dryden turbulence of vertical intensity sigma_w (m/s, or with a "
+                        "unit: '3 ft/s') through the FMU's wind inputs")
+    p.add_argument("--fmu", help="FMU to run (default: build one into dist/chutesN)")
+    p.add_argument("--out", required=True, help="test CSV to write (headers 'name [unit]')")
+    p.set_defaults(func=_simulate_test)
+    p = sub.add_parser("identify", help="estimate model parameters from a drop test")
+    p.add_argument("test", help="drop-test CSV (time and FMU output columns)")
+    p.add_argument("--case", required=True, help="case file of the model (TOML)")
+    p.add_argument("--free", required=True, metavar="A,B,...",
+                   help="free parameters: chute.X (all canopies), chute[i].X, group.X "
+                        "(e.g. init.v_e), bias.SIGNAL")
+    p.add_argument("--method", choices=("oe", "ee"), default="oe",
+                   help="oe: output-error maximum likelihood (default); ee: equation error")
+    p.add_argument("--start", choices=("auto", "ee", "case"), default="auto",
+                   help="output error's start values: equation error where it applies "
+                        "(auto, the default), ee, or the case's values")
+    p.add_argument("--executor", choices=("threads", "processes", "serial"),
+                   default="threads", help="where the sensitivity runs go (default threads)")
+    p.add_argument("--json", action="store_true", help="print the estimates as JSON (SI)")
+    p.add_argument("--report", metavar="DIR", help="write figures and a Markdown summary")
+    p.set_defaults(func=_identify)
