@@ -24,7 +24,7 @@ STARTS = ("auto", "ee", "case")
 
 
 def identify(test: TestData, case, free, *, method: str = "oe", start: str = "auto",
-             bounds=None, executor: str = "threads", workers: int = 2,
+             bounds=None, executor: str = "serial", workers: int = 2,
              max_iterations: int = 30, progress=None) -> Estimate:
     """Estimate model parameters from a drop test.
 

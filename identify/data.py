@@ -55,6 +55,8 @@ class TestData:
         Where the data came from (a file name), for messages.
     """
 
+    __test__ = False     # not a pytest test class, despite its name
+
     time: np.ndarray
     signals: dict = field(default_factory=dict)
     source: str = "test data"
@@ -176,7 +178,19 @@ def _numbers(path: Path, name: str, cells) -> np.ndarray:
 
 def write_test(test: TestData, path) -> Path:
     """Write a test as CSV, headers ``name [SI unit]``, empty cells where no sample; the
-    whole file or none (written to a temporary name, then renamed)."""
+    whole file or none (written to a temporary name, then renamed).
+
+    Parameters
+    ----------
+    test : TestData
+    path : str or Path
+        The CSV file (its folder must exist).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     path = Path(path)
     if not path.parent.is_dir():
         raise DataError(f"{path}: the folder {path.parent} does not exist")

@@ -131,15 +131,32 @@ def dryden_wind(times, altitude, speed, sigma_w: float, rng) -> np.ndarray:
         return out
     dt = times[1] - times[0] if len(times) > 1 else 1.0
     for axis, component in enumerate("uvw"):
+        cache = {}
         x = None
+        noise = rng.standard_normal((len(times), 2))
+        column = out[:, axis]
         for k in range(len(times)):
             lengths, sigmas = scales(altitude[k], sigma_w)
             tau = lengths[axis] / max(speed[k], 1e-3)
-            a, b, c = _filter(component, tau)
-            if x is None:   # stationary start
+            # the filter of a τ within 1e-6 relative of one already discretised is reused
+            key = round(math.log(tau) * 1e6)
+            if key not in cache:
+                a, b, c = _filter(component, tau)
+                phi, chol = _discrete(a, b, dt)
                 p = solve_continuous_lyapunov(a, -b @ b.T)
-                x = np.linalg.cholesky(p + 1e-300 * np.eye(len(p))) @ rng.standard_normal(len(p))
-            out[k, axis] = sigmas[axis] * float(c @ x)
-            phi, chol = _discrete(a, b, dt)
-            x = phi @ x + chol @ rng.standard_normal(len(x))
+                cache[key] = (phi.tolist(), chol.tolist(), c[0].tolist(),
+                              np.linalg.cholesky(p + 1e-300 * np.eye(len(p))).tolist())
+            phi, chol, c, start = cache[key]
+            if x is None:   # stationary start
+                x = [sum(start[i][j] * noise[0, j] for j in range(len(start)))
+                     for i in range(len(start))]
+                noise[0] = rng.standard_normal(2)
+            if len(x) == 1:
+                column[k] = sigmas[axis] * c[0] * x[0]
+                x = [phi[0][0] * x[0] + chol[0][0] * noise[k, 0]]
+            else:
+                column[k] = sigmas[axis] * (c[0] * x[0] + c[1] * x[1])
+                n0, n1 = noise[k]
+                x = [phi[0][0] * x[0] + phi[0][1] * x[1] + chol[0][0] * n0,
+                     phi[1][0] * x[0] + phi[1][1] * x[1] + chol[1][0] * n0 + chol[1][1] * n1]
     return out

@@ -13,7 +13,10 @@ Output sensitivities are central differences,
 RK4 integrator makes y a smooth function of θ, so no adaptive-step noise limits δ); at
 a bound the difference is taken one-sided inside it. A bias's sensitivity is 1 on its
 signal, without a run. The 2p runs of one Jacobian are independent and are run by a
-pool: threads (the compiled kernel releases the GIL), processes, or in turn.
+pool: threads (the compiled kernel releases the GIL), processes, or in turn (the
+default: on the shared 2-core machine a run of 60 s takes 7 ms and the pools' overhead
+outweighs the parallelism, benchmarks/identify_bench.py measured threads 1.56 and
+processes 1.15 times the serial wall time).
 """
 
 from __future__ import annotations
@@ -84,7 +87,7 @@ class Problem:
     """
 
     def __init__(self, params: Parameters, free: list[Free], test: TestData, step: float,
-                 executor: str = "threads", workers: int = 2):
+                 executor: str = "serial", workers: int = 2):
         if executor not in EXECUTORS:
             raise ValueError(f"executor = {executor!r}: accepted {', '.join(EXECUTORS)}")
         self.params, self.free, self.test, self.step = params, free, test, step

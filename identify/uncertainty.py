@@ -14,8 +14,18 @@ ed., §6.5, the output-error form of their eq. for the equation-error case of §
     Cov(θ̂) = M⁻¹ [ Σ_s Σ_i Σ_j S_s(i)ᵀ R_vv,s(i − j) S_s(j) / R_s² ] M⁻¹,
 
 R_vv,s(k) = (1/N_s) Σ_i v_s(i) v_s(i + k) the biased estimate of the residual
-autocorrelation over all lags. For white residuals R_vv,s(k) ≈ R_s δ_k and the bracket
-is M again. The signals' cross-correlations are neglected (each sensor's noise is its
+autocorrelation. For white residuals R_vv,s(k) ≈ R_s δ_k and the bracket is M again.
+
+Over *all* lags the sum fails for slowly varying sensitivities: the biased
+autocorrelation of a residual with zero mean sums to (Σ v)²/N = 0 over all lags, so
+for a constant sensitivity (a bias, a drag coefficient seen in a steady descent) the
+bracket tends to nothing (measured: 0.08 of the true variance for AR(1) noise of
+φ = 0.8, tests/test_identify_uncertainty.py). The sum is therefore truncated and
+tapered as in the Newey–West estimator: lags beyond L get no weight and those within
+the Bartlett weight 1 − |k|/(L + 1), with L five times the first lag at which the
+residual's autocorrelation falls inside the white-noise band |ρ| < 2/√N (so white
+residuals use one or two lags and turbulence-coloured ones their correlation time's
+worth). The signals' cross-correlations are neglected (each sensor's noise is its
 own; signals sampled at different rates share no lag grid); each signal's samples are
 taken as equally spaced (its sensor's rate). The double sum is computed as Sᵀ(T S)
 with T the Toeplitz matrix of R_vv,s, its product by FFT convolution
@@ -45,12 +55,30 @@ def autocorrelation(v: np.ndarray) -> np.ndarray:
     return fftconvolve(v, v[::-1], mode="full") / n
 
 
+#: Truncation lag = this times the first lag inside the white-noise band.
+LAG_FACTOR = 5
+
+
+def truncation_lag(r: np.ndarray) -> int:
+    """L for the autocorrelation ``r`` over all lags (length 2N − 1): LAG_FACTOR times
+    the first lag whose |ρ| < 2/√N, at most N − 1."""
+    n = (len(r) + 1) // 2
+    rho = r[n - 1:] / r[n - 1] if r[n - 1] > 0 else np.zeros(n)
+    inside = np.flatnonzero(np.abs(rho[1:]) < 2.0 / np.sqrt(n))
+    first = int(inside[0]) + 1 if len(inside) else n - 1
+    return min(n - 1, LAG_FACTOR * first)
+
+
 def coloured_bracket(sens: dict, residuals: dict, noise: dict) -> np.ndarray:
-    """Σ_s S_sᵀ T(R_vv,s) S_s / R_s² (the bracket of the corrected covariance)."""
+    """Σ_s S_sᵀ T(w·R_vv,s) S_s / R_s² (the bracket of the corrected covariance, its
+    autocorrelation truncated and tapered: module text)."""
     total = 0.0
     for n, s in sens.items():
         v = residuals[n]
         r = autocorrelation(v)
+        lag = truncation_lag(r)
+        k = np.abs(np.arange(len(r)) - (len(v) - 1))
+        r = np.where(k <= lag, r * (1.0 - k / (lag + 1.0)), 0.0)
         ts = fftconvolve(r[:, None], s, mode="full", axes=0)[len(v) - 1:2 * len(v) - 1]
         total = total + s.T @ ts / noise[n] ** 2
     return total

@@ -16,6 +16,13 @@ PUBLIC = [
     ("parafmu.linearize", "sweep"),
     ("parafmu.linearize", "margins"),
     ("parafmu.fmu_src", "build_fmu"),
+    ("parafmu.identify", "identify"),
+    ("parafmu.identify", "simulate_test"),
+    ("parafmu.identify", "read_test"),
+    ("parafmu.identify", "write_test"),
+    ("parafmu.identify", "read_noise"),
+    ("parafmu.identify", "equation_error"),
+    ("parafmu.identify", "dryden_wind"),
 ]
 
 

@@ -1,0 +1,123 @@
+"""``parafmu simulate-test`` and ``parafmu identify``: the JSON's shape, and bad inputs
+refused in one line naming what is wrong (exit status 2)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from parafmu.app.cli import main
+from parafmu.identify import TestData, read_test, write_test
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ROOT / "identify" / "examples" / "drop06_pendulum.toml"
+NOISE = ROOT / "identify" / "examples" / "noise_drop06.toml"
+FREE = "chute.CN_alpha,chute.CN_alphadot,chute.CA"
+
+
+@pytest.fixture(scope="module")
+def test_csv(fmu, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "test.csv"
+    assert main(["simulate-test", str(CASE), "--noise", str(NOISE), "--seed", "4",
+                 "--fmu", str(fmu), "--out", str(out)]) == 0
+    return out
+
+
+def test_simulate_test_writes_each_sensor_at_its_rate(test_csv):
+    test = read_test(test_csv, 2)
+    assert len(test.time) == 2251 and test.time[-1] == pytest.approx(45.0)
+    assert np.isfinite(test.signals["capsule.a_d"]).sum() == 2251    # 50 Hz
+    assert np.isfinite(test.signals["capsule.v_e"]).sum() == 451     # 10 Hz
+    assert np.isnan(test.signals["chute[1].r_e"][1])
+
+
+def test_identify_json_has_the_issue_shape(test_csv, capsys):
+    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"estimates", "correlation", "names", "residual_rms", "iterations",
+                        "converged"}
+    assert out["names"] == FREE.split(",") and out["converged"] is True
+    assert set(out["estimates"]["chute.CN_alpha"]) == {"value", "std", "unit"}
+    assert out["estimates"]["chute.CN_alpha"]["unit"] == "1/rad"
+    assert out["estimates"]["chute.CN_alphadot"]["value"] == pytest.approx(0.304, rel=0.02)
+    assert np.array(out["correlation"]).shape == (3, 3)
+    assert out["residual_rms"]["capsule.a_d"] == pytest.approx(0.05, rel=0.1)
+
+
+def test_identify_report_and_table(test_csv, tmp_path, capsys):
+    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                 "--report", str(tmp_path / "rep")]) == 0
+    text = capsys.readouterr().out
+    assert "converged in" in text and "chute.CN_alphadot" in text
+    names = sorted(p.name for p in (tmp_path / "rep").iterdir())
+    assert names == ["convergence.png", "correlation.png", "histories.png", "residuals.png",
+                     "summary.md"]
+    assert "| `chute.CN_alpha` |" in (tmp_path / "rep" / "summary.md").read_text()
+
+
+def _error(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    return err
+
+
+def test_unknown_free_parameter_is_named(test_csv, capsys):
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free",
+                          "chute.CN_alpah"])
+    assert err.startswith("parafmu identify: error: free parameter chute.CN_alpah: not a "
+                          "real parameter") and "chute[1..2].X" in err
+
+
+def test_bias_of_an_unmeasured_signal_is_refused(test_csv, capsys):
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free",
+                          "bias.chute[1].tension"])
+    assert "'chute[1].tension' is not a measured signal" in err
+
+
+def test_missing_time_column_and_unknown_column(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t [s],capsule.v_e [m/s]\n0,1\n0.1,2\n")
+    err = _error(capsys, ["identify", str(bad), "--case", str(CASE), "--free", FREE])
+    assert "column t: not an output" in err
+    bad.write_text("capsule.v_e [m/s]\n1\n2\n")
+    err = _error(capsys, ["identify", str(bad), "--case", str(CASE), "--free", FREE])
+    assert "no time column" in err
+    bad.write_text("time [s],capsule.v_e [kg]\n0,1\n0.1,2\n")
+    err = _error(capsys, ["identify", str(bad), "--case", str(CASE), "--free", FREE])
+    assert "column capsule.v_e" in err and "kg is not a unit of a speed" in err
+
+
+def test_bad_noise_files(tmp_path, capsys):
+    noise = tmp_path / "noise.toml"
+    for text, said in [
+        ('["capsule.v_x"]\nsigma = "0.1 m/s"\nrate = "10 Hz"\n', "not an output"),
+        ('["capsule.v_e"]\nsigma = "0.1 m"\nrate = "10 Hz"\n', "sigma"),
+        ('["capsule.v_e"]\nsigma = "0.1 m/s"\n', "rate is required"),
+        ('["capsule.v_e"]\nsigma = "0.1 m/s"\nrate = "7 Hz"\n', "whole number of the case's step"),
+        ('["capsule.v_e"]\nsigma = "-1 m/s"\nrate = "10 Hz"\n', "must be >= 0"),
+        ('["capsule.v_e"]\nsigma = "0.1 m/s"\nrate = "10 Hz"\nnoise = 1\n', "unknown key"),
+        ("not toml [", "not a TOML noise file"),
+    ]:
+        noise.write_text(text)
+        err = _error(capsys, ["simulate-test", str(CASE), "--noise", str(noise), "--seed",
+                              "1", "--out", str(tmp_path / "t.csv")])
+        assert err.startswith("parafmu simulate-test: error: ") and said in err, (text, err)
+        assert not (tmp_path / "t.csv").exists()
+
+
+def test_csv_in_other_units_reads_as_si(tmp_path):
+    path = tmp_path / "ft.csv"
+    path.write_text("time [ms],capsule.v_e [ft/s],chute[1].flyout [deg]\n"
+                    "0,10,\n100,20,90\n")
+    test = read_test(path, 2)
+    assert test.time.tolist() == [0.0, 0.1]
+    assert test.signals["capsule.v_e"].tolist() == pytest.approx([3.048, 6.096], rel=1e-15)
+    assert np.isnan(test.signals["chute[1].flyout"][0])
+    assert test.signals["chute[1].flyout"][1] == pytest.approx(np.pi / 2, rel=1e-15)
+    back = tmp_path / "si.csv"
+    write_test(TestData(test.time, test.signals), back)
+    again = read_test(back, 2)
+    assert again.signals["capsule.v_e"].tolist() == test.signals["capsule.v_e"].tolist()
