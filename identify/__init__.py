@@ -12,7 +12,7 @@ bounds corrected for coloured residuals, and experiment design.
 _EXPORTS = {"read_test": ".data", "write_test": ".data", "TestData": ".data",
             "DataError": ".data", "read_noise": ".noise", "NoiseError": ".noise",
             "Sensor": ".noise", "simulate_test": ".synthetic", "identify": ".api",
-            "equation_error": ".equation_error", "dryden_wind": ".dryden",
+            "equation_error": ".least_squares", "dryden_wind": ".dryden",
             "compare_designs": ".design", "Estimate": ".output_error"}
 
 __all__ = sorted(_EXPORTS)

@@ -1,7 +1,7 @@
 """One call from a drop test to estimates: :func:`identify`.
 
 ``method="oe"`` (default) is output-error maximum likelihood (:mod:`.output_error`)
-started from equation-error values where those are available (:mod:`.equation_error`:
+started from equation-error values where those are available (:mod:`.least_squares`:
 the canopy's shared C_A, C_Nα, C_Nα̇, C_N0, α_trim from the load's accelerometers or
 canopy tracks), else from the case's values. ``method="ee"`` gives the equation-error
 estimates alone, with their least-squares standard errors, and the model's residuals
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .data import TestData, check_signals
-from .equation_error import SUPPORTED, EquationErrorUnavailable, equation_error
+from .least_squares import SUPPORTED, EquationErrorUnavailable, equation_error
 from .free import Free, resolve
 from .output_error import Estimate, output_error
 from .response import Problem

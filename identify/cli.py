@@ -137,7 +137,7 @@ def add_parsers(sub) -> None:
                    help="output error's start values: equation error where it applies "
                         "(auto, the default), ee, or the case's values")
     p.add_argument("--executor", choices=("threads", "processes", "serial"),
-                   default="serial", help="where the sensitivity runs go (default serial: '
+                   default="serial", help="where the sensitivity runs go (default serial: "
                         "fastest in benchmarks/identify_bench.py, the runs being 7 ms)")
     p.add_argument("--json", action="store_true", help="print the estimates as JSON (SI)")
     p.add_argument("--report", metavar="DIR", help="write figures and a Markdown summary")

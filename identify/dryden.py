@@ -111,8 +111,10 @@ def dryden_wind(times, altitude, speed, sigma_w: float, rng) -> np.ndarray:
     ----------
     times : array_like, shape (K,)
         Equally spaced times [s].
-    altitude, speed : array_like, shape (K,)
-        The path's altitude [m] and its speed through the air [m/s] at those times.
+    altitude : array_like, shape (K,) or scalar
+        The path's altitude [m] at those times.
+    speed : array_like, shape (K,) or scalar
+        Its speed through the air [m/s] (carries the frozen field past it).
     sigma_w : float
         Vertical intensity σ_w [m/s] (module text).
     rng : numpy.random.Generator

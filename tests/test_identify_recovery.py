@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from parafmu.identify import identify, read_noise
-from parafmu.identify.equation_error import equation_error
+from parafmu.identify.least_squares import equation_error
 from parafmu.identify.synthetic import add_noise, truth_run
 from parafmu.model import load_case
 
