@@ -140,8 +140,10 @@ def dryden_wind(times, altitude, speed, sigma_w: float, rng) -> np.ndarray:
         for k in range(len(times)):
             lengths, sigmas = scales(altitude[k], sigma_w)
             tau = lengths[axis] / max(speed[k], 1e-3)
-            # the filter of a τ within 1e-6 relative of one already discretised is reused
-            key = round(math.log(tau) * 1e6)
+            # τ is taken on a grid of 1e-3 relative steps (the filter of each discretised
+            # once): a path's slowly changing speed and altitude reuse a few filters
+            key = round(math.log(tau) * 1e3)
+            tau = math.exp(key * 1e-3)
             if key not in cache:
                 a, b, c = _filter(component, tau)
                 phi, chol = _discrete(a, b, dt)

@@ -23,6 +23,7 @@ PUBLIC = [
     ("parafmu.identify", "read_noise"),
     ("parafmu.identify", "equation_error"),
     ("parafmu.identify", "dryden_wind"),
+    ("parafmu.identify", "compare_designs"),
 ]
 
 
