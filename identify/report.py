@@ -62,7 +62,7 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
         axes[0, 0].legend(loc="upper right", fontsize=7)
         axes[-1, 0].set_xlabel("time [s]")
         fig.suptitle(f"{title}: measured and identified (SI)", fontsize=9)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0, 1, 0.98))
         fig.savefig(tmp / "histories.png", dpi=110)
         plt.close(fig)
 
@@ -70,12 +70,12 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
         for (ax, ax_f), n in zip(axes, names):
             t, z = test.samples(n)
             v = z - est.predicted[n]
-            ax.plot(t, v, lw=0.5)
+            ax.plot(t, v, lw=0.5, rasterized=True)
             ax.set_ylabel(n, fontsize=7)
             dt = float(np.median(np.diff(t)))
             f = np.fft.rfftfreq(len(v), dt)
             amp = np.abs(np.fft.rfft(v - v.mean())) * 2.0 / len(v)
-            ax_f.loglog(f[1:], amp[1:], lw=0.5)
+            ax_f.loglog(f[1:], amp[1:], lw=0.5, rasterized=True)
         axes[-1, 0].set_xlabel("time [s]")
         axes[-1, 1].set_xlabel("frequency [Hz]")
         axes[0, 0].set_title("residuals (SI)", fontsize=8)

@@ -1,7 +1,7 @@
 """The README's code blocks run as written.
 
 Every ```bash and ```python block of README.md runs, in the README's order, in one
-temporary folder holding the repository's ``cases/`` and ``benchmarks/`` (the paths
+temporary folder holding the repository's ``cases/``, ``benchmarks/`` and ``identify/`` (the paths
 the README uses, relative to the repository's root): python blocks with this venv's
 Python, bash blocks with ``bash -e`` and the ``.venv/bin/`` commands resolved to this
 venv's. A block whose fence is preceded by a line ``<!-- readme-test: not run (why) -->``
@@ -59,7 +59,7 @@ def test_code_blocks_are_found():
 @pytest.mark.masters
 def test_readme_blocks_run(tmp_path):
     bindir = Path(sys.executable).parent
-    for name in ("cases", "benchmarks"):
+    for name in ("cases", "benchmarks", "identify"):
         (tmp_path / name).symlink_to(ROOT / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
     ran = 0
