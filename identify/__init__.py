@@ -13,7 +13,8 @@ _EXPORTS = {"read_test": ".data", "write_test": ".data", "TestData": ".data",
             "DataError": ".data", "read_noise": ".noise", "NoiseError": ".noise",
             "Sensor": ".noise", "simulate_test": ".synthetic", "identify": ".api",
             "equation_error": ".least_squares", "dryden_wind": ".dryden",
-            "compare_designs": ".design", "Estimate": ".output_error"}
+            "compare_designs": ".design", "Estimate": ".output_error",
+            "wind_nuisance": ".nuisance"}
 
 __all__ = sorted(_EXPORTS)
 

@@ -9,7 +9,10 @@ A free parameter is written as
   (an initial-state offset is its ``init.*`` or ``chute.init_*`` parameter);
 * ``bias.SIGNAL``: a constant offset of a measured signal (a nuisance parameter of the
   sensor, e.g. ``bias.capsule.a_d``): the model's output plus the bias is compared
-  with the measurement.
+  with the measurement;
+* ``TABLE[k].COLUMN``: a cell of a row the case's table has, e.g.
+  ``windfield.profile[3].e`` (the wind along the descent as nuisance parameters: see
+  :func:`parafmu.identify.wind_nuisance`) or ``aero.table[2].CN``.
 
 Any *real* parameter declared in :mod:`parafmu.model.parameters` may be freed (the
 names are read from the declarations, so a parameter added there is free-able at
@@ -22,7 +25,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..model.parameters import ChuteParameters, GROUPS, Parameters
+import re
+
+from ..model.parameters import (GROUPS, TABLE_VALID, TABLES, ChuteParameters, Parameters,
+                                table_rows)
 
 #: Prefix of a sensor-bias nuisance parameter.
 BIAS = "bias."
@@ -137,7 +143,31 @@ def resolve(params: Parameters, names, signals=(), bounds=None) -> list[Free]:
     return out
 
 
+_CELL = re.compile(r"^(?P<table>[a-z]+\.[a-z_]+)\[(?P<row>\d+)\]\.(?P<column>\w+)$")
+
+
+def table_cell(name: str):
+    """(table, row index from 0, column index) of a table-cell name, or None."""
+    match = _CELL.match(name)
+    if not match or match.group("table") not in TABLES:
+        return None
+    columns = [c for c, _, _ in TABLES[match.group("table")][1]]
+    if match.group("column") not in columns:
+        return None
+    return match.group("table"), int(match.group("row")) - 1, columns.index(match.group("column"))
+
+
 def _one(params: Parameters, name: str, signals: set) -> Free:
+    cell = table_cell(name)
+    if cell is not None:
+        table, row, column = cell
+        rows = table_rows(params, table)
+        if not 0 <= row < len(rows):
+            raise ValueError(f"free parameter {name}: the case's {table} has "
+                             f"{len(rows)} rows")
+        low, high, _ = TABLE_VALID[table][column]
+        unit = TABLES[table][1][column][1]
+        return Free(name, (name,), None, unit, float(rows[row][column]), low, high)
     if name.startswith(BIAS):
         signal = name[len(BIAS):]
         if signal not in signals:

@@ -14,10 +14,12 @@ the loop, the weights 1/R̂_s per signal) and takes the damped Gauss–Newton st
 
 clipped to the bounds. A step that lowers J is kept and λ divided by 10; one that
 does not (or leaves the model's domain) is retried with λ × 10. The estimate has
-converged when the proposed Gauss–Newton step of every parameter is below
-``tolerance`` (default 1e-3) of its Cramér–Rao bound: the remaining change is
-statistically nothing. It fails when λ exceeds 1e10 (no step lowers J) or after
-``max_iterations``; the result says which.
+converged when the proposed Gauss–Newton step is statistically nothing: its length in
+units of the Cramér–Rao covariance, √(Δθᵀ M Δθ), below ``tolerance`` (default 0.01;
+the predicted decrease of J is half its square). When no damped step lowers J (λ
+above 1e10) at a point whose Gauss–Newton step is below ten times that, the minimum
+has been reached to the precision of the finite differences: converged too. Else it
+fails there, or after ``max_iterations``; the result says which.
 """
 
 from __future__ import annotations
@@ -124,7 +126,7 @@ def _cost(residuals: dict, fixed: dict) -> float:
     return total
 
 
-def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float = 1e-3,
+def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float = 0.01,
                  fixed_noise: dict | None = None, progress=None) -> Estimate:
     """Estimate the free parameters of ``problem`` by output-error maximum likelihood.
 
@@ -135,7 +137,8 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
     max_iterations : int
         Most accepted steps.
     tolerance : float
-        Converged when every proposed step is below this fraction of its bound.
+        Converged when the proposed step's length in bound units, √(Δθᵀ M Δθ), is
+        below this.
     fixed_noise : dict, optional
         Signal → noise standard deviation [SI] to hold fixed instead of estimating it.
     progress : callable, optional
@@ -164,15 +167,15 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
         m = uncertainty.fisher(sens, noise)
         g = sum(s.T @ residuals[n] / noise[n] for n, s in sens.items())
         m_inv = np.linalg.pinv(m)
-        bound = np.sqrt(np.clip(np.diag(m_inv), 1e-300, None))
         history.append({"cost": cost, "lambda": lam, "values": theta.tolist(),
                         "noise_std": {n: float(np.sqrt(r)) for n, r in noise.items()}})
         say(f"iteration {iterations}: J = {cost:.6f}, "
             + ", ".join(f"{f.name} = {v:.6g}" for f, v in zip(problem.free, theta)))
         gn_step = np.clip(theta + m_inv @ g, low, high) - theta
-        if np.all(np.abs(gn_step) <= tolerance * bound):
-            converged, reason = True, (f"every Gauss-Newton step below {tolerance:g} of its "
-                                       f"Cramer-Rao bound")
+        length = float(np.sqrt(max(gn_step @ m @ gn_step, 0.0)))
+        if length <= tolerance:
+            converged, reason = True, (f"the Gauss-Newton step is {length:.2g} of the "
+                                       f"Cramer-Rao bounds (below {tolerance:g})")
             break
         if iterations >= max_iterations:
             reason = f"no convergence in {max_iterations} iterations"
@@ -190,6 +193,11 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
                 lam = max(lam / LAMBDA_FACTOR, 1e-12)
                 break
             lam *= LAMBDA_FACTOR
+        if not accepted and length <= 10 * tolerance:
+            converged, reason = True, (f"no step lowers the cost, and the Gauss-Newton step "
+                                       f"is {length:.2g} of the bounds: the minimum to the "
+                                       "precision of the finite differences")
+            break
         if not accepted:
             reason = ("no step lowers the cost (Levenberg-Marquardt damping above "
                       f"{LAMBDA_MAX:g}): a local minimum at a bound, or a model that "

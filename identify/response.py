@@ -14,22 +14,24 @@ RK4 integrator makes y a smooth function of θ, so no adaptive-step noise limits
 a bound the difference is taken one-sided inside it. A bias's sensitivity is 1 on its
 signal, without a run. The 2p runs of one Jacobian are independent and are run by a
 pool: threads (the compiled kernel releases the GIL), processes, or in turn (the
-default: on the shared 2-core machine a run of 60 s takes 7 ms and the pools' overhead
-outweighs the parallelism, benchmarks/identify_bench.py measured threads 1.56 and
-processes 1.15 times the serial wall time).
+default: on the shared 2-core machine, loaded by other work, a run of 60 s takes 7 ms
+and benchmarks/identify_bench.py measured threads at 0.70 to 1.56 times the serial
+wall time over five runs (0.92-0.97 in three back to back) and processes at 1.08 to
+1.15: no gain worth a pool by default).
 """
 
 from __future__ import annotations
 
 import concurrent.futures as futures
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.parameters import ParameterError, Parameters
+from ..model.parameters import ParameterError, Parameters, table_rows
 from ..model.simulation import DomainError, Simulator
 from .data import TestData
-from .free import Free
+from .free import Free, table_cell
 
 #: Relative step of the central differences.
 DELTA = 1e-4
@@ -60,6 +62,20 @@ def run_outputs(params: Parameters, stop: float, step: float, names) -> dict:
     except DomainError as exc:
         raise ModelRunError(str(exc)) from None
     return {"time": np.array(table["time"])} | {n: np.array(table[n]) for n in names}
+
+
+def with_cells(params: Parameters, cells: dict) -> Parameters:
+    """A copy of ``params`` with table cells (``windfield.profile[3].e`` …) set."""
+    tables = {}
+    for name, value in cells.items():
+        table, row, column = table_cell(name)
+        rows = tables.setdefault(table, [list(r) for r in table_rows(params, table)])
+        rows[row][column] = value
+    for table, rows in tables.items():
+        prefix, key = table.split(".")
+        group = dataclasses.replace(getattr(params, prefix), **{key: tuple(map(tuple, rows))})
+        params = dataclasses.replace(params, **{prefix: group})
+    return params
 
 
 @dataclass
@@ -122,8 +138,10 @@ class Problem:
             A value the model does not accept (its ParameterError's text).
         """
         values = {target: float(v) for f, v in zip(self.free, theta) for target in f.targets}
+        cells = {name: values.pop(name) for name in list(values) if table_cell(name)}
         try:
-            return self.params.with_values(values)
+            params = self.params.with_values(values)
+            return with_cells(params, cells) if cells else params
         except ParameterError as exc:
             raise ModelRunError(str(exc)) from None
 

@@ -58,11 +58,10 @@ def test_equation_error_start_values_within_20_percent(drop):
         assert np.all(np.abs(got / TRUTH - 1) < 0.2), got
 
 
-@pytest.mark.slow
 def test_over_30_seeds_the_bounds_are_honest_and_unbiased(drop):
     """The sample spread of the estimates lies within 0.5x..2x the mean corrected
-    bound, and their mean within 1 % of the truth (measured in 8 s on the shared
-    2 cores: ratios 0.90, 0.98, 1.09; mean errors 2e-5, -8e-4, 4e-7)."""
+    bound, and their mean within 1 % of the truth (measured in 3.5 to 8 s on the
+    shared 2 cores: ratios 0.89, 0.98, 1.09; mean errors 2e-5, -9e-4, 4e-7)."""
     case, sensors, run = drop
     values, bounds = [], []
     for seed in range(30):

@@ -24,6 +24,7 @@ PUBLIC = [
     ("parafmu.identify", "equation_error"),
     ("parafmu.identify", "dryden_wind"),
     ("parafmu.identify", "compare_designs"),
+    ("parafmu.identify", "wind_nuisance"),
 ]
 
 
