@@ -110,8 +110,9 @@ def simulate_test(case, sensors: list[Sensor], seed: int, *, turbulence: float =
     """
     noise_rng, turbulence_rng = _streams(seed)
     wind = turbulence_input(case, turbulence, turbulence_rng) if turbulence else None
-    if fmu is None:
-        from ..app.runner import default_fmu
-        fmu = default_fmu(case.params.n_chutes, progress=lambda _: None)
+    if fmu is None:   # as parafmu run does (identify may not import app: layers go down)
+        from ..fmu_src.build import build_fmu
+        n = case.params.n_chutes
+        fmu = build_fmu(Path("dist") / f"chutes{n}", chutes=n, progress=lambda _: None)
     run = truth_run(case, Path(fmu), wind)
     return add_noise(run, sensors, case.step, noise_rng, f"{case.id} seed {seed}")

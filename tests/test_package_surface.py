@@ -104,3 +104,18 @@ def test_built_fmu_has_exactly_the_interface_variables(fmu):
                 for v in description.modelVariables]
     assert declared == [(name, causality, kind, unit)
                         for name, causality, kind, unit in variables(2)]
+
+
+def test_identify_imports_only_the_layers_below_it():
+    """SPEC 2: model <- fmu_src, linearize, identify <- app; identify never imports app."""
+    import ast
+    from pathlib import Path
+    folder = Path(__file__).resolve().parents[1] / "identify"
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                module = ("." * node.level) + (node.module or "")
+                assert not module.startswith("..app") and "parafmu.app" not in module, \
+                    f"{path.name} imports {module}"
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("parafmu.app") for a in node.names), path.name
