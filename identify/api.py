@@ -3,7 +3,12 @@
 ``method="oe"`` (default) is output-error maximum likelihood (:mod:`.output_error`)
 started from equation-error values where those are available (:mod:`.least_squares`:
 the canopy's shared C_A, C_Nα, C_Nα̇, C_N0, α_trim from the load's accelerometers or
-canopy tracks), else from the case's values. ``method="ee"`` gives the equation-error
+canopy tracks), else from the case's values. With ``start="auto"`` the normal-force
+coefficients of equation error are used only where its regression explains at least
+half the measured normal force's variance (R² ≥ 0.5, :data:`MIN_R2`): with the wind
+aerodynamics a light canopy's α stays within the noise of the kinematics (measured on
+the 13° release: R² near 0, C_Nα ≈ 0.04 for 0.85) and the case's values are the better
+start. ``method="ee"`` gives the equation-error
 estimates alone, with their least-squares standard errors, and the model's residuals
 at them.
 """
@@ -19,6 +24,11 @@ from .output_error import Estimate, output_error
 from .response import Problem
 from . import uncertainty
 
+#: Least share of the normal force's variance equation error must explain for its
+#: C_N coefficients to be used as start values (``start="auto"``).
+MIN_R2 = 0.5
+#: The coefficients of equation error's normal-force regression.
+NORMAL = ("chute.CN_alpha", "chute.CN_alphadot", "chute.CN0", "chute.alpha_trim")
 #: Where the start values come from.
 STARTS = ("auto", "ee", "case")
 
@@ -78,11 +88,17 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
     if start in ("auto", "ee"):
         wanted = [f.name for f in frees if f.name in SUPPORTED]
         try:
-            values = equation_error(test, params, wanted).values if wanted else {}
+            result = equation_error(test, params, wanted) if wanted else None
         except EquationErrorUnavailable:
             if start == "ee":
                 raise
-            values = {}
+            result = None
+        values = dict(result.values) if result else {}
+        if start == "auto" and result and not result.normal_r2 >= MIN_R2:
+            values = {k: v for k, v in values.items() if k not in NORMAL}
+            if progress:
+                progress(f"equation error explains {result.normal_r2:.2f} of the normal "
+                         f"force's variance (< {MIN_R2}): its C_N values are not used")
         frees = [_started(f, values.get(f.name)) for f in frees]
         if progress and values:
             progress("equation-error start values: " + ", ".join(

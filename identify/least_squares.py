@@ -86,6 +86,11 @@ class EquationErrorResult:
         regressors' noise is ignored, so these are optimistic).
     fit_rms : dict
         ``normal`` and ``axial``: RMS of the equation residuals.
+    normal_r2 : float
+        The share of the measured normal-force coefficient's variance the regression
+        explains (1 − Σ residual² / Σ (C_N − mean)²): near 1 when the swing's force is
+        well above the kinematics' noise, near 0 when the noise swamps it (then the
+        estimates are attenuated toward 0, errors in the regressors).
     covariance : dict
         (name, name) → least-squares covariance of the normal-force coefficients (the
         axial regression is separate: no covariance with them).
@@ -95,6 +100,7 @@ class EquationErrorResult:
     std: dict
     fit_rms: dict
     covariance: dict
+    normal_r2: float = float("nan")
 
 
 def _smooth(t, y, deriv):
@@ -168,6 +174,9 @@ def equation_error(test: TestData, params, names=SUPPORTED) -> EquationErrorResu
     x, y = np.vstack(rows), np.concatenate(targets)
     coef, cov, rms = _least_squares(x, y)
     fit["normal"] = rms
+    keep = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
+    spread = float(np.sum((y[keep] - y[keep].mean()) ** 2))
+    r2 = 1.0 - rms ** 2 * keep.sum() / spread if spread > 0 else float("nan")
     if not offset:
         coef, cov = np.concatenate([[0.0], coef]), np.pad(cov, ((1, 0), (1, 0)))
     c0, cna, cnad = coef
@@ -195,7 +204,8 @@ def equation_error(test: TestData, params, names=SUPPORTED) -> EquationErrorResu
     if "chute.CA" in values:
         covariance[("chute.CA", "chute.CA")] = float(std["chute.CA"]) ** 2
     return EquationErrorResult({k: float(v) for k, v in values.items()},
-                               {k: float(v) for k, v in std.items()}, fit, covariance)
+                               {k: float(v) for k, v in std.items()}, fit, covariance,
+                               float(r2))
 
 
 def _colocated(params) -> bool:

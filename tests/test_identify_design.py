@@ -100,5 +100,12 @@ def test_identification_reports_the_poor_separation_and_the_load_cell_cures_it(
     good = identify(add_noise(run, sensors + [LOAD_CELL], wind_case.step,
                               np.random.default_rng(1)), wind_case, FREE, start="case")
     assert good.converged and not [w for w in good.warnings if "identifiable" in w]
+    # equation error cannot see this canopy's small alpha through the kinematics' noise
+    # (R2 0.04 measured): the automatic start keeps the case's C_N values, and converges
+    lines = []
+    auto = identify(add_noise(run, sensors + [LOAD_CELL], wind_case.step,
+                              np.random.default_rng(1)), wind_case, FREE, progress=lines.append)
+    assert any("its C_N values are not used" in line for line in lines)
+    assert auto.start[0] == 0.85 and auto.start[1] == 0.304 and auto.converged
     assert np.all(good.std[:2] / TRUTH[:2] < 0.05)
     assert np.all(np.abs(good.values - TRUTH) < 3 * good.std)

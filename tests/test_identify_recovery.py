@@ -56,6 +56,7 @@ def test_equation_error_start_values_within_20_percent(drop):
         result = equation_error(test, case.params, FREE)
         got = np.array([result.values[n] for n in FREE])
         assert np.all(np.abs(got / TRUTH - 1) < 0.2), got
+        assert result.normal_r2 > 0.9          # measured 0.96: the swing's force shows
 
 
 def test_over_30_seeds_the_bounds_are_honest_and_unbiased(drop):
