@@ -3,7 +3,8 @@
     parafmu simulate-test CASE --noise NOISE --seed S [--turbulence SIGMA_W]
                           [--fmu FILE] --out TEST.csv
     parafmu identify TEST.csv --case CASE --free chute.CN_alpha,chute.CA,...
-                     [--method oe|ee] [--start auto|ee|case] [--json] [--report DIR]
+                     [--method oe|ee] [--start auto|ee|case] [--bounds NAME=LO:HI,...]
+                     [--json] [--report DIR]
 """
 
 from __future__ import annotations
@@ -31,6 +32,31 @@ def turbulence_intensity(text: str) -> float:
     if not (math.isfinite(value) and value >= 0.0):
         raise ValueError(f"--turbulence {text!r}: must be a finite speed >= 0 (sigma_w, m/s)")
     return value
+
+
+def parse_bounds(text: str | None) -> dict:
+    """``--bounds NAME=LOW:HIGH,...`` [SI] as {name: (low, high)}.
+
+    Raises
+    ------
+    ValueError
+        Saying the accepted form, with an example.
+    """
+    form = "accepted NAME=LOW:HIGH[,NAME=LOW:HIGH...] in SI, e.g. chute.CA=0.5:1.2"
+    out = {}
+    for part in (text or "").split(","):
+        if not part.strip():
+            continue
+        name, eq, span = part.partition("=")
+        low, colon, high = span.partition(":")
+        try:
+            pair = (float(low), float(high))
+        except ValueError:
+            pair = None
+        if not (eq and colon and pair and all(map(math.isfinite, pair))):
+            raise ValueError(f"--bounds {part.strip()!r}: {form}")
+        out[name.strip()] = pair
+    return out
 
 
 def _simulate_test(args) -> int:
@@ -64,6 +90,7 @@ def _identify(args) -> int:
     case = load_case(args.case)
     test = read_test(args.test, case.params.n_chutes)
     free = [name.strip() for name in args.free.split(",") if name.strip()]
+    bounds = parse_bounds(args.bounds)
     report = Path(args.report) if args.report else None
     if report is not None and report.exists() and not report.is_dir():
         raise ValueError(f"--report {report}: exists and is not a folder")
@@ -71,7 +98,7 @@ def _identify(args) -> int:
     begin = time.perf_counter()
     try:
         est = identify(test, case, free, method=args.method, start=args.start,
-                       executor=args.executor, progress=progress)
+                       bounds=bounds, executor=args.executor, progress=progress)
     except ModelRunError as exc:
         raise ValueError(f"the model cannot run: {exc}") from None
     seconds = time.perf_counter() - begin
@@ -136,6 +163,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--start", choices=("auto", "ee", "case"), default="auto",
                    help="output error's start values: equation error where it applies "
                         "(auto, the default), ee, or the case's values")
+    p.add_argument("--bounds", metavar="NAME=LOW:HIGH,...",
+                   help="narrow free parameters' ranges [SI] (default: their declared "
+                        "accepted ranges), e.g. chute.CA=0.5:1.2")
     p.add_argument("--executor", choices=("threads", "processes", "serial"),
                    default="serial", help="where the sensitivity runs go (default serial: "
                         "fastest in benchmarks/identify_bench.py, the runs being 7 ms)")

@@ -121,3 +121,19 @@ def test_csv_in_other_units_reads_as_si(tmp_path):
     write_test(TestData(test.time, test.signals), back)
     again = read_test(back, 2)
     assert again.signals["capsule.v_e"].tolist() == test.signals["capsule.v_e"].tolist()
+
+
+def test_bounds_option(test_csv, capsys):
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                          "--bounds", "chute.CA=0.5-1.2"])
+    assert "--bounds 'chute.CA=0.5-1.2': accepted NAME=LOW:HIGH" in err
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                          "--bounds", "chute.CA=0.9:1.2"])
+    assert "start value" in err and "outside its bounds 0.9 .. 1.2" in err
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                          "--bounds", "chute.CA=-1:1.2"])
+    assert "bounds of chute.CA: (-1, 1.2) must lie within 0 .. 10" in err
+    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE, "--json",
+                 "--bounds", "chute.CN_alphadot=0.2:0.4"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0.2 < out["estimates"]["chute.CN_alphadot"]["value"] < 0.4
