@@ -33,7 +33,11 @@ where ρ̇ = (dρ/dh)·ḣ_i along the canopy's path, ẇ = (∂w/∂h)·ḣ_i t
 the air the canopy passes through (the altitude profile; wind that steps in time —
 the step shear, a changed wind input — acts through the aerodynamics only, its
 impulse on the air mass is not applied) and ė the riser axis rate. The bracket is
-what :func:`air_force` returns; −M·a_i joins the canopy's own inertia:
+what :func:`air_force` returns; −M·a_i joins the canopy's own inertia. While the
+canopy inflates or is reefed (:mod:`.reefing`), its volumes are the full canopy's
+scaled by s = σ^{3/2}, σ = S/S0 its area ratio (size³ against size²), and Ṁ also
+carries ṡ: Ṁ·v = (ρ̇/ρ + ṡ/s)·M·v + …, the momentum given to the air the opening
+canopy takes in (the added-mass share of the opening load):
 
     (m_i·I + M)·a_i = m_i·g + F_aero + [M·ẇ − Ṁ·v + F_couple] − T_i·e,
 
@@ -60,11 +64,22 @@ def has_air_mass(chutes, i):
 
 
 @inline
-def air_masses(chutes, i, rho):
-    """(m_A, m_N) [kg]: canopy i's air mass along and normal to its riser axis."""
+def air_masses(chutes, i, rho, scale):
+    """(m_A, m_N) [kg]: canopy i's air mass along and normal to its riser axis, its
+    volumes scaled by ``scale`` (σ^{3/2} while the canopy inflates or is reefed)."""
     enclosed = chutes[i, C.enclosed_volume]
-    return (rho * (enclosed + chutes[i, C.added_volume_axial]),
-            rho * (enclosed + chutes[i, C.added_volume_normal]))
+    return (rho * scale * (enclosed + chutes[i, C.added_volume_axial]),
+            rho * scale * (enclosed + chutes[i, C.added_volume_normal]))
+
+
+@inline
+def volume_scale(ratio, ratio_rate):
+    """The volumes' scale s = σ^{3/2} for the area ratio σ = S/S0 (a canopy's volume
+    grows as its size cubed, its area as its size squared) and ṡ/s [1/s] (0 at σ = 0,
+    where the air mass and its force vanish)."""
+    if ratio <= 0.0:
+        return 0.0, 0.0
+    return ratio * ratio ** 0.5, 1.5 * ratio_rate / ratio
 
 
 @inline
@@ -75,7 +90,8 @@ def air_force(m_axial, m_normal, e0, e1, e2, r0, r1, r2, dist, v0, v1, v2,
 
     e, ė (r0..r2): riser axis and its rate; ``dist`` |d| [m]; v: the canopy's velocity
     relative to the air; ẇ (dw0..dw2): the air's acceleration along the canopy's path;
-    ``rho_rate_ratio`` ρ̇/ρ [1/s].
+    ``rho_rate_ratio`` Ṁ's own share, (ρ̇/ρ + ṡ/s) [1/s]: the density's change along
+    the path and the volumes' growth.
     """
     beta = m_axial - m_normal
     along = e0 * v0 + e1 * v1 + e2 * v2               # e·v

@@ -47,13 +47,14 @@ import math
 import numpy as np
 
 from .aerodynamics import beyond_linear, damping_factor, flow, force
-from .air_mass import air_force, air_masses, apply_inverse, has_air_mass, solve3
+from .air_mass import (air_force, air_masses, apply_inverse, has_air_mass, solve3,
+                       volume_scale)
 from .atmosphere import density, density_slope
 from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
-from .reefing import drag_area_schedule
+from .reefing import drag_area_schedule, drag_area_schedule_rate
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base, wind_profile_slope
 from .workspace import W, workspace
@@ -163,7 +164,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
         if has_air_mass(chutes, i):
-            f0, f1, f2 = _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b,
+            f0, f1, f2 = _add_air_force(t, work, i, chutes, tables, profile_rows, model, rho_b,
                                         altitude, rho, cn - an, ce - ae, cd - ad, cd,
                                         f0, f1, f2)
         work[i, W.force_n], work[i, W.force_e] = f0, f1
@@ -172,16 +173,21 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
 
 
 @inline
-def _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
+def _add_air_force(t, work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
                    v0, v1, v2, sink, f0, f1, f2):
     """The aerodynamic force (f0, f1, f2) plus canopy i's air-mass force beyond −M·a
-    (:mod:`.air_mass`); its air masses and couple into work[i]. ``sink`` is the
-    canopy's inertial v_d (the altitude falls at that rate), v its velocity relative
-    to the air."""
-    m_axial, m_normal = air_masses(chutes, i, rho)
+    (:mod:`.air_mass`; its volumes follow its area while it inflates or is reefed);
+    its air masses and couple into work[i]. ``sink`` is the canopy's inertial v_d
+    (the altitude falls at that rate), v its velocity relative to the air."""
+    scale, scale_rate_ratio = 1.0, 0.0
+    if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+        _, ratio, _, ratio_rate = drag_area_schedule_rate(t, chutes, i)
+        scale, scale_rate_ratio = volume_scale(ratio, ratio_rate)
+    m_axial, m_normal = air_masses(chutes, i, rho, scale)
     climb = -sink
     dw0, dw1, dw2 = wind_profile_slope(altitude, tables, profile_rows)
-    rho_rate_ratio = density_slope(model, altitude, rho, rho_b) / rho * climb
+    rho_rate_ratio = density_slope(model, altitude, rho, rho_b) / rho * climb \
+        + scale_rate_ratio
     a0, a1, a2, c0, c1, c2 = air_force(
         m_axial, m_normal, work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d],
         work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d], work[i, W.length],

@@ -1,8 +1,9 @@
 """Fixed-step classical Runge–Kutta (RK4) over one communication step.
 
 A communication step dt is split into ⌈dt/max_step⌉ equal substeps; a step that spans
-the wind-shear time is first split there, so the integrator never steps across the
-discontinuity. The input u is held constant over the step (co-simulation semantics).
+the wind-shear time, or a change of law of a canopy's drag-area schedule (line
+stretch, the end of a fill, a disreef), is first split there, so the integrator never
+steps across a discontinuity of the right-hand side or of its rate. The input u is held constant over the step (co-simulation semantics).
 Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
 end state or outputs are non-finite, or whose end state is below ground, is undone
 (state and outputs as they were) and reported by its status code.
@@ -28,7 +29,8 @@ from .dynamics import rhs_row
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
-from .parameters import G
+from .parameters import C, G
+from .reefing import next_change
 from .workspace import W, borrow, workspace
 
 OK, NON_FINITE, GROUND = 0, 1, 2
@@ -85,7 +87,8 @@ def _kept(t, x, u, stages):
 
 
 @kernel
-def _rk4(t, x, h, steps, kept, t_final, u, glob, chutes, tables, stages, work, acc, matrix):
+def _rk4(t, x, h, steps, kept, t_final, t_limit, u, glob, chutes, tables, stages, work, acc,
+         matrix):
     """``steps`` RK4 steps of h from t, x in place; ``kept``: the derivative at (t, x)
     is row CACHE_RATE of stages. If the end state is finite, the loads are then
     evaluated at (t_final, x) into work and acc (for the outputs), at the same call of
@@ -114,7 +117,8 @@ def _rk4(t, x, h, steps, kept, t_final, u, glob, chutes, tables, stages, work, a
                 step = _A[stage] * h
                 for j in range(n):
                     stages[STAGE, j] = x[j] + step * stages[K, j]
-            te = (t + s * h) + _A[stage] * h
+            # no later than t_limit: the left side of a discontinuity ending the segment
+            te = min((t + s * h) + _A[stage] * h, t_limit)
             if stage == 0 and s == 0 and kept:
                 for j in range(n):
                     stages[K, j] = stages[CACHE_RATE, j]
@@ -153,6 +157,34 @@ def _substeps(span, max_step):
 
 
 @inline
+def _next_discontinuity(t, t_end, glob, chutes):
+    """The first instant in (t, t_end) where the right-hand side jumps (the wind
+    shear) or its rate does (a canopy's drag-area schedule changes law), else t_end."""
+    best = t_end
+    t_shear = glob[G.windfield_shear_time]
+    if t < t_shear < best:
+        best = t_shear
+    for i in range(chutes.shape[0]):
+        if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+            best = next_change(t, best, chutes, i)
+    return best
+
+
+@inline
+def _below(time):
+    """The float just below ``time``: a segment ending at a discontinuity is evaluated
+    there from its own (left) side; the next segment starts at ``time`` itself."""
+    return np.nextafter(time, -math.inf)
+
+
+@inline
+def _discontinuous_at(time, glob, chutes):
+    """Whether the right-hand side or its rate jumps exactly at ``time``."""
+    above = np.nextafter(time, math.inf)
+    return _next_discontinuity(_below(time), above, glob, chutes) < above
+
+
+@inline
 def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, Y, row):
     """:func:`advance`, its outputs into row ``row`` of Y."""
     x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
@@ -165,18 +197,21 @@ def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix
     for j in range(n):
         stages[BACKUP, j] = x[j]
     t_end = t + dt
-    t_shear = glob[G.windfield_shear_time]
-    if t < t_shear < t_end:
-        first = t_shear - t
+    while True:   # up to each discontinuity inside the step, then on from it
+        split = _next_discontinuity(t, t_end, glob, chutes)
+        if split >= t_end:
+            break
+        first = split - t
         steps = _substeps(first, max_step)
-        _rk4(t, x, first / steps, steps, kept, t_shear, u, glob, chutes, tables, stages, work,
-             acc, matrix)
-        t = t_shear
+        _rk4(t, x, first / steps, steps, kept, split, _below(split), u, glob, chutes, tables,
+             stages, work, acc, matrix)
+        t = split
         kept = False
     span = t_end - t
     steps = _substeps(span, max_step)
-    _rk4(t, x, span / steps, steps, kept, t_end, u, glob, chutes, tables, stages, work, acc,
-         matrix)
+    limit = _below(t_end) if _discontinuous_at(t_end, glob, chutes) else math.inf
+    _rk4(t, x, span / steps, steps, kept, t_end, limit, u, glob, chutes, tables, stages, work,
+         acc, matrix)
     status = OK
     for j in range(n):
         if not math.isfinite(x[j]):

@@ -76,6 +76,16 @@ def _grown(low, high, g):
 
 
 @inline
+def inflation_rate(t, start, fill_time, exponent):
+    """dg/dt [1/s] of :func:`inflation`: n/t_fill·((t − start)/t_fill)^(n−1) while it
+    fills, 0 outside (the right-hand value at the ends: the integrator evaluates a
+    segment that ends at one from its left, :mod:`.integrator`)."""
+    if t <= start or t >= start + fill_time:
+        return 0.0
+    return exponent / fill_time * ((t - start) / fill_time) ** (exponent - 1.0)
+
+
+@inline
 def drag_area_schedule(t, chutes, i):
     """Canopy i's drag-area share, area ratio and stage at time t [s].
 
@@ -88,13 +98,23 @@ def drag_area_schedule(t, chutes, i):
     stage : float
         0 before line stretch, k in reefed stage k, K + 1 full (see the module text).
     """
+    share, ratio, stage, _ = drag_area_schedule_rate(t, chutes, i)
+    return share, ratio, stage
+
+
+@inline
+def drag_area_schedule_rate(t, chutes, i):
+    """:func:`drag_area_schedule` and the rate of the area ratio dσ/dt [1/s]."""
     start = chutes[i, C.fill_start]
     stages = int(chutes[i, C.reef_stages])
     if start >= 0.0 and t <= start:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0
     share, ratio = _held(chutes, i, 1, stages)
+    rate = 0.0
     if start >= 0.0:   # inflating from zero toward stage 1
         g = inflation(t, start, chutes[i, C.fill_time], chutes[i, C.fill_exponent])
+        rate = ratio * inflation_rate(t, start, chutes[i, C.fill_time],
+                                      chutes[i, C.fill_exponent])
         share, ratio = _grown(0.0, share, g), _grown(0.0, ratio, g)
     stretch = start if start >= 0.0 else 0.0
     stage = 1
@@ -106,8 +126,37 @@ def drag_area_schedule(t, chutes, i):
             break
         low_share, low_ratio = _held(chutes, i, k, stages)
         high_share, high_ratio = _held(chutes, i, k + 1, stages)
-        g = inflation(t, tau, _stage(chutes, i, k, C.reef1_fill_time),
-                      _stage(chutes, i, k, C.reef1_fill_exponent))
+        fill_time = _stage(chutes, i, k, C.reef1_fill_time)
+        exponent = _stage(chutes, i, k, C.reef1_fill_exponent)
+        g = inflation(t, tau, fill_time, exponent)
+        rate = (high_ratio - low_ratio) * inflation_rate(t, tau, fill_time, exponent)
         share, ratio = _grown(low_share, high_share, g), _grown(low_ratio, high_ratio, g)
         stage = k + 1
-    return share, ratio, float(stage)
+    return share, ratio, float(stage), rate
+
+
+@inline
+def _earlier(best, candidate, t):
+    """``candidate`` if it lies in (t, best), else ``best``."""
+    return candidate if t < candidate < best else best
+
+
+@inline
+def next_change(t, t_end, chutes, i):
+    """The first instant in (t, t_end) at which canopy i's schedule changes law (line
+    stretch, the end of a fill, a disreef, the end of a disreef's fill), else t_end:
+    the integrator steps to it, never across it (the area is continuous there, but
+    its rate, and with it the force of a growing air mass, is not)."""
+    best = t_end
+    start = chutes[i, C.fill_start]
+    if start >= 0.0:
+        best = _earlier(best, start, t)
+        best = _earlier(best, start + chutes[i, C.fill_time], t)
+    stretch = start if start >= 0.0 else 0.0
+    for k in range(1, int(chutes[i, C.reef_stages]) + 1):
+        tau = _stage(chutes, i, k, C.reef1_disreef)
+        if int(_stage(chutes, i, k, C.reef1_trigger)) == DisreefTrigger.LINE_STRETCH:
+            tau += stretch
+        best = _earlier(best, tau, t)
+        best = _earlier(best, tau + _stage(chutes, i, k, C.reef1_fill_time), t)
+    return best

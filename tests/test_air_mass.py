@@ -305,3 +305,58 @@ def test_air_volumes_default_to_none_and_refuse_negative_values(tmp_path):
     bad.write_text(text.replace("[chute]", '[chute]\nenclosed_volume = "-5 ft**3"', 1))
     with pytest.raises(Exception, match="enclosed_volume"):
         load_case(bad)
+
+
+# -- the air mass of an opening canopy -------------------------------------------------
+
+def opening(*, ca, n, fill_time=2.0, enclosed=3000.0, axial=1500.0, v0=80.0):
+    """Gravity off, the locked system at v0 down, both canopies inflating from zero
+    at t = 0 (area ratio σ = (t/t_fill)^n, volumes ∝ σ^{3/2})."""
+    return Parameters().with_values({
+        "environment.gravity": 0.0, "riser.model": "locked", "atmosphere.model": "constant",
+        "init.h": 20000.0, "init.v_d": v0, "solver.max_step": fill_time / 2000,
+        **{f"chute[{i}].{k}": v for i in (1, 2) for k, v in (
+            ("CA", ca), ("CN_alpha", 0.0), ("fill_start", 0.0), ("fill_time", fill_time),
+            ("fill_exponent", n), ("enclosed_volume", enclosed),
+            ("added_volume_axial", axial), ("added_volume_normal", 10.0))}})
+
+
+# n >= 2: the air mass ∝ t^{3n/2} starts smoothly (with n = 1 its rate ∝ √t, which
+# RK4 resolves only to h^1.5 in the first step after line stretch)
+@pytest.mark.parametrize("n", [2.0, 3.0])
+def test_opening_canopy_gives_momentum_to_the_air_it_takes_in(n):
+    """No drag: (m + ρ·V·σ(t)^{3/2})·v = m·v0, the air mass growing from nothing."""
+    p = opening(ca=0.0, n=n)
+    r = Simulator(p).run(3.0, 0.001)
+    sigma = np.minimum(r["time"] / 2.0, 1.0) ** n
+    air_mass = p.atmosphere.rho0 * 2 * (3000.0 + 1500.0) * sigma ** 1.5
+    expected = p.total_mass * 80.0 / (p.total_mass + air_mass)
+    assert np.max(np.abs(r["capsule.v_d"] - expected)) < 1e-9 * 80.0
+    assert expected[-1] < 0.8 * 80.0      # the air mass shows
+
+
+@pytest.mark.parametrize("n", [2.0, 3.0])
+def test_opening_load_with_the_air_mass_against_the_reduced_equation(n):
+    """With drag: d/dt[(m + ρ·V·σ^{3/2})·v] = −½·ρ·v²·C_A·S0·σ, the one-body equation
+    integrated here at rtol 1e-12; the speed and the deceleration to 1e-8."""
+    from scipy.integrate import solve_ivp
+    ca, fill = 0.85, 2.0
+    p = opening(ca=ca, n=n, fill_time=fill)
+    rho, mass = p.atmosphere.rho0, p.total_mass
+    volume = 2 * (3000.0 + 1500.0)
+    cs = ca * sum(c.reference_area for c in p.chutes)
+
+    def rate(t, y):
+        sigma = min(t / fill, 1.0) ** n
+        dsigma = n / fill * (t / fill) ** (n - 1.0) if t < fill else 0.0
+        inertia = mass + rho * volume * sigma ** 1.5
+        inertia_rate = rho * volume * 1.5 * sigma ** 0.5 * dsigma
+        return [(-0.5 * rho * y[0] ** 2 * cs * sigma - inertia_rate * y[0]) / inertia]
+
+    r = Simulator(p).run(4.0, 0.001)
+    t = r["time"]
+    ref = solve_ivp(rate, (0.0, 4.0), [80.0], t_eval=t, rtol=1e-12, atol=1e-12,
+                    method="DOP853", first_step=1e-6, max_step=fill / 200)
+    assert np.max(np.abs(r["capsule.v_d"] - ref.y[0])) < 1e-8 * 80.0
+    decel = -np.array([rate(tk, [vk])[0] for tk, vk in zip(t, ref.y[0])])
+    assert np.max(np.abs(-r["capsule.a_d"] - decel)) < 1e-8 * decel.max()
