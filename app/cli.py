@@ -83,13 +83,16 @@ def _verify(args) -> int:
     description = read_description(args.fmu) if args.fmu else None
     for path in args.cases or case_files():
         case = load_case(path)
-        missing = [k for k in ("kind", "compare") if k not in case.reference]
+        # kind = "none": a system with no closed form, run for its figures
+        needed = ("kind",) if case.reference.get("kind") == "none" else ("kind", "compare")
+        missing = [k for k in needed if k not in case.reference]
         if missing:
             raise ValueError(
                 f"{path}: no {' and '.join(missing)} in a [reference] table: parafmu "
                 f"verify compares a case with its analytic reference (see "
-                f"cases/case01_constant_density.toml); run this case with parafmu run "
-                f"{path}")
+                f"cases/case01_constant_density.toml), or runs a system with none for its "
+                f"figures (kind = \"none\", see cases/case12_three_mains_reefed.toml); run "
+                f"this case with parafmu run {path}")
         if description is not None:
             check_fmu_fits(case, args.fmu, description)
     return verify(cases=args.cases or None, fmu=args.fmu, report_dir=args.report)

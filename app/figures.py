@@ -55,8 +55,57 @@ def _maypole_cn(r, p):
     return chute.mass * (g * math.sin(phi) + radius * rate**2 * math.cos(phi)) / (q * chute.reference_area)
 
 
+def _canopies(r) -> int:
+    return sum(1 for name in r.dtype.names if name.endswith(".tension") and name.startswith("chute["))
+
+
+def _stage_peak(r, stage):
+    """The largest riser tension [N] of any canopy while it is in ``stage`` (its
+    ``chute[i].stage`` output: 1, 2 … the reefed stages, then the full canopy)."""
+    peaks = [np.max(r[f"chute[{i}].tension"][r[f"chute[{i}].stage"] == stage], initial=0.0)
+             for i in range(1, _canopies(r) + 1)]
+    return max(peaks)
+
+
+def cluster_swing(r, axis="n"):
+    """Angle [rad] from the vertical of the line from the capsule to the canopies'
+    centroid, in the ``axis``–Down plane: the cluster's pendulum swing."""
+    n = _canopies(r)
+    across = np.mean([r[f"chute[{i}].r_{axis}"] for i in range(1, n + 1)], axis=0)
+    down = np.mean([r[f"chute[{i}].r_d"] for i in range(1, n + 1)], axis=0)
+    return np.arctan2(across - r[f"capsule.r_{axis}"], r["capsule.r_d"] - down)
+
+
+def _full_swing_period(r, p):
+    """Period [s] of the cluster's North–Down swing once every canopy is fully open:
+    twice the mean spacing of its extrema."""
+    full = np.all([r[f"chute[{i}].stage"] == c.reef_stages + 1
+                   for i, c in enumerate(p.chutes, start=1)], axis=0)
+    t, y = np.asarray(r["time"])[full], cluster_swing(r, "n")[full]
+    times, _ = _extrema(t, y)
+    if len(times) < 3:
+        raise ValueError("fewer than three extrema of the swing under the full canopies")
+    return 2.0 * float(np.mean(np.diff(times)))
+
+
+def _terminal_rate(r, p):
+    """√(2W/(ρ·Σ C_A·S0)) [m/s] at the end's density (``rho`` output): the steady rate."""
+    drag_area = sum(c.CA * c.reference_area for c in p.chutes)
+    return math.sqrt(2.0 * p.total_mass * p.environment.gravity / (r["rho"][-1] * drag_area))
+
+
 #: name → (function(result, params) → SI value, SI unit, meaning)
 FIGURES = {
+    "peak_tension_stage1": (lambda r, p: _stage_peak(r, 1), "N",
+                            "largest riser tension in stage 1 (reefed, or the full canopy)"),
+    "peak_tension_stage2": (lambda r, p: _stage_peak(r, 2), "N",
+                            "largest riser tension in stage 2"),
+    "peak_tension_stage3": (lambda r, p: _stage_peak(r, 3), "N",
+                            "largest riser tension in stage 3"),
+    "swing_period_full": (_full_swing_period, "s",
+                          "period of the cluster's North-Down swing under the full canopies"),
+    "terminal_rate": (_terminal_rate, "m/s",
+                      "steady descent rate of the full drag area at the end's density"),
     "q_start": (lambda r, p: r["q"][0], "Pa", "mean canopy dynamic pressure at t = 0"),
     "q_end": (lambda r, p: r["q"][-1], "Pa", "mean canopy dynamic pressure at the end"),
     "v_down_start": (lambda r, p: r["capsule.v_d"][0], "m/s", "capsule Down velocity at t = 0"),

@@ -3,7 +3,10 @@
 For each case file: build (once per parachute count) and run the FMU with fmpy, compare
 the compared outputs with the analytic reference (relative to each history's largest
 magnitude), compute the stated figures in the stated units, and write
-``report/<case>.png`` and ``report/summary.md`` (+ ``summary.json``).
+``report/<case>.png`` and ``report/summary.md`` (+ ``summary.json``). A case with
+``[reference] kind = "none"`` (a realistic system with no closed form) is run, its
+figure shows its histories (:mod:`.system_figure`) and its notes quote the figures of
+its run.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from ..model.units import convert
 from .figures import figure, relative_errors
 from .report import case_figure
 from .summary import check_quotes, write_summary
+from .system_figure import system_figure
 from .runner import run_case_fmu
 
 
@@ -25,8 +29,10 @@ def verify_case(case, fmu) -> dict:
     from ..fmu_src.build import variable_units
 
     result = run_case_fmu(case, fmu)
-    reference = references.histories(case, result["time"])
-    names = list(case.reference["compare"])
+    # a case without a closed form (no [reference]) is run and its figures computed
+    closed_form = case.reference["kind"] != "none"
+    reference = references.histories(case, result["time"]) if closed_form else {}
+    names = list(case.reference.get("compare", []))
     errors = relative_errors(result, reference, names, case.reference.get("metric", "magnitude"))
     tolerance = float(case.reference.get("tolerance", 1e-4))
     figures = []
@@ -65,10 +71,14 @@ def verify(cases=None, fmu=None, report_dir="report", progress=print) -> int:
         start = time.perf_counter()
         progress(f"[{k}/{len(loaded)}] {case.id}: {case.title} ...")
         row = verify_case(case, fmus[n])
-        case_figure(case, row["result"], row["reference"], report / f"{case.id}.png")
-        worst = max(row["errors"].values())
+        if row["errors"]:
+            case_figure(case, row["result"], row["reference"], report / f"{case.id}.png")
+            detail = f"max rel. error {max(row['errors'].values()):.1e}"
+        else:
+            system_figure(case, row["result"], report / f"{case.id}.png")
+            detail = "no closed form: its figures computed"
         progress(f"[{k}/{len(loaded)}] {case.id}: {'ok' if row['ok'] else 'FAILED'} "
-                 f"(max rel. error {worst:.1e}, {time.perf_counter() - start:.1f} s)")
+                 f"({detail}, {time.perf_counter() - start:.1f} s)")
         rows.append(row)
     write_summary(rows, report)
     failed = [r["case"].id for r in rows if not r["ok"]]

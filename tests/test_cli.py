@@ -79,8 +79,9 @@ def test_verify_of_a_case_without_reference_says_so(capsys, tmp_path):
     err = one_line_error(*run(capsys, "verify", str(case), "--report", str(tmp_path))[::2])
     assert err == (f"parafmu verify: error: {case}: no kind and compare in a [reference] "
                    "table: parafmu verify compares a case with its analytic reference (see "
-                   "cases/case01_constant_density.toml); run this case with parafmu run "
-                   f"{case}")
+                   "cases/case01_constant_density.toml), or runs a system with none for its "
+                   'figures (kind = "none", see cases/case12_three_mains_reefed.toml); run '
+                   f"this case with parafmu run {case}")
 
 
 def test_a_case_with_more_chutes_than_the_fmu_says_which_to_build(capsys, tmp_path, fmu):
