@@ -116,6 +116,37 @@ def load_case(path) -> Case:
         raise CaseError(f"{path}: {exc}") from None
 
 
+def read_parameter(path, name: str, raw, meta: dict):
+    """One value of a case-file key as the case loader reads it: SI for a quantity,
+    the code of an enumeration, a Boolean; checked against the declared range.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file the value is in (named in errors).
+    name : str
+        The key as the file names it (e.g. ``[chute] CA``), for errors.
+    raw : object
+        The TOML value as written (``"20862.9 lb"``, ``0.85``, ``"elastic"``).
+    meta : dict
+        The parameter's declaration (:mod:`.parameters` field metadata).
+
+    Returns
+    -------
+    float or int or bool
+
+    Raises
+    ------
+    CaseError
+        Naming the file, the key and the value as written, with the accepted range in
+        the unit written.
+    """
+    try:
+        return _Loader(Path(path)).value(name, raw, meta)
+    except UnitError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+
+
 def _read_toml(path: Path) -> dict:
     try:
         with open(path, "rb") as stream:
