@@ -5,6 +5,8 @@
                      [--interval SECONDS] [--plot [FILE.png]] [--verbose]
     parafmu verify [--fmu FILE] [--report DIR] [CASE ...]
     parafmu trim | linearize | modes | sweep | margins CASE [--kind K] [--json]
+    parafmu montecarlo CASE --dispersions DISP --runs N --seed S [--scheduler ADDRESS]
+                       [--workers K] [--chunk C] [--stop-time SECONDS] --out DIR
 
 A user error (a bad case file, option or FMU) is one line ``parafmu <command>: error:
 ...`` and exit status 2; a run the FMU stopped early is one line and exit status 1.
@@ -92,6 +94,31 @@ def _verify(args) -> int:
     return verify(cases=args.cases or None, fmu=args.fmu, report_dir=args.report)
 
 
+def _montecarlo(args) -> int:
+    from ..model.cases import load_case
+    from ..montecarlo.dispersions import check_fits, load_dispersions
+    from ..montecarlo.output import check_out, write_study
+    from ..montecarlo.runner import run_study
+
+    # everything the study needs is checked before a worker starts
+    case = load_case(args.case)
+    dispersions = load_dispersions(args.dispersions)
+    check_fits(dispersions, case.params.n_chutes, f"{args.dispersions}: ")
+    out = check_out(args.out)
+    where = f"the cluster at {args.scheduler}" if args.scheduler else (
+        f"a local cluster of {args.workers or 2} worker processes")
+    print(f"{case.id}: {args.runs} dispersed runs (seed {args.seed}) on {where}",
+          file=sys.stderr)
+    table = run_study(case, dispersions, args.runs, args.seed, scheduler=args.scheduler,
+                      workers=args.workers, chunk=args.chunk, stop_time=args.stop_time,
+                      progress=True)
+    written = write_study(table, dispersions, out, case.title)
+    ok = int((table["status"] == "ok").sum())
+    print(f"{case.id}: {ok} of {len(table)} runs landed; written to {out}: "
+          f"{', '.join(p.name for p in written)}")
+    return 0
+
+
 def _error_text(exc: BaseException) -> str:
     """One line saying what is wrong (a file error by its name, not its errno)."""
     if isinstance(exc, OSError) and exc.strerror:
@@ -132,6 +159,25 @@ def main(argv=None) -> int:
     p.add_argument("--fmu", help="FMU to verify (default: build one per parachute count)")
     p.add_argument("--report", default="report", help="report folder (default report/)")
     p.set_defaults(func=_verify)
+    p = sub.add_parser("montecarlo", help="dispersed runs of a case on a Dask cluster: "
+                                          "runs.parquet, summary.md, figures")
+    p.add_argument("case", help="the nominal case file (TOML)")
+    p.add_argument("--dispersions", required=True, metavar="DISP",
+                   help="dispersion file (TOML; e.g. cases/dispersions/case01_mass_ca.toml)")
+    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    p.add_argument("--seed", type=int, required=True, metavar="S",
+                   help="seed (>= 0): run k draws from numpy's default_rng([S, k])")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
+                        "a local cluster)")
+    p.add_argument("--workers", type=int, metavar="K",
+                   help="worker processes of the local cluster (default 2)")
+    p.add_argument("--chunk", type=int, default=50, metavar="C",
+                   help="runs per task (default 50)")
+    p.add_argument("--stop-time", type=float, metavar="SECONDS",
+                   help="latest touchdown [s] (default the case's [run] stop_time)")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    p.set_defaults(func=_montecarlo)
     from ..linearize.cli import add_parsers
     add_parsers(sub)
     args = parser.parse_args(argv)

@@ -18,7 +18,21 @@ from .workspace import W
 
 
 class DomainError(RuntimeError):
-    """The state left the model's domain (ground reached, non-finite states or outputs)."""
+    """The state left the model's domain (ground reached, non-finite states or outputs).
+
+    Attributes
+    ----------
+    status : int
+        Why, from a step: :data:`GROUND` or :data:`NON_FINITE` of
+        :mod:`.integrator` (None for the initial state).
+    partial : ndarray or None
+        From :meth:`Simulator.run`: the outputs at the communication points reached,
+        the start included (the structured array ``run`` returns), else None.
+    """
+
+    def __init__(self, text: str, status: int | None = None, partial=None):
+        super().__init__(text)
+        self.status, self.partial = status, partial
 
 
 _REASONS = {GROUND: "the capsule would reach the ground",
@@ -91,7 +105,7 @@ class Simulator:
         if status != OK:
             raise DomainError(f"step from t = {self.time:.6g} s over {dt:.6g} s: "
                               f"{_REASONS[status]}; the state and the outputs are left at "
-                              "the start of the step")
+                              "the start of the step", status)
         self.time += dt
 
     def run(self, stop_time: float, step: float) -> np.ndarray:
@@ -116,12 +130,13 @@ class Simulator:
         self.time = start + done * step
         if done:
             self.y[:] = table[done, 1:]
+        dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
+        records = table.view(dtype)[:, 0].view(np.recarray)
         if status != OK:
             raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
                               f"{_REASONS[status]}; the state and the outputs are left at "
-                              "the start of the step")
-        dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
-        return table.view(dtype)[:, 0].view(np.recarray)
+                              "the start of the step", status, records[:done + 1])
+        return records
 
 
 def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
