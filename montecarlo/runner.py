@@ -95,7 +95,7 @@ def _connect(scheduler, workers):
     if scheduler is not None:
         return Client(scheduler, timeout="30s"), None
     cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+                           dashboard_address=":0")
     return Client(cluster), cluster
 
 

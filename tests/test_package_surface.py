@@ -16,6 +16,9 @@ PUBLIC = [
     ("parafmu.linearize", "sweep"),
     ("parafmu.linearize", "margins"),
     ("parafmu.fmu_src", "build_fmu"),
+    ("parafmu.montecarlo", "load_dispersions"),
+    ("parafmu.montecarlo", "run_study"),
+    ("parafmu.montecarlo", "write_study"),
 ]
 
 
