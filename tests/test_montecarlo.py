@@ -305,3 +305,32 @@ def test_the_example_dispersion_file_fits_case01():
     params = apply(case.params, d, drawn)
     assert params.chutes[1].CA == drawn["chute.2.CA"]
     assert params.windfield.n == drawn["windfield.n"]
+
+
+def test_peak_tension_per_reefed_stage(tmp_path):
+    """A reefed canopy (30 % of its area until 3 s, filling in 1 s): the peak riser
+    tension of each stage is the largest tension of the history in that stage, and the
+    integrator's running peak (kept at every substep, here every step) is the larger of
+    the two stages' — two bookkeepings that agree."""
+    text = SMALL_CASE.replace('model = "rigid"', 'model = "elastic"').replace(
+        'step = "0.1 s"', 'step = "0.01 s"').replace(
+        'CA = 0.85                      # the appendix\'s C_Z',
+        'CA = 0.85\nreef_stages = "one"\nreef1_ratio = 0.3\nreef1_CA = 0.85\n'
+        'reef1_disreef = "3 s"\nreef1_fill_time = "1 s"')
+    path = tmp_path / "reefed.toml"
+    path.write_text(text)
+    case = load_case(path)
+    assert case.params.chutes[0].reef_stages == 1
+    status, m = descend(case.params, case.stop_time, case.step, stages=1)
+    assert status == "ok"
+    with pytest.raises(DomainError) as info:
+        Simulator(case.params).run(case.stop_time, case.step)
+    history = info.value.partial
+    for i in (1, 2):
+        tension, stage = history[f"chute[{i}].tension"], history[f"chute[{i}].stage"]
+        reefed, full = tension[stage == 1].max(), tension[stage == 2].max()
+        assert m[f"peak_tension[{i}].stage1"] == reefed
+        assert m[f"peak_tension[{i}].full"] == full
+        assert m[f"peak_tension[{i}]"] == max(reefed, full)
+        assert full > 1.5 * reefed      # the opening load after the disreef
+        assert tension[-1] < 0.8 * full
