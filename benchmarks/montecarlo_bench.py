@@ -180,15 +180,18 @@ def study(folder: Path, runs: int) -> None:
                           dashboard_address=":0") as cluster, Client(cluster) as client:
             client.wait_for_workers(workers)
             ready = time.perf_counter()
+            cpu_before = sum(client.run(time.process_time).values())
             table = run_study(case, dispersions, runs, 1, client=client, progress=False)
             done = time.perf_counter()
+            cpu = sum(client.run(time.process_time).values()) - cpu_before
         total, compute = done - start, done - ready
         landed = int((table["status"] == "ok").sum())
         results[workers] = (total, compute, table)
         print(f"{runs} runs on {workers} worker{'s' if workers > 1 else ' '}: {total:6.2f} s "
               f"with the cluster's start, {compute:6.2f} s after it ({compute / runs * 1e3:.1f} "
               f"ms/run); {landed} landed, mean touchdown "
-              f"{table['touchdown_time'].mean():.1f} s")
+              f"{table['touchdown_time'].mean():.1f} s; the workers used {cpu:.1f} CPU s "
+              f"({cpu / compute:.2f} cores)")
     pd.testing.assert_frame_equal(results[1][2], results[2][2], check_exact=True)
     total2 = results[2][0]
     print(f"scaling 1 -> 2 workers: {results[1][1] / results[2][1]:.2f}x (after the start), "
