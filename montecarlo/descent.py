@@ -145,12 +145,10 @@ def _history_metrics(metrics: dict, history, sim: Simulator, n: int, stages: int
         metrics[f"peak_tension[{i}]"] = float(peaks[i - 1])
         if stages:
             tension, stage = history[f"chute[{i}].tension"], history[f"chute[{i}].stage"]
-            reefs = int(sim.params.chutes[i - 1].reef_stages)
-            for k in range(1, stages + 2):
-                name = f"peak_tension[{i}].stage{k}" if k <= stages else f"peak_tension[{i}].full"
-                code = k if k <= stages else reefs + 1
-                if k <= stages and k > reefs:
-                    continue
+            reefs = int(sim.params.chutes[i - 1].reef_stages)   # this run's canopy
+            codes = {f"peak_tension[{i}].stage{k}": k for k in range(1, reefs + 1)}
+            codes[f"peak_tension[{i}].full"] = reefs + 1
+            for name, code in codes.items():
                 inside = stage == code
                 if np.any(inside):
                     metrics[name] = float(np.max(tension[inside]))

@@ -124,7 +124,7 @@ def _ordinal(p: float) -> str:
     return f"{p:g}{suffix}"
 
 
-def _cell(triple, unit: str) -> str:
+def _cell(triple) -> str:
     value, low, high = triple
     if not np.isfinite(value):
         return "–"
@@ -155,7 +155,7 @@ def summary_text(table, stats: dict, units: dict, title: str = "") -> str:
               "| metric | unit | n | " + " | ".join(heads) + " |",
               "|---|---|---|" + "---|" * len(heads)]
     for name, s in stats.items():
-        cells = " | ".join(_cell(s[k], units[name]) for k in STATISTICS)
+        cells = " | ".join(_cell(s[k]) for k in STATISTICS)
         lines.append(f"| {name} | {units[name]} | {s['n']} | {cells} |")
     lines += ["", "Figures: `distributions.png` (histograms and CDFs), `footprint.png` "
               "(landing points, 3σ ellipse), `load_vs_input.png` (peak riser tension vs "

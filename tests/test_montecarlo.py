@@ -334,3 +334,38 @@ def test_peak_tension_per_reefed_stage(tmp_path):
         assert m[f"peak_tension[{i}]"] == max(reefed, full)
         assert full > 1.5 * reefed      # the opening load after the disreef
         assert tension[-1] < 0.8 * full
+
+
+def test_a_run_leaving_the_domain_or_raising_is_a_row(tmp_path, small_case, monkeypatch):
+    """A non-finite state mid-run (made here by a simulator that says so after its
+    first 10 steps) and an unexpected exception are rows with their reasons, the
+    history's peaks kept; the other runs go on."""
+    from parafmu.model.integrator import NON_FINITE
+    from parafmu.montecarlo import descent, runner
+
+    class Failing(Simulator):
+        def run(self, stop_time, step):
+            partial = Simulator.run(self, 10 * step, step)
+            raise DomainError("step from t = 1 s over 0.1 s: a state or an output would "
+                              "become non-finite", NON_FINITE, partial)
+
+    monkeypatch.setattr(descent, "Simulator", Failing)
+    status, m = descend(small_case.params, small_case.stop_time, small_case.step)
+    assert status == ("left the domain: step from t = 1 s over 0.1 s: a state or an output "
+                      "would become non-finite")
+    assert np.isnan(m["touchdown_time"]) and m["peak_tension[1]"] > 4e4
+    monkeypatch.undo()
+
+    def sometimes(params, stop_time, step, stages=0):
+        if params.capsule.mass > 9463.0:
+            raise MemoryError("no memory left")
+        return descend(params, stop_time, step, stages)
+
+    monkeypatch.setattr(runner, "descend", sometimes)
+    rows = runner.run_chunk(small_case.params, dispersions(tmp_path, MASS), 60.0, 0.1, 3,
+                            list(range(6)))
+    for row in rows:
+        heavy = row["capsule.mass"] > 9463.0
+        assert row["status"] == ("error: MemoryError: no memory left" if heavy else "ok")
+        assert np.isnan(row["touchdown_speed"]) == heavy
+    assert {row["status"] for row in rows} == {"ok", "error: MemoryError: no memory left"}
