@@ -98,7 +98,7 @@ def _montecarlo(args) -> int:
     from ..model.cases import load_case
     from ..montecarlo.dispersions import check_fits, load_dispersions
     from ..montecarlo.output import check_out, write_study
-    from ..montecarlo.runner import run_study
+    from ..montecarlo.runner import default_workers, run_study
 
     # everything the study needs is checked before a worker starts
     case = load_case(args.case)
@@ -106,7 +106,7 @@ def _montecarlo(args) -> int:
     check_fits(dispersions, case.params.n_chutes, f"{args.dispersions}: ")
     out = check_out(args.out)
     where = f"the cluster at {args.scheduler}" if args.scheduler else (
-        f"a local cluster of {args.workers or 2} worker processes")
+        f"a local cluster of {args.workers or default_workers()} worker processes")
     print(f"{case.id}: {args.runs} dispersed runs (seed {args.seed}) on {where}",
           file=sys.stderr)
     table = run_study(case, dispersions, args.runs, args.seed, scheduler=args.scheduler,
@@ -171,7 +171,7 @@ def main(argv=None) -> int:
                    help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
                         "a local cluster)")
     p.add_argument("--workers", type=int, metavar="K",
-                   help="worker processes of the local cluster (default 2)")
+                   help="worker processes of the local cluster (default one per core)")
     p.add_argument("--chunk", type=int, default=50, metavar="C",
                    help="runs per task (default 50)")
     p.add_argument("--stop-time", type=float, metavar="SECONDS",

@@ -88,13 +88,20 @@ def run_chunk(params, dispersions, stop_time: float, step: float, seed: int,
     return rows
 
 
+def default_workers() -> int:
+    """Worker processes of the local cluster by default: one per core."""
+    import os
+    return os.cpu_count() or 1
+
+
 def _connect(scheduler, workers):
     """A client to the cluster at ``scheduler``, or to a new LocalCluster of
     ``workers`` processes (one thread each); and the cluster to close (or None)."""
     from distributed import Client, LocalCluster
     if scheduler is not None:
         return Client(scheduler, timeout="30s"), None
-    cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                           processes=True,
                            dashboard_address=":0")
     return Client(cluster), cluster
 
@@ -116,7 +123,8 @@ def run_study(case, dispersions, runs: int, seed: int, *, scheduler=None, worker
     scheduler : str, optional
         Address of an existing scheduler (``tcp://host:8786``); default a LocalCluster.
     workers : int, optional
-        Worker processes of the LocalCluster (default 2; not with ``scheduler``).
+        Worker processes of the LocalCluster (default one per core; not with
+        ``scheduler``).
     client : distributed.Client, optional
         A client to use as it is (neither ``scheduler`` nor ``workers``).
     chunk : int

@@ -200,3 +200,11 @@ high = 1.5
         apply(nominal, d, {"chute.CA": 11.0, "windfield.profile_scale": 1.0})
     with pytest.raises(ParameterError, match=r"windfield.profile\[2\]"):
         apply(nominal, d, {"chute.CA": 0.8, "windfield.profile_scale": 40.0})
+
+
+def test_the_documented_example_loads(tmp_path):
+    import re
+    text = (CASES.parent / "docs" / "dispersion-files.md").read_text()
+    path = write(tmp_path, re.search(r"```toml\n(.*?)```", text, re.S).group(1))
+    assert [d.key for d in load_dispersions(path)] == [
+        "capsule.mass", "chute.CA", "chute.2.reef1_disreef", "riser.model"]
