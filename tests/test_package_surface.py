@@ -25,6 +25,9 @@ PUBLIC = [
     ("parafmu.identify", "dryden_wind"),
     ("parafmu.identify", "compare_designs"),
     ("parafmu.identify", "wind_nuisance"),
+    ("parafmu.montecarlo", "load_dispersions"),
+    ("parafmu.montecarlo", "run_study"),
+    ("parafmu.montecarlo", "write_study"),
 ]
 
 
