@@ -88,6 +88,14 @@ def _full_swing_period(r, p):
     return 2.0 * float(np.mean(np.diff(times)))
 
 
+def _time_constant(t, u):
+    """τ of u's late approach to its last value, u − u_end ∝ e^(−t/τ) (fitted where the
+    gap is between 10 % and 0.1 % of its start)."""
+    gap = np.asarray(u) - u[-1]
+    late = (np.abs(gap) < 0.1 * abs(gap[0])) & (np.abs(gap) > 1e-3 * abs(gap[0]))
+    return -1.0 / np.polyfit(np.asarray(t)[late], np.log(np.abs(gap[late])), 1)[0]
+
+
 def _terminal_rate(r, p):
     """√(2W/(ρ·Σ C_A·S0)) [m/s] at the end's density (``rho`` output): the steady rate."""
     drag_area = sum(c.CA * c.reference_area for c in p.chutes)
@@ -102,6 +110,12 @@ FIGURES = {
                             "largest riser tension in stage 2"),
     "peak_tension_stage3": (lambda r, p: _stage_peak(r, 3), "N",
                             "largest riser tension in stage 3"),
+    "air_mass": (lambda r, p: p.atmosphere.rho0 * sum(
+        c.enclosed_volume + c.added_volume_axial for c in p.chutes), "kg",
+        "the canopies' enclosed and axial air mass at rho0"),
+    "updraft_time_constant": (lambda r, p: _time_constant(r["time"], r["capsule.vrel_d"]), "s",
+                              "time constant of the air-relative speed's approach to its "
+                              "final value"),
     "swing_period_full": (_full_swing_period, "s",
                           "period of the cluster's North-Down swing under the full canopies"),
     "terminal_rate": (_terminal_rate, "m/s",

@@ -215,7 +215,7 @@ def test_shipped_quantities_read_as_pint_reads_them():
     import tomllib
     ureg = pint.UnitRegistry()
     ureg.define("psf = pound_force / foot ** 2")
-    fmi = {"m2": "m**2", "kg/m3": "kg/m**3", "N.s/m": "N*s/m", "m/s2": "m/s**2", "1": "dimensionless"}
+    fmi = {"m2": "m**2", "m3": "m**3", "kg/m3": "kg/m**3", "N.s/m": "N*s/m", "m/s2": "m/s**2", "1": "dimensionless"}
     from parafmu.model.parameters import GROUPS, ChuteParameters
     units = {name: meta["unit"] for cls in [*GROUPS.values(), ChuteParameters]
              for name, meta, _ in cls.declared() if meta["kind"] == "real"}
@@ -235,7 +235,7 @@ def test_shipped_quantities_read_as_pint_reads_them():
                 own = {k: v for k, v in table.items() if isinstance(v, dict)}
                 for i, chute in enumerate(case.params.chutes):
                     for key, raw in {**table, **own.get(str(i + 1), {})}.items():
-                        if isinstance(raw, str):
+                        if isinstance(raw, str) and key in units:   # not a choice's name
                             expected = float(ureg.Quantity(raw).to(
                                 fmi.get(units[key], units[key])).magnitude)
                             assert getattr(chute, key) == expected, (path, key)

@@ -15,9 +15,14 @@ from . import descent, swing
 
 
 def _cluster(p: Parameters) -> dict:
-    """The fixed-system view of the parameters the descent references need."""
+    """The fixed-system view of the parameters the descent references need: its inertia
+    along the vertical includes the canopies' enclosed and axial air (ρ0 of the
+    constant atmosphere; the references with air are vertical descents in it), its
+    weight does not."""
     chute = p.chutes[0]
-    return dict(mass=p.total_mass, weight=p.total_mass * p.environment.gravity,
+    air = sum(c.enclosed_volume + c.added_volume_axial for c in p.chutes)
+    inertia = p.total_mass + (p.atmosphere.rho0 * air if air > 0.0 else 0.0)
+    return dict(mass=inertia, weight=p.total_mass * p.environment.gravity,
                 area=sum(c.reference_area for c in p.chutes), cz=chute.CA)
 
 
