@@ -44,6 +44,31 @@ canopy takes in (the added-mass share of the opening load):
 and (m_i·I + M)⁻¹·x = [x − (m_A − m_N)/(m_i + m_A)·(e·x)·e]/(m_i + m_N)
 (:func:`apply_inverse`).
 
+The pendulum (case 6's system: the canopies merged, mass m_B, on a rigid riser of
+length L above a load m_L, geometric aerodynamics at fixed q, Q = q·S), linear in the
+swing angle θ, the load's horizontal velocity u relative to the air, in a vertical
+descent at V with the axial force carrying the weight. Relative to the load the canopy
+accelerates by L·θ̈ = ẍ_c − u̇; the load is pulled by the riser's horizontal part,
+m_L·u̇ = m_L·g·θ (+ the couple's reaction); the canopy by its axial force (the weight
+(m_L + m_B)·g) tilted by θ, the riser (−m_L·g·θ), the normal force −Q·(C_Nα·θ +
+C_Nα̇·D0/(2V∞)·θ̇) and the air. With V_A = V_N the tensor does not turn: the air adds
+−m_a·ẍ_c (m_a = ρ·(V_i + V_N)), so
+
+    (m_B + m_a)·ẍ_c = m_B·g·θ − Q·(C_Nα·θ + C_Nα̇·D0/(2V∞)·θ̇),   u̇ = g·θ
+    ⇒ (m_B + m_a)·L·θ̈ = −(Q·C_Nα + g·m_a)·θ − Q·C_Nα̇·D0/(2V∞)·θ̇
+
+ω² = (Q·C_Nα + g·m_a)/((m_B + m_a)·L), 2ζω = Q·C_Nα̇·D0/(2V∞·(m_B + m_a)·L): the air's
+inertia without weight restores like a buoyancy (the load and the canopy fall alike,
+the air does not fall). With V_A ≠ V_N (β = ρ·(V_A − V_N)) the air's momentum along x
+is m_N·v_x − β·V·θ and the couple's x part −β·V·(u + L·θ̇ + V·θ)/L: their θ̇ terms cancel,
+and what is left adds the stiffness β·V²/L and a coupling to the load's drift u,
+
+    (m_B + m_N)·ẍ_c = m_B·g·θ − Q·(C_Nα·θ + C_Nα̇·D0/(2V∞)·θ̇) − β·V·(u + V·θ)/L
+    m_L·u̇ = m_L·g·θ + β·V·(u + L·θ̇ + V·θ)/L
+
+(an axial air mass larger than the normal one stiffens the swing; a slender body's,
+V_N > V_A, is Munk's destabilising moment). Checked: tests/test_air_mass.py.
+
 Energy: with constant density, still air and no aerodynamic force, the bodies'
 kinetic and potential energy plus T is conserved (the couple is what makes it so when
 m_A ≠ m_N: −dP/dt alone would leave a power ½·vᵀ·Ṁ·v). The Lagrangian would also give

@@ -172,7 +172,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
         work[i, W.alpha], work[i, W.q] = alpha, q
 
 
-@inline
+@kernel
 def _add_air_force(t, work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
                    v0, v1, v2, sink, f0, f1, f2):
     """The aerodynamic force (f0, f1, f2) plus canopy i's air-mass force beyond −M·a
@@ -307,7 +307,7 @@ def _total_force(glob, chutes, work):
     return total, sum_n, sum_e, sum_d
 
 
-@inline
+@kernel
 def _locked_acceleration(glob, chutes, work):
     """The fixed system's common acceleration with air masses: (Σ m_b·I + Σ M_i)·a =
     Σ F (weights, aerodynamics and the air masses' forces; the couples cancel)."""
@@ -329,6 +329,20 @@ def _locked_acceleration(glob, chutes, work):
     return solve3(a00, a01, a02, a11, a12, a22, b0 - s0, b1 - s1, b2 - s2)
 
 
+@kernel
+def _locked_air_tensions(glob, chutes, work):
+    """:func:`locked_tensions` with air masses: T_i = e_i·(F_i − (m_i·I + M_i)·a) =
+    e_i·F_i − (m_i + m_A,i)·(e_i·a). (A compiled function of its own, as the other
+    air-mass paths: inlined, they lengthen every kernel's compilation.)"""
+    a0, a1, a2 = _locked_acceleration(glob, chutes, work)
+    for i in range(chutes.shape[0]):
+        inertia = chutes[i, C.mass] + (work[i, W.air_axial] if has_air_mass(chutes, i) else 0.0)
+        work[i, W.tension] = (work[i, W.axis_n] * work[i, W.force_n]
+                              + work[i, W.axis_e] * work[i, W.force_e]
+                              + work[i, W.axis_d] * work[i, W.force_d]) - inertia * (
+            work[i, W.axis_n] * a0 + work[i, W.axis_e] * a1 + work[i, W.axis_d] * a2)
+
+
 @inline
 def locked_tensions(glob, chutes, work):
     """The fixed system: the axial part of each canopy's constraint force when every
@@ -336,13 +350,7 @@ def locked_tensions(glob, chutes, work):
     n = chutes.shape[0]
     total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work)
     if _couple_sum(chutes, work)[3]:
-        a0, a1, a2 = _locked_acceleration(glob, chutes, work)
-        for i in range(n):
-            inertia = chutes[i, C.mass] + (work[i, W.air_axial] if has_air_mass(chutes, i) else 0.0)
-            work[i, W.tension] = (work[i, W.axis_n] * work[i, W.force_n]
-                                  + work[i, W.axis_e] * work[i, W.force_e]
-                                  + work[i, W.axis_d] * work[i, W.force_d]) - inertia * (
-                work[i, W.axis_n] * a0 + work[i, W.axis_e] * a1 + work[i, W.axis_d] * a2)
+        _locked_air_tensions(glob, chutes, work)
         return
     for i in range(n):
         share = chutes[i, C.mass] / total

@@ -40,7 +40,7 @@ corrupt them.
 (:func:`compile_core`: a short simulation through every kernel and the FMU's C step),
 so that a cold cache costs one wait, announced on stderr::
 
-    parafmu: compiling the numerical core (first run, about 120 s)...
+    parafmu: compiling the numerical core (first run, about 200 s)...
     parafmu: ... done in 127.3 s
 
 Nothing is printed when everything is loaded from the cache. With
@@ -66,9 +66,10 @@ from pathlib import Path
 _HERE = Path(__file__).parent
 #: The package's import name (``parafmu.model``, or the FMU copy's ``_parafmu_core_…``).
 _PACKAGE = __name__.rpartition(".")[0] or __name__
-#: How long compiling the whole core takes on a cold cache (120 CPU seconds measured,
-#: 127 s on a loaded 2-core machine); only the estimate the message gives.
-COLD_SECONDS = 120
+#: How long compiling the whole core takes on a cold cache (194 s measured on an idle
+#: 2-core machine, with reefing and air mass; 123 s before them); only the estimate the
+#: message gives.
+COLD_SECONDS = 200
 
 
 def _relative_imports(path: Path) -> set:

@@ -171,7 +171,9 @@ def _chute_outputs(t, X, r, i, chutes, work, Y, k_out, k):
     distance, angle = _proximity(X, r, i, n, work)
     Y[k_out, k + OC.prox_distance] = distance
     Y[k_out, k + OC.prox_angle] = angle
-    share, _, stage = drag_area_schedule(t, chutes, i)
+    share, stage = 1.0, 1.0   # open from the start, unreefed: full, stage 1
+    if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+        share, _, stage = drag_area_schedule(t, chutes, i)
     Y[k_out, k + OC.drag_area] = share * chutes[i, C.CA] * chutes[i, C.area]
     Y[k_out, k + OC.stage] = stage
     Y[k_out, k + OC.peak_tension] = max(work[i, W.tension],

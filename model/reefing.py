@@ -1,5 +1,9 @@
 """A canopy's drag-area schedule: inflation from zero, reefed stages, disreefing.
 
+(The schedule and its change times are compiled functions of their own, called only
+for a canopy that has a schedule: inlined into every kernel that evaluates the
+forces, their loops over the stages made the core's compilation four times longer.)
+
 Canopy i's aerodynamic force is that of its full canopy, C_A·S0 (``chute[i].CA``,
 ``.area``), scaled by its current *share* φ(t) = (C_A S)(t)/(C_A S0) of that drag area
 (:mod:`.dynamics` multiplies q·S0 by it: drag, normal force and damping alike). Its
@@ -36,7 +40,7 @@ unreefed canopy is at stage 1, full, from line stretch.
 """
 
 from .choices import DisreefTrigger
-from .jit import inline
+from .jit import inline, kernel
 from .parameters import C, REEF_STAGE_FIELDS
 
 
@@ -102,7 +106,7 @@ def drag_area_schedule(t, chutes, i):
     return share, ratio, stage
 
 
-@inline
+@kernel
 def drag_area_schedule_rate(t, chutes, i):
     """:func:`drag_area_schedule` and the rate of the area ratio dσ/dt [1/s]."""
     start = chutes[i, C.fill_start]
@@ -141,7 +145,7 @@ def _earlier(best, candidate, t):
     return candidate if t < candidate < best else best
 
 
-@inline
+@kernel
 def next_change(t, t_end, chutes, i):
     """The first instant in (t, t_end) at which canopy i's schedule changes law (line
     stretch, the end of a fill, a disreef, the end of a disreef's fill), else t_end:
