@@ -2,7 +2,6 @@
 with the aerodynamics, recovered within their bounds."""
 
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
@@ -12,20 +11,16 @@ from parafmu.identify import identify, read_noise, wind_nuisance
 from parafmu.identify.free import resolve
 from parafmu.identify.noise import Sensor
 from parafmu.identify.synthetic import add_noise
-from parafmu.model import load_case
 from parafmu.model.simulation import Simulator
+
+from conftest import wind_drop
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "identify" / "examples"
 
 
 @pytest.fixture(scope="module")
 def wind_case():
-    case = load_case(EXAMPLES / "drop06_pendulum.toml")
-    values = {"aero.angle": 0, "aero.q_fixed": 0.0}
-    for i in (1, 2):
-        values |= {f"chute[{i}].init_flyout_rate": 0.0,
-                   f"chute[{i}].init_flyout": math.radians(13.0)}
-    return dataclasses.replace(case, params=case.params.with_values(values), stop_time=30.0)
+    return wind_drop(30.0)
 
 
 def test_a_wind_profile_and_a_bias_are_recovered_with_the_coefficients(wind_case):

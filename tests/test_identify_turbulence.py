@@ -3,7 +3,6 @@ driven by the same wind history, the generator is seeded, and output error's
 corrected bounds widen on the residuals turbulence leaves."""
 
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +11,9 @@ import pytest
 from parafmu.identify import identify, read_noise
 from parafmu.identify.noise import Sensor
 from parafmu.identify.synthetic import _streams, add_noise, truth_run, turbulence_input
-from parafmu.model import load_case
 from parafmu.model.simulation import Simulator
+
+from conftest import wind_drop
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "identify" / "examples"
 FREE = ["chute.CN_alpha", "chute.CN_alphadot", "chute.CA"]
@@ -21,12 +21,7 @@ FREE = ["chute.CN_alpha", "chute.CN_alphadot", "chute.CA"]
 
 @pytest.fixture(scope="module")
 def wind_case():
-    case = load_case(EXAMPLES / "drop06_pendulum.toml")
-    values = {"aero.angle": 0, "aero.q_fixed": 0.0}
-    for i in (1, 2):
-        values |= {f"chute[{i}].init_flyout_rate": 0.0,
-                   f"chute[{i}].init_flyout": math.radians(13.0)}
-    return dataclasses.replace(case, params=case.params.with_values(values), stop_time=20.0)
+    return wind_drop(20.0)
 
 
 def test_fmu_with_turbulence_inputs_follows_the_direct_model(wind_case, fmu):
