@@ -54,7 +54,7 @@ from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
-from .reefing import drag_area_schedule, drag_area_schedule_rate
+from .reefing import drag_area_schedule_rate
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base, wind_profile_slope
 from .workspace import W, workspace
@@ -75,13 +75,6 @@ def norm3(a, b, c):
         a, b, c = a / scale, b / scale, c / scale
         return scale * math.sqrt(a * a + b * b + c * c)
     return math.sqrt(square)
-
-
-@inline
-def drag_area_share(t, chutes, i):
-    """Canopy i's share of its full drag area C_A·S0 at time t (:mod:`.reefing`)."""
-    share, _, _ = drag_area_schedule(t, chutes, i)
-    return share
 
 
 @inline
@@ -142,6 +135,11 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
         work[i, W.rate_n], work[i, W.rate_e], work[i, W.rate_d] = r0, r1, r2
         altitude = -X[r, b + S.r_d]
         rho = density(model, altitude, rho0, rho_a, rho_b)
+        # inflating or reefed: the drag-area schedule, once for the force and the air
+        scheduled = chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0
+        share, ratio, ratio_rate = 1.0, 1.0, 0.0
+        if scheduled:
+            share, ratio, _, ratio_rate = drag_area_schedule_rate(t, chutes, i)
         an, ae, ad = base_n, base_e, base_d
         if profile_rows > 0:
             an, ae, ad = wind_add_profile(an, ae, ad, altitude, tables, profile_rows)
@@ -159,29 +157,29 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                                                   linear_limit)
             damping = damping_factor(chutes[i, C.CN_alphadot] * chutes[i, C.ref_length], q, rho)
             qs = q * chutes[i, C.area]
-            if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
-                qs *= drag_area_share(t, chutes, i)   # inflating or reefed
+            if scheduled:
+                qs *= share
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
         if has_air_mass(chutes, i):
-            f0, f1, f2 = _add_air_force(t, work, i, chutes, tables, profile_rows, model, rho_b,
+            f0, f1, f2 = _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b,
                                         altitude, rho, cn - an, ce - ae, cd - ad, cd,
-                                        f0, f1, f2)
+                                        scheduled, ratio, ratio_rate, f0, f1, f2)
         work[i, W.force_n], work[i, W.force_e] = f0, f1
         work[i, W.force_d] = f2 + chutes[i, C.mass] * gravity
         work[i, W.alpha], work[i, W.q] = alpha, q
 
 
 @kernel
-def _add_air_force(t, work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
-                   v0, v1, v2, sink, f0, f1, f2):
+def _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b, altitude, rho,
+                   v0, v1, v2, sink, scheduled, ratio, ratio_rate, f0, f1, f2):
     """The aerodynamic force (f0, f1, f2) plus canopy i's air-mass force beyond −M·a
-    (:mod:`.air_mass`; its volumes follow its area while it inflates or is reefed);
-    its air masses and couple into work[i]. ``sink`` is the canopy's inertial v_d
-    (the altitude falls at that rate), v its velocity relative to the air."""
+    (:mod:`.air_mass`; while it inflates or is reefed, ``scheduled``, its volumes
+    follow its area ratio ``ratio`` = S/S0, changing at ``ratio_rate`` [1/s]); its air
+    masses and couple into work[i]. ``sink`` is the canopy's inertial v_d (the
+    altitude falls at that rate), v its velocity relative to the air."""
     scale, scale_rate_ratio = 1.0, 0.0
-    if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
-        _, ratio, _, ratio_rate = drag_area_schedule_rate(t, chutes, i)
+    if scheduled:
         scale, scale_rate_ratio = volume_scale(ratio, ratio_rate)
     m_axial, m_normal = air_masses(chutes, i, rho, scale)
     climb = -sink
