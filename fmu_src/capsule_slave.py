@@ -60,6 +60,19 @@ def load_core(resources: str, digest: str):
     return package
 
 
+_DEFAULTS: dict = {}
+
+
+def _defaults(pm, n_chutes: int):
+    """The default parameters of N canopies and their (FMU name, metadata, value) list,
+    built once per process (they are immutable; each instance would validate them)."""
+    key = (pm.__name__, n_chutes)
+    if key not in _DEFAULTS:
+        defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * n_chutes)
+        _DEFAULTS[key] = defaults, tuple(defaults.named_values())
+    return _DEFAULTS[key]
+
+
 class CapsuleParachutesSlave(Fmi2Slave):
     """Capsule under N main parachutes: descent, swing and flyout dynamics."""
 
@@ -76,10 +89,14 @@ class CapsuleParachutesSlave(Fmi2Slave):
         outputs = importlib.import_module(core.__name__ + ".outputs")
         self.n_chutes = int(build["chutes"])
         pm = self._pm
-        self._defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * self.n_chutes)
-        self._parameters = []
-        for name, meta, value in self._defaults.named_values():
-            self._parameters.append(self._declare_parameter(name, meta, value))
+        self._defaults, named = _defaults(pm, self.n_chutes)
+        self._parameters = [self._declare_parameter(name, meta, value)
+                            for name, meta, value in named]
+        # where _current_parameters reads them: (names, indices) per buffer type
+        self._parameter_slots = {
+            kind: ([v.name for v in self._parameters if v.type == kind],
+                   np.array([v.index for v in self._parameters if v.type == kind], dtype=np.intp))
+            for kind in ("Real", "Integer", "Boolean")}
         self._tables = {prefix: self._declare_table(prefix, capacity, columns)
                         for prefix, (capacity, columns) in pm.TABLES.items()}
         interface = importlib.import_module(core.__name__ + ".interface")
@@ -117,7 +134,11 @@ class CapsuleParachutesSlave(Fmi2Slave):
     def _current_parameters(self):
         """The validated parameter object of the values set (raises ParameterError)."""
         pm = self._pm
-        values = {v.name: self.value(v.name) for v in self._parameters}
+        values = {}
+        for kind, buffer, convert in (("Real", self.reals, float), ("Integer", self.integers, int),
+                                      ("Boolean", self.booleans, bool)):
+            names, indices = self._parameter_slots[kind]
+            values.update(zip(names, map(convert, buffer[indices].tolist())))
         for prefix, (points, cells) in self._tables.items():
             count = self.value(points.name)
             if not 0 <= count <= len(cells):

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 from enum import IntEnum
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any, Iterator
 
 import numpy as np
@@ -177,24 +177,33 @@ def check_value(name: str, value: Any, meta: dict) -> Any:
     return x
 
 
+@cache
+def _declared_fields(cls) -> tuple:
+    """The declared scalar fields of a group class (read once: an FMU validates its
+    170 values at every initialisation)."""
+    return tuple(f for f in fields(cls) if "kind" in f.metadata)
+
+
+@cache
+def _field_names(cls) -> frozenset:
+    """The names of every field of a group class."""
+    return frozenset(f.name for f in fields(cls))
+
+
 class _Group:
     """Common behaviour of the parameter groups: validation and iteration."""
 
     def _validated(self, prefix: str):
         """Check every field; return a copy holding the converted values."""
-        changes = {}
-        for f in fields(self):
-            if "kind" in f.metadata:
-                value = getattr(self, f.name)
-                changes[f.name] = check_value(f"{prefix}.{f.name}", value, f.metadata)
+        changes = {f.name: check_value(f"{prefix}.{f.name}", getattr(self, f.name), f.metadata)
+                   for f in _declared_fields(type(self))}
         return replace(self, **changes)
 
     @classmethod
     def declared(cls) -> Iterator[tuple[str, dict, Any]]:
         """(field name, metadata, default) of every declared scalar parameter."""
-        for f in fields(cls):
-            if "kind" in f.metadata:
-                yield f.name, f.metadata, f.default
+        for f in _declared_fields(cls):
+            yield f.name, f.metadata, f.default
 
 
 # ----------------------------------------------------------------------------------
@@ -693,7 +702,7 @@ class Parameters:
                 target, cls = groups[prefix], GROUPS[prefix]
             else:
                 raise ParameterError(name, value, "a known parameter name")
-            if key not in {f.name for f in fields(cls)}:
+            if key not in _field_names(cls):
                 raise ParameterError(name, value, "a known parameter name")
             target[key] = value
         return replace(
