@@ -35,7 +35,8 @@ STARTS = ("auto", "ee", "case")
 
 def identify(test: TestData, case, free, *, method: str = "oe", start: str = "auto",
              bounds=None, executor: str = "serial", workers: int = 2,
-             max_iterations: int = 30, progress=None) -> Estimate:
+             max_iterations: int = 30, turbulence: float = 0.0,
+             realisations: int | None = None, progress=None) -> Estimate:
     """Estimate model parameters from a drop test.
 
     Parameters
@@ -60,6 +61,13 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
         Size of the pool.
     max_iterations : int
         Most output-error iterations.
+    turbulence : float
+        Dryden vertical intensity σ_w [m/s] of the turbulence the test flew through
+        (output error): the bounds then include the response to it, computed through
+        the model (:mod:`parafmu.identify.process_noise`); 0 (default): the bounds
+        are corrected for coloured residuals only.
+    realisations : int, optional
+        Turbulence histories those bounds average (default 32: bounds to about 12 %).
     progress : callable, optional
         Receives a line of text per iteration.
 
@@ -79,6 +87,13 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
                          "(equation error)")
     if start not in STARTS:
         raise ValueError(f"start = {start!r}: accepted {', '.join(STARTS)}")
+    if not (np.isfinite(turbulence) and turbulence >= 0.0):
+        raise ValueError(f"turbulence = {turbulence!r}: accepted a finite sigma_w >= 0 [m/s]")
+    if turbulence and method != "oe":
+        raise ValueError("turbulence: the bounds under turbulence are output error's "
+                         "(method = 'oe')")
+    if realisations is not None and not (isinstance(realisations, int) and realisations >= 2):
+        raise ValueError(f"realisations = {realisations!r}: accepted an integer >= 2")
     params = case.params
     check_signals(test, params.n_chutes)
     frees = resolve(params, free, test.names, bounds)
@@ -105,7 +120,8 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
                 f"{k} = {v:.6g}" for k, v in values.items()))
     problem = Problem(problem_params, frees, test, case.step, executor, workers)
     try:
-        return output_error(problem, max_iterations=max_iterations, progress=progress)
+        return output_error(problem, max_iterations=max_iterations, turbulence=turbulence,
+                            realisations=realisations, progress=progress)
     finally:
         problem.close()
 

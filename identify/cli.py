@@ -4,7 +4,7 @@
                           [--fmu FILE] --out TEST.csv
     parafmu identify TEST.csv --case CASE --free chute.CN_alpha,chute.CA,...
                      [--method oe|ee] [--start auto|ee|case] [--bounds NAME=LO:HI,...]
-                     [--json] [--report DIR]
+                     [--turbulence SIGMA_W] [--json] [--report DIR]
 """
 
 from __future__ import annotations
@@ -97,8 +97,10 @@ def _identify(args) -> int:
     progress = None if args.json else (lambda line: print(line, file=sys.stderr))
     begin = time.perf_counter()
     try:
+        sigma = turbulence_intensity(args.turbulence) if args.turbulence is not None else 0.0
         est = identify(test, case, free, method=args.method, start=args.start,
-                       bounds=bounds, executor=args.executor, progress=progress)
+                       bounds=bounds, executor=args.executor, turbulence=sigma,
+                       progress=progress)
     except ModelRunError as exc:
         raise ValueError(f"the model cannot run: {exc}") from None
     seconds = time.perf_counter() - begin
@@ -121,7 +123,8 @@ def table_text(est, case_id: str, method: str, seconds: float) -> str:
     how = ("output error" if method == "oe" else "equation error")
     state = (f"converged in {est.iterations} iterations" if est.converged
              else f"NOT converged: {est.reason}")
-    lines = [f"{case_id}: {how}, {state} ({est.runs} model runs, {seconds:.2f} s)", ""]
+    lines = [f"{case_id}: {how}, {state} ({est.runs} model runs, {seconds:.2f} s)",
+             f"std: {est.bounds}", ""]
     width = max(len(n) for n in est.names + ["parameter"])
     lines.append(f"{'parameter':<{width}}  {'estimate':>12}  {'std':>10}  {'std %':>7}  "
                  f"{'CRB white':>10}  unit")
@@ -169,6 +172,10 @@ def add_parsers(sub) -> None:
     p.add_argument("--executor", choices=("threads", "processes", "serial"),
                    default="serial", help="where the sensitivity runs go (default serial: "
                         "fastest in benchmarks/identify_bench.py, the runs being 7 ms)")
+    p.add_argument("--turbulence", metavar="SIGMA_W",
+                   help="the test flew through Dryden turbulence of vertical intensity "
+                        "sigma_w (m/s, or with a unit): the bounds include the response "
+                        "to it, from 32 histories run through the model")
     p.add_argument("--json", action="store_true", help="print the estimates as JSON (SI)")
     p.add_argument("--report", metavar="DIR", help="write figures and a Markdown summary")
     p.set_defaults(func=_identify)

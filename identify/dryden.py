@@ -104,6 +104,35 @@ def _discrete(a, b, dt):
     return phi, np.linalg.cholesky(q + 1e-300 * np.eye(n))
 
 
+def _path_filters(times, altitude, speed, sigma_w: float, axis: int, component: str):
+    """Per step of the path: (Φ, chol Q, C, σ) of the component's discretised filter,
+    and the Cholesky factor of its stationary covariance at the first step."""
+    dt = times[1] - times[0] if len(times) > 1 else 1.0
+    cache, steps = {}, []
+    for k in range(len(times)):
+        lengths, sigmas = scales(altitude[k], sigma_w)
+        tau = lengths[axis] / max(speed[k], 1e-3)
+        # τ is taken on a grid of 1e-3 relative steps (the filter of each discretised
+        # once): a path's slowly changing speed and altitude reuse a few filters
+        key = round(math.log(tau) * 1e3)
+        tau = math.exp(key * 1e-3)
+        if key not in cache:
+            a, b, c = _filter(component, tau)
+            phi, chol = _discrete(a, b, dt)
+            p = solve_continuous_lyapunov(a, -b @ b.T)
+            cache[key] = (phi.tolist(), chol.tolist(), c[0].tolist(),
+                          np.linalg.cholesky(p + 1e-300 * np.eye(len(p))).tolist())
+        phi, chol, c, start = cache[key]
+        steps.append((phi, chol, c, float(sigmas[axis])))
+    return steps, (cache[next(iter(cache))][3] if cache else None)
+
+
+def _path(times, altitude, speed):
+    times = np.asarray(times, float)
+    return (times, np.broadcast_to(np.asarray(altitude, float), times.shape),
+            np.broadcast_to(np.asarray(speed, float), times.shape))
+
+
 def dryden_wind(times, altitude, speed, sigma_w: float, rng) -> np.ndarray:
     """A Dryden wind history along a path.
 
@@ -125,42 +154,49 @@ def dryden_wind(times, altitude, speed, sigma_w: float, rng) -> np.ndarray:
     ndarray, shape (K, 3)
         Wind (N, E, D) [m/s]: u, v, w.
     """
-    times = np.asarray(times, float)
-    altitude = np.broadcast_to(np.asarray(altitude, float), times.shape)
-    speed = np.broadcast_to(np.asarray(speed, float), times.shape)
+    times, altitude, speed = _path(times, altitude, speed)
     out = np.zeros((len(times), 3))
     if sigma_w == 0.0 or len(times) == 0:
         return out
-    dt = times[1] - times[0] if len(times) > 1 else 1.0
     for axis, component in enumerate("uvw"):
-        cache = {}
-        x = None
+        steps, start = _path_filters(times, altitude, speed, sigma_w, axis, component)
         noise = rng.standard_normal((len(times), 2))
         column = out[:, axis]
-        for k in range(len(times)):
-            lengths, sigmas = scales(altitude[k], sigma_w)
-            tau = lengths[axis] / max(speed[k], 1e-3)
-            # τ is taken on a grid of 1e-3 relative steps (the filter of each discretised
-            # once): a path's slowly changing speed and altitude reuse a few filters
-            key = round(math.log(tau) * 1e3)
-            tau = math.exp(key * 1e-3)
-            if key not in cache:
-                a, b, c = _filter(component, tau)
-                phi, chol = _discrete(a, b, dt)
-                p = solve_continuous_lyapunov(a, -b @ b.T)
-                cache[key] = (phi.tolist(), chol.tolist(), c[0].tolist(),
-                              np.linalg.cholesky(p + 1e-300 * np.eye(len(p))).tolist())
-            phi, chol, c, start = cache[key]
-            if x is None:   # stationary start
-                x = [sum(start[i][j] * noise[0, j] for j in range(len(start)))
-                     for i in range(len(start))]
-                noise[0] = rng.standard_normal(2)
+        # stationary start
+        x = [sum(start[i][j] * noise[0, j] for j in range(len(start)))
+             for i in range(len(start))]
+        noise[0] = rng.standard_normal(2)
+        for k, (phi, chol, c, sigma) in enumerate(steps):
             if len(x) == 1:
-                column[k] = sigmas[axis] * c[0] * x[0]
+                column[k] = sigma * c[0] * x[0]
                 x = [phi[0][0] * x[0] + chol[0][0] * noise[k, 0]]
             else:
-                column[k] = sigmas[axis] * (c[0] * x[0] + c[1] * x[1])
+                column[k] = sigma * (c[0] * x[0] + c[1] * x[1])
                 n0, n1 = noise[k]
                 x = [phi[0][0] * x[0] + phi[0][1] * x[1] + chol[0][0] * n0,
                      phi[1][0] * x[0] + phi[1][1] * x[1] + chol[1][0] * n0 + chol[1][1] * n1]
+    return out
+
+
+def dryden_winds(times, altitude, speed, sigma_w: float, rng, count: int) -> np.ndarray:
+    """``count`` independent Dryden histories along one path at once (the filters of
+    the path computed once; a stream of its own, not :func:`dryden_wind`'s draws).
+
+    Returns
+    -------
+    ndarray, shape (count, K, 3)
+        Wind (N, E, D) [m/s].
+    """
+    times, altitude, speed = _path(times, altitude, speed)
+    out = np.zeros((count, len(times), 3))
+    if sigma_w == 0.0 or len(times) == 0:
+        return out
+    for axis, component in enumerate("uvw"):
+        steps, start = _path_filters(times, altitude, speed, sigma_w, axis, component)
+        order = len(start)
+        noise = rng.standard_normal((len(times), order, count))
+        x = np.asarray(start) @ rng.standard_normal((order, count))   # stationary start
+        for k, (phi, chol, c, sigma) in enumerate(steps):
+            out[:, k, axis] = sigma * (np.asarray(c) @ x)
+            x = np.asarray(phi) @ x + np.asarray(chol) @ noise[k]
     return out

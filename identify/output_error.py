@@ -72,6 +72,9 @@ class Estimate:
         Start values.
     predicted : dict
         The model's signals at the estimate (at the sample times).
+    bounds : str
+        What ``std`` accounts for: the coloured residuals, or the sensors' noise and a
+        turbulence of given intensity (:mod:`.process_noise`).
     """
 
     names: list
@@ -91,6 +94,7 @@ class Estimate:
     warnings: list = field(default_factory=list)
     start: np.ndarray | None = None
     predicted: dict = field(default_factory=dict)
+    bounds: str = "Cramer-Rao bounds corrected for coloured residuals"
 
     def as_dict(self) -> dict:
         """The JSON form: estimates (value, std, unit), correlation, names, residual RMS,
@@ -127,7 +131,8 @@ def _cost(residuals: dict, fixed: dict) -> float:
 
 
 def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float = 0.01,
-                 fixed_noise: dict | None = None, progress=None) -> Estimate:
+                 fixed_noise: dict | None = None, turbulence: float = 0.0,
+                 realisations: int | None = None, progress=None) -> Estimate:
     """Estimate the free parameters of ``problem`` by output-error maximum likelihood.
 
     Parameters
@@ -141,6 +146,13 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
         below this.
     fixed_noise : dict, optional
         Signal → noise standard deviation [SI] to hold fixed instead of estimating it.
+    turbulence : float
+        Dryden vertical intensity σ_w [m/s] of the test's turbulence: the bounds then
+        hold the response to it, from the model (:mod:`.process_noise`); 0: the
+        coloured-residual correction (:mod:`.uncertainty`).
+    realisations : int, optional
+        Turbulence histories the bounds average (default
+        :data:`.process_noise.REALISATIONS`).
     progress : callable, optional
         Called with a line of text per iteration.
 
@@ -209,7 +221,18 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
         residuals = _residuals(problem, predicted)
         cost = _cost(residuals, fixed)
     noise = _noise(residuals, fixed)
-    crb_cov, cov = uncertainty.covariances(sens, residuals, noise)
+    if turbulence:
+        from . import process_noise
+        count = realisations or process_noise.REALISATIONS
+        say(f"bounds under turbulence: {count} Dryden histories of sigma_w = "
+            f"{turbulence:g} m/s through the model")
+        crb_cov, cov = process_noise.covariances(problem, theta, sens, residuals, noise,
+                                                 turbulence, count)
+        bounds = (f"Cramer-Rao bounds with the sensors' noise and Dryden turbulence of "
+                  f"sigma_w = {turbulence:g} m/s ({count} histories through the model)")
+    else:
+        crb_cov, cov = uncertainty.covariances(sens, residuals, noise)
+        bounds = Estimate.bounds
     names = [f.name for f in problem.free]
     rho = uncertainty.correlation(cov)
     warnings = uncertainty.poorly_separated(names, rho)
@@ -227,4 +250,4 @@ def output_error(problem: Problem, *, max_iterations: int = 30, tolerance: float
         residual_rms={n: float(np.sqrt(np.mean(v * v))) for n, v in residuals.items()},
         iterations=iterations, converged=converged, reason=reason, runs=problem.runs,
         history=history, warnings=warnings, start=problem.start,
-        predicted=predicted.values)
+        predicted=predicted.values, bounds=bounds)

@@ -139,8 +139,8 @@ def summary_markdown(est, title: str, method: str, seconds: float) -> str:
     for n, v, s, c, u in zip(est.names, est.values, est.std, est.crb, est.units):
         rel = f"{100 * s / abs(v):.3f}" if v else "–"
         lines.append(f"| `{n}` | {v:.6g} | {s:.3g} | {rel} | {c:.3g} | {u} |")
-    lines += ["", "std: the Cramér–Rao bound corrected for coloured residuals (Morelli & "
-              "Klein); CRB (white): the uncorrected bound.", "", "## Correlation", "",
+    lines += ["", f"std: {est.bounds} (Morelli & Klein); CRB (white): the uncorrected "
+              "bound.", "", "## Correlation", "",
               "| | " + " | ".join(f"`{n}`" for n in est.names) + " |",
               "|---|" + "---:|" * len(est.names)]
     for n, row in zip(est.names, est.correlation):

@@ -187,6 +187,23 @@ class Problem:
         (run,) = self._runs([self.parameters(theta)])
         return self._sample(run, theta)
 
+    def wind_response(self, theta, wind) -> Predicted:
+        """The model's signals at ``theta`` with the wind input history ``wind``
+        ((steps, 3), N, E, D [m/s], row k held over step k, as a host feeds the FMU's
+        ``wind.*``, the first row also at the start): one run.
+
+        Raises
+        ------
+        ModelRunError
+        """
+        self.runs += 1
+        try:
+            table = Simulator(self.parameters(theta), wind=wind[0]).run_inputs(wind, self.step)
+        except DomainError as exc:
+            raise ModelRunError(str(exc)) from None
+        return self._sample({"time": np.array(table["time"])}
+                            | {n: np.array(table[n]) for n in self.signals}, theta)
+
     def sensitivities(self, theta) -> tuple[Predicted, dict]:
         """The prediction at ``theta`` and the sensitivities ∂y/∂θ, per signal an array
         (samples × parameters): one run plus two per model parameter, in the pool.

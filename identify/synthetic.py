@@ -33,19 +33,26 @@ def _streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.default_rng(noise), np.random.default_rng(turbulence)
 
 
+def path_of(params, stop_time: float, step: float) -> tuple:
+    """(time, altitude [m], airspeed [m/s]) of canopy 1 on the step grid of a run of
+    the direct model without turbulence: the path a Dryden field is laid along."""
+    from ..model.simulation import Simulator
+    table = Simulator(params).run(stop_time, step)
+    wind = params.windfield
+    vrel = np.hypot(np.hypot(table["chute[1].v_n"] - wind.n, table["chute[1].v_e"] - wind.e),
+                    table["chute[1].v_d"] - wind.d)
+    return np.asarray(table["time"]), -np.asarray(table["chute[1].r_d"]), vrel
+
+
 def turbulence_input(case, sigma_w: float, rng) -> np.ndarray:
     """The ``wind.*`` input history of a Dryden field of vertical intensity ``sigma_w``
     [m/s] along the path of canopy 1 (from a direct run without turbulence), as
     fmpy's input array (``time`` and ``wind.n|e|d``, one row per step)."""
-    from ..model.simulation import Simulator
     from .dryden import dryden_wind
-    table = Simulator(case.params).run(case.stop_time, case.step)
-    vrel = np.hypot(np.hypot(table["chute[1].v_n"] - case.params.windfield.n,
-                             table["chute[1].v_e"] - case.params.windfield.e),
-                    table["chute[1].v_d"] - case.params.windfield.d)
-    wind = dryden_wind(table["time"], -table["chute[1].r_d"], vrel, sigma_w, rng)
-    signal = np.zeros(len(table), dtype=[("time", float)] + [(n, float) for n in INPUT_NAMES])
-    signal["time"] = table["time"]
+    time, altitude, vrel = path_of(case.params, case.stop_time, case.step)
+    wind = dryden_wind(time, altitude, vrel, sigma_w, rng)
+    signal = np.zeros(len(time), dtype=[("time", float)] + [(n, float) for n in INPUT_NAMES])
+    signal["time"] = time
     for k, name in enumerate(INPUT_NAMES):
         signal[name] = wind[:, k]
     return signal

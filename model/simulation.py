@@ -139,6 +139,59 @@ class Simulator:
         return records
 
 
+    def run_inputs(self, wind, step: float) -> np.ndarray:
+        """Step once per row of ``wind`` as an FMU host does, the wind input changing at
+        each communication point, and return the outputs like :meth:`run`.
+
+        Parameters
+        ----------
+        wind : array_like, shape (K, 3)
+            Wind input (N, E, D) [m/s]: row k is held over step k, from
+            t_k = t_0 + k·step to t_(k+1) (a host setting ``wind.*`` before each
+            ``fmi2DoStep``). K steps are taken.
+        step : float
+            Communication step [s].
+
+        Returns
+        -------
+        ndarray
+            Structured array (``time`` and one field per output) of the K + 1 points;
+            the outputs at t_(k+1) are those at the end of step k, under its wind.
+
+        Raises
+        ------
+        DomainError
+            A step would leave the domain (its ``partial`` holds the points reached).
+        """
+        wind = np.asarray(wind, dtype=float)
+        if wind.ndim != 2 or wind.shape[1] != 3 or not np.all(np.isfinite(wind)):
+            raise ValueError(f"wind: a finite (K, 3) array of N, E, D [m/s], got shape "
+                             f"{wind.shape}")
+        start = self.time
+        table = np.empty((len(wind) + 1, len(self.names) + 1))
+        table[:, 0] = start + step * np.arange(len(wind) + 1)
+        table[0, 1:] = self.y
+        done, status = 0, OK
+        max_step = self.params.solver.max_step
+        for k in range(len(wind)):   # about 5 us a step: the step's own microsecond and
+            self.u[:] = wind[k]      # the compiled function's dispatch
+            status = advance(table[k, 0], self.x, table[k + 1, 0] - table[k, 0], max_step,
+                             self.u, self.glob, self.chutes, self.tables, *self.workspace,
+                             self.y)
+            if status != OK:
+                break
+            table[k + 1, 1:] = self.y
+            done = k + 1
+        self.time = table[done, 0]
+        dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
+        records = table.view(dtype)[:, 0].view(np.recarray)
+        if status != OK:
+            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
+                              f"{_REASONS[status]}; the state and the outputs are left at "
+                              "the start of the step", status, records[:done + 1])
+        return records
+
+
 def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
                      names: list[str] | None = None, ground: float = 0.0) -> str | None:
     """Why the state ``x`` (and the outputs ``y``, named ``names``) are outside the

@@ -137,3 +137,25 @@ def test_bounds_option(test_csv, capsys):
                  "--bounds", "chute.CN_alphadot=0.2:0.4"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert 0.2 < out["estimates"]["chute.CN_alphadot"]["value"] < 0.4
+
+
+def test_turbulence_option_says_which_bounds_it_prints(test_csv, capsys):
+    """The case-6 drop identified as if flown through turbulence: its aerodynamics (at
+    a fixed q, the angles from the geometry) do not see the air's motion, so the
+    bounds with the turbulence's response are those without (measured: 1.05, 1.00 and
+    0.97 of the coloured-residual ones, the sensors' noise taken from first
+    differences; tests/test_identify_turbulence.py has the drop whose aerodynamics
+    see the air)."""
+    def std(extra):
+        assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                     "--json", *extra]) == 0
+        out = json.loads(capsys.readouterr().out)["estimates"]
+        return np.array([out[n]["std"] for n in FREE.split(",")])
+    ratio = std(["--turbulence", "2"]) / std([])
+    assert np.allclose(ratio, 1.0, atol=0.1)
+    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                 "--turbulence", "0.33 ft/s"]) == 0
+    assert "Dryden turbulence of sigma_w = 0.100584 m/s" in capsys.readouterr().out
+    err = _error(capsys, ["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                          "--turbulence", "-1"])
+    assert "--turbulence '-1': must be a finite speed >= 0" in err
