@@ -12,6 +12,7 @@ bounds corrected for coloured residuals, and experiment design.
 _EXPORTS = {"read_test": ".data", "write_test": ".data", "TestData": ".data",
             "DataError": ".data", "read_noise": ".noise", "NoiseError": ".noise",
             "Sensor": ".noise", "simulate_test": ".synthetic", "identify": ".api",
+            "identify_tests": ".api",
             "equation_error": ".least_squares", "dryden_wind": ".dryden",
             "compare_designs": ".design", "Estimate": ".output_error",
             "wind_nuisance": ".nuisance"}

@@ -126,6 +126,42 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
         problem.close()
 
 
+def identify_tests(tests, cases, free, *, bounds=None, executor: str = "serial",
+                   workers: int = 2, max_iterations: int = 30, progress=None) -> Estimate:
+    """Estimate model parameters from several drop tests at once (output error).
+
+    Parameters
+    ----------
+    tests : list of TestData
+    cases : Case or list of Case
+        One case for all tests, or one per test (each drop's initial state).
+    free : list of str
+        Free parameters, as for :func:`identify`. The canopy's (``chute.CN_alpha``,
+        ``chute.added_volume_normal`` …) are shared by all tests; ``init.*``,
+        ``chute.init_*`` and ``bias.*`` are each test's own, reported as ``NAME@k``
+        (:mod:`parafmu.identify.experiments`).
+    bounds, executor, workers, max_iterations, progress
+        As for :func:`identify`. Start values are the cases' (a shared parameter's,
+        the first case's).
+
+    Returns
+    -------
+    Estimate
+        Its signals (``residual_rms``, ``noise_std``, ``predicted``) are named
+        ``k:signal``, k the test's number from 1.
+    """
+    from .experiments import experiments
+    tests = list(tests)
+    if not tests:
+        raise ValueError("no drop test given")
+    cases = list(cases) if isinstance(cases, (list, tuple)) else [cases] * len(tests)
+    problem = experiments(tests, cases, free, bounds, executor, workers)
+    try:
+        return output_error(problem, max_iterations=max_iterations, progress=progress)
+    finally:
+        problem.close()
+
+
 def _started(f: Free, value) -> Free:
     """``f`` starting at ``value`` (kept inside its bounds), or unchanged."""
     if value is None or not np.isfinite(value):

@@ -2,7 +2,8 @@
 
     parafmu simulate-test CASE --noise NOISE --seed S [--turbulence SIGMA_W]
                           [--fmu FILE] --out TEST.csv
-    parafmu identify TEST.csv --case CASE --free chute.CN_alpha,chute.CA,...
+    parafmu identify TEST.csv [TEST2.csv ...] --case CASE [--case CASE2 ...]
+                     --free chute.CN_alpha,chute.CA,...
                      [--method oe|ee] [--start auto|ee|case] [--bounds NAME=LO:HI,...]
                      [--turbulence SIGMA_W] [--json] [--report DIR]
 """
@@ -83,12 +84,23 @@ def _simulate_test(args) -> int:
 
 def _identify(args) -> int:
     from ..model.cases import load_case
-    from .api import identify
+    from .api import identify, identify_tests
     from .data import read_test
+    from .experiments import joined
     from .response import ModelRunError
 
-    case = load_case(args.case)
-    test = read_test(args.test, case.params.n_chutes)
+    if len(args.case) not in (1, len(args.test)):
+        raise ValueError(f"--case given {len(args.case)} times for {len(args.test)} tests: "
+                         "give it once (one model for all) or once per test, in order")
+    cases = [load_case(c) for c in args.case]
+    cases = cases * len(args.test) if len(cases) == 1 else cases
+    tests = [read_test(t, c.params.n_chutes) for t, c in zip(args.test, cases)]
+    several = len(tests) > 1
+    if several and args.method != "oe":
+        raise ValueError("--method ee: equation error takes one test; several tests are "
+                         "identified by output error (--method oe)")
+    if several and args.turbulence is not None:
+        raise ValueError("--turbulence: bounds under turbulence take one test")
     free = [name.strip() for name in args.free.split(",") if name.strip()]
     bounds = parse_bounds(args.bounds)
     report = Path(args.report) if args.report else None
@@ -97,23 +109,29 @@ def _identify(args) -> int:
     progress = None if args.json else (lambda line: print(line, file=sys.stderr))
     begin = time.perf_counter()
     try:
-        sigma = turbulence_intensity(args.turbulence) if args.turbulence is not None else 0.0
-        est = identify(test, case, free, method=args.method, start=args.start,
-                       bounds=bounds, executor=args.executor, turbulence=sigma,
-                       progress=progress)
+        if several:
+            est = identify_tests(tests, cases, free, bounds=bounds, executor=args.executor,
+                                 progress=progress)
+        else:
+            sigma = turbulence_intensity(args.turbulence) if args.turbulence is not None else 0.0
+            est = identify(tests[0], cases[0], free, method=args.method, start=args.start,
+                           bounds=bounds, executor=args.executor, turbulence=sigma,
+                           progress=progress)
     except ModelRunError as exc:
         raise ValueError(f"the model cannot run: {exc}") from None
     seconds = time.perf_counter() - begin
     for warning in est.warnings:
         print(f"parafmu identify: warning: {warning}", file=sys.stderr)
+    label = " + ".join(c.id for c in cases) if several else cases[0].id
     if args.json:
         print(json.dumps(est.as_dict(), indent=2))
     else:
-        print(table_text(est, case.id, args.method, seconds))
+        print(table_text(est, label, args.method, seconds))
     if report is not None:
         from .report import write_report
-        written = write_report(est, test, report, title=f"{case.id}: {case.title}",
-                               method=args.method, seconds=seconds)
+        written = write_report(est, joined(tests) if several else tests[0], report,
+                               title=f"{label}: {cases[0].title}", method=args.method,
+                               seconds=seconds)
         print(f"report written to {written}", file=sys.stderr if args.json else sys.stdout)
     return 0 if est.converged else 1
 
@@ -156,8 +174,13 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", required=True, help="test CSV to write (headers 'name [unit]')")
     p.set_defaults(func=_simulate_test)
     p = sub.add_parser("identify", help="estimate model parameters from a drop test")
-    p.add_argument("test", help="drop-test CSV (time and FMU output columns)")
-    p.add_argument("--case", required=True, help="case file of the model (TOML)")
+    p.add_argument("test", nargs="+",
+                   help="drop-test CSV (time and FMU output columns); several are "
+                        "identified together (the canopy's parameters shared, init.*, "
+                        "chute.init_* and bias.* each test's own, named NAME@k)")
+    p.add_argument("--case", required=True, action="append",
+                   help="case file of the model (TOML): once for all tests, or once per "
+                        "test in order (each drop's initial state)")
     p.add_argument("--free", required=True, metavar="A,B,...",
                    help="free parameters: chute.X (all canopies), chute[i].X, group.X "
                         "(e.g. init.v_e), bias.SIGNAL")
