@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .free import Free, resolve
+from .free import Free, FreeVectors, resolve
 from .response import Predicted, Problem
 
 #: Separates a test's number from a signal's or a per-test parameter's name.
@@ -40,7 +40,7 @@ def per_test(name: str) -> bool:
                                                    and key.startswith("init_"))
 
 
-class Experiments:
+class Experiments(FreeVectors):
     """The drop tests of one identification, as one problem of :func:`.output_error`.
 
     Parameters
@@ -80,18 +80,6 @@ class Experiments:
     @property
     def runs(self) -> int:
         return sum(p.runs for p in self.problems)
-
-    @property
-    def start(self) -> np.ndarray:
-        return np.array([f.start for f in self.free])
-
-    @property
-    def low(self) -> np.ndarray:
-        return np.array([f.low for f in self.free])
-
-    @property
-    def high(self) -> np.ndarray:
-        return np.array([f.high for f in self.free])
 
     def _theta(self, k: int, theta) -> np.ndarray:
         return np.asarray(theta, float)[self.columns[k]]

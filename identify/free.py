@@ -23,9 +23,10 @@ accepted range, narrowed by the user's.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, fields
 
-import re
+import numpy as np
 
 from ..model.parameters import (GROUPS, TABLE_VALID, TABLES, ChuteParameters, Parameters,
                                 table_rows)
@@ -65,6 +66,25 @@ class Free:
     @property
     def is_bias(self) -> bool:
         return self.signal is not None
+
+
+class FreeVectors:
+    """``start``, ``low`` and ``high`` as arrays, from a ``free`` list of :class:`Free`
+    (what an identification problem gives its estimator)."""
+
+    free: list
+
+    @property
+    def start(self) -> np.ndarray:
+        return np.array([f.start for f in self.free])
+
+    @property
+    def low(self) -> np.ndarray:
+        return np.array([f.low for f in self.free])
+
+    @property
+    def high(self) -> np.ndarray:
+        return np.array([f.high for f in self.free])
 
 
 def _real_fields(cls) -> dict:

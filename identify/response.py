@@ -31,7 +31,7 @@ import numpy as np
 from ..model.parameters import ParameterError, Parameters, table_rows
 from ..model.simulation import DomainError, Simulator
 from .data import TestData
-from .free import Free, table_cell
+from .free import Free, FreeVectors, table_cell
 
 #: Relative step of the central differences.
 DELTA = 1e-4
@@ -85,7 +85,7 @@ class Predicted:
     values: dict
 
 
-class Problem:
+class Problem(FreeVectors):
     """The model, the free parameters and the measurement times of one identification.
 
     Parameters
@@ -116,18 +116,6 @@ class Problem:
         self._pool = None
 
     # -- parameter vectors ------------------------------------------------------------
-
-    @property
-    def start(self) -> np.ndarray:
-        return np.array([f.start for f in self.free])
-
-    @property
-    def low(self) -> np.ndarray:
-        return np.array([f.low for f in self.free])
-
-    @property
-    def high(self) -> np.ndarray:
-        return np.array([f.high for f in self.free])
 
     def parameters(self, theta) -> Parameters:
         """The model with the free (non-bias) parameters set to ``theta``.
