@@ -145,3 +145,20 @@ def test_turbulence_option_is_checked(wind_case):
         identify(test, wind_case, ["chute.CA"], method="ee", turbulence=0.1)
     with pytest.raises(ValueError, match=r"realisations = 1: accepted an integer >= 2"):
         identify(test, wind_case, FREE, turbulence=0.1, realisations=1)
+
+
+def test_run_inputs_stops_at_the_ground_with_the_points_reached(wind_case):
+    from parafmu.model.simulation import DomainError
+    params = wind_case.params.with_values({"init.h": 30.0})
+    full = None
+    try:
+        Simulator(params).run(20.0, wind_case.step)
+    except DomainError as exc:
+        full = exc.partial
+    assert full is not None and len(full) < 2001       # the descent reaches the ground
+    with pytest.raises(DomainError, match="the capsule would reach the ground") as info:
+        Simulator(params).run_inputs(np.zeros((2000, 3)), wind_case.step)
+    partial = info.value.partial
+    # the same points as the constant-input run, up to the last good step
+    assert len(partial) == len(full)
+    assert np.array_equal(partial["h"], full["h"]) and partial["time"][-1] == full["time"][-1]
