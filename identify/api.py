@@ -138,8 +138,8 @@ def identify_tests(tests, cases, free, *, bounds=None, executor: str = "serial",
     free : list of str
         Free parameters, as for :func:`identify`. The canopy's (``chute.CN_alpha``,
         ``chute.added_volume_normal`` …) are shared by all tests; ``init.*``,
-        ``chute.init_*`` and ``bias.*`` are each test's own, reported as ``NAME@k``
-        (:mod:`parafmu.identify.experiments`).
+        ``chute.init_*``, ``windfield.*``, ``atmosphere.*`` and ``bias.*`` are each
+        test's own, reported as ``NAME@k`` (:mod:`parafmu.identify.experiments`).
     bounds, executor, workers, max_iterations, progress
         As for :func:`identify`. Start values are the cases' (a shared parameter's,
         the first case's).

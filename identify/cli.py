@@ -176,8 +176,9 @@ def add_parsers(sub) -> None:
     p = sub.add_parser("identify", help="estimate model parameters from a drop test")
     p.add_argument("test", nargs="+",
                    help="drop-test CSV (time and FMU output columns); several are "
-                        "identified together (the canopy's parameters shared, init.*, "
-                        "chute.init_* and bias.* each test's own, named NAME@k)")
+                        "identified together (the system's parameters shared; init.*, "
+                        "chute.init_*, windfield.*, atmosphere.* and bias.* each test's "
+                        "own, named NAME@k)")
     p.add_argument("--case", required=True, action="append",
                    help="case file of the model (TOML): once for all tests, or once per "
                         "test in order (each drop's initial state)")

@@ -14,10 +14,11 @@ every formula of :mod:`.output_error` and :mod:`.uncertainty` applies with the s
 named ``k:signal``.
 
 Shared and per-test parameters: the aerodynamic and air-mass parameters
-(``chute.CN_alpha``, ``chute.added_volume_normal``, …) are the canopy's and shared by
-all tests; the initial state (``init.*``, ``chute.init_*``, ``chute[i].init_*``) and
-the sensor biases (``bias.*``) belong to one flight and get one copy per test, named
-``NAME@k``. Each test has its own case (its initial state, its atmosphere), whose
+(``chute.CN_alpha``, ``chute.added_volume_normal``, …) are the system's and shared by
+all tests; the initial state (``init.*``, ``chute.init_*``, ``chute[i].init_*``), the
+air (``windfield.*``, its profile cells ``windfield.profile[k].e``, ``atmosphere.*``)
+and the sensor biases (``bias.*``) belong to one flight and get one copy per test,
+named ``NAME@k``. Each test has its own case (its initial state, its atmosphere), whose
 values start its parameters; a shared parameter starts from the first test's case.
 """
 
@@ -32,12 +33,17 @@ from .response import Predicted, Problem
 SIGNAL_SEPARATOR, COPY_SEPARATOR = ":", "@"
 
 
+#: Prefixes of the free parameters that belong to one flight: its initial state, its
+#: air (wind, wind profile cells, atmosphere) and its sensors' biases.
+FLIGHT_PREFIXES = ("bias.", "init.", "windfield.", "atmosphere.")
+
+
 def per_test(name: str) -> bool:
-    """Whether the free parameter ``name`` belongs to one flight (initial state, sensor
-    bias) rather than to the canopy."""
+    """Whether the free parameter ``name`` belongs to one flight (initial state, air,
+    sensor bias) rather than to the system."""
     key = name.partition(".")[2]
-    return name.startswith(("bias.", "init.")) or (name.startswith("chute")
-                                                   and key.startswith("init_"))
+    return name.startswith(FLIGHT_PREFIXES) or (name.startswith("chute")
+                                                and key.startswith("init_"))
 
 
 class Experiments(FreeVectors):

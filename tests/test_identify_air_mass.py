@@ -108,6 +108,11 @@ def test_a_flights_own_parameters_get_one_copy_per_test(drops):
                          ["chute.CA", "bias.capsule.a_d", "init.v_e"], max_iterations=5)
     assert est.names == ["chute.CA", "bias.capsule.a_d@1", "bias.capsule.a_d@2",
                          "init.v_e@1", "init.v_e@2"]
+    from parafmu.identify.experiments import per_test
+    assert [n for n in ("chute.CN_alpha", "chute[2].init_flyout", "windfield.e",
+                        "windfield.profile[3].e", "atmosphere.rho0", "capsule.mass",
+                        "aero.q_fixed") if per_test(n)] == [
+        "chute[2].init_flyout", "windfield.e", "windfield.profile[3].e", "atmosphere.rho0"]
     with pytest.raises(ValueError, match="2 tests and 1 cases"):
         identify_tests([smalls[0], larges[0]], [small_case], ["chute.CA"])
 
