@@ -103,9 +103,7 @@ class Simulator:
         status = advance(self.time, self.x, dt, self.params.solver.max_step, self.u,
                          self.glob, self.chutes, self.tables, *self.workspace, self.y)
         if status != OK:
-            raise DomainError(f"step from t = {self.time:.6g} s over {dt:.6g} s: "
-                              f"{_REASONS[status]}; the state and the outputs are left at "
-                              "the start of the step", status)
+            raise _refused(self.time, dt, status)
         self.time += dt
 
     def run(self, stop_time: float, step: float) -> np.ndarray:
@@ -119,25 +117,31 @@ class Simulator:
         """
         steps = int(round((stop_time - self.time) / step))
         start = self.time
-        width = len(self.names) + 1
-        # the records' memory, written in place: column 0 the time, then the outputs
-        table = np.empty((steps + 1, width))
-        table[:, 0] = start + step * np.arange(steps + 1)   # the communication points
-        table[0, 1:] = self.y
+        table = self._table(steps, step)
         done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step,
                                  self.u, self.glob, self.chutes, self.tables, *self.workspace,
                                  table[1:, 1:])
         self.time = start + done * step
         if done:
             self.y[:] = table[done, 1:]
+        return self._records(table, done, status, step)
+
+    def _table(self, steps: int, step: float) -> np.ndarray:
+        """The records' memory of a run of ``steps`` steps, written in place: column 0
+        the communication points, then the outputs (row 0: those at the start)."""
+        table = np.empty((steps + 1, len(self.names) + 1))
+        table[:, 0] = self.time + step * np.arange(steps + 1)
+        table[0, 1:] = self.y
+        return table
+
+    def _records(self, table: np.ndarray, done: int, status: int, step: float):
+        """The rows of ``table`` as the structured array a run returns, or the
+        DomainError of a run stopped after ``done`` steps (its partial those rows)."""
         dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
         records = table.view(dtype)[:, 0].view(np.recarray)
         if status != OK:
-            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
-                              f"{_REASONS[status]}; the state and the outputs are left at "
-                              "the start of the step", status, records[:done + 1])
+            raise _refused(self.time, step, status, records[:done + 1])
         return records
-
 
     def run_inputs(self, wind, step: float) -> np.ndarray:
         """Step once per row of ``wind`` as an FMU host does, the wind input changing at
@@ -167,10 +171,7 @@ class Simulator:
         if wind.ndim != 2 or wind.shape[1] != 3 or not np.all(np.isfinite(wind)):
             raise ValueError(f"wind: a finite (K, 3) array of N, E, D [m/s], got shape "
                              f"{wind.shape}")
-        start = self.time
-        table = np.empty((len(wind) + 1, len(self.names) + 1))
-        table[:, 0] = start + step * np.arange(len(wind) + 1)
-        table[0, 1:] = self.y
+        table = self._table(len(wind), step)
         done, status = 0, OK
         max_step = self.params.solver.max_step
         for k in range(len(wind)):   # about 5 us a step: the step's own microsecond and
@@ -183,13 +184,14 @@ class Simulator:
             table[k + 1, 1:] = self.y
             done = k + 1
         self.time = table[done, 0]
-        dtype = np.dtype([("time", float)] + [(name, float) for name in self.names])
-        records = table.view(dtype)[:, 0].view(np.recarray)
-        if status != OK:
-            raise DomainError(f"step from t = {self.time:.6g} s over {step:.6g} s: "
-                              f"{_REASONS[status]}; the state and the outputs are left at "
-                              "the start of the step", status, records[:done + 1])
-        return records
+        return self._records(table, done, status, step)
+
+
+def _refused(time: float, step: float, status: int, partial=None) -> DomainError:
+    """The error of a step from ``time`` over ``step`` [s] refused with ``status``."""
+    return DomainError(f"step from t = {time:.6g} s over {step:.6g} s: {_REASONS[status]}; "
+                       "the state and the outputs are left at the start of the step",
+                       status, partial)
 
 
 def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
