@@ -39,6 +39,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import uncertainty
+from .dryden import dryden_winds
+from .response import communication_steps
+from .synthetic import path_of
 
 #: Dryden histories averaged for E(g gᵀ) by default.
 REALISATIONS = 32
@@ -55,9 +58,7 @@ def turbulence_bracket(problem, theta, sens: dict, noise: dict, sigma_w: float,
                        realisations: int = REALISATIONS, seed: int = 0) -> np.ndarray:
     """E(g gᵀ) (module text) from ``realisations`` Dryden histories of intensity
     ``sigma_w`` [m/s] run through ``problem``'s model at ``theta``."""
-    from .dryden import dryden_winds
-    from .synthetic import path_of
-    steps = int(np.ceil(problem.stop / problem.step - 1e-9))
+    steps = communication_steps(problem.stop, problem.step)
     time, altitude, airspeed = path_of(problem.parameters(theta), steps * problem.step,
                                        problem.step)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8785]))

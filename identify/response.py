@@ -43,6 +43,11 @@ class ModelRunError(RuntimeError):
     """The model could not run with some parameter values (outside its domain)."""
 
 
+def communication_steps(stop: float, step: float) -> int:
+    """The steps of a model run that reaches the last sample at ``stop`` [s]."""
+    return int(np.ceil(stop / step - 1e-9))
+
+
 def run_outputs(params: Parameters, stop: float, step: float, names) -> dict:
     """The model's outputs ``names`` on the communication grid 0, step, … ≥ stop.
 
@@ -56,7 +61,7 @@ def run_outputs(params: Parameters, stop: float, step: float, names) -> dict:
     ModelRunError
         The run leaves the model's domain (the ground, non-finite states).
     """
-    steps = int(np.ceil(stop / step - 1e-9))
+    steps = communication_steps(stop, step)
     try:
         table = Simulator(params).run(steps * step, step)
     except DomainError as exc:
