@@ -58,6 +58,13 @@ def turbulence_input(case, sigma_w: float, rng) -> np.ndarray:
     return signal
 
 
+def held_inputs(signal) -> np.ndarray:
+    """The rows (N, E, D) [m/s] of an fmpy input array as the inputs held over each
+    step, for :meth:`parafmu.model.simulation.Simulator.run_inputs` (the last row,
+    at the end, is held over no step)."""
+    return np.column_stack([signal[name] for name in INPUT_NAMES])[:-1]
+
+
 def truth_run(case, fmu, wind=None) -> np.ndarray:
     """The case through the FMU at ``fmu`` (every output, every step), with the
     ``wind.*`` input history ``wind`` (fmpy input array) or none."""

@@ -13,7 +13,8 @@ from parafmu.identify import identify, read_noise
 from parafmu.identify.noise import Sensor
 from parafmu.identify.dryden import dryden_wind, dryden_winds
 from parafmu.identify.process_noise import measurement_noise
-from parafmu.identify.synthetic import _streams, add_noise, truth_run, turbulence_input
+from parafmu.identify.synthetic import (_streams, add_noise, held_inputs, truth_run,
+                                        turbulence_input)
 from parafmu.model.simulation import Simulator
 
 from conftest import wind_drop
@@ -27,16 +28,11 @@ def wind_case():
     return wind_drop(20.0)
 
 
-def _inputs(wind) -> np.ndarray:
-    """fmpy's input array as run_inputs' rows (the last row is never held over a step)."""
-    return np.column_stack([wind["wind.n"], wind["wind.e"], wind["wind.d"]])[:-1]
-
-
 def test_fmu_with_turbulence_inputs_follows_the_direct_model(wind_case, fmu):
     wind = turbulence_input(wind_case, 0.5, np.random.default_rng(2))
     assert np.std(wind["wind.e"]) > 0.1
     run = truth_run(wind_case, fmu, wind)
-    inputs = _inputs(wind)
+    inputs = held_inputs(wind)
     direct = Simulator(wind_case.params, wind=inputs[0]).run_inputs(inputs, wind_case.step)
     still = Simulator(wind_case.params).run(wind_case.stop_time, wind_case.step)
     moved = np.max(np.abs(run["chute[1].r_e"] - still["chute[1].r_e"]))

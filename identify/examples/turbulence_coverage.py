@@ -25,7 +25,7 @@ import numpy as np
 
 from parafmu.identify import identify, read_noise
 from parafmu.identify.noise import Sensor
-from parafmu.identify.synthetic import _streams, add_noise, turbulence_input
+from parafmu.identify.synthetic import _streams, add_noise, held_inputs, turbulence_input
 from parafmu.model import load_case
 from parafmu.model.simulation import Simulator
 
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     for seed in range(args.seeds):
         noise_rng, turbulence_rng = _streams(seed)
         wind = turbulence_input(case, SIGMA_W, turbulence_rng)
-        inputs = np.column_stack([wind["wind.n"], wind["wind.e"], wind["wind.d"]])[:-1]
+        inputs = held_inputs(wind)
         run = Simulator(case.params, wind=inputs[0]).run_inputs(inputs, case.step)
         test = add_noise(run, sensors, case.step, noise_rng)
         coloured = identify(test, case, FREE, start="case")
