@@ -108,7 +108,7 @@ def _path_filters(times, altitude, speed, sigma_w: float, axis: int, component: 
     """Per step of the path: (Φ, chol Q, C, σ) of the component's discretised filter,
     and the Cholesky factor of its stationary covariance at the first step."""
     dt = times[1] - times[0] if len(times) > 1 else 1.0
-    cache, steps = {}, []
+    cache, steps, first = {}, [], None
     for k in range(len(times)):
         lengths, sigmas = scales(altitude[k], sigma_w)
         tau = lengths[axis] / max(speed[k], 1e-3)
@@ -124,7 +124,8 @@ def _path_filters(times, altitude, speed, sigma_w: float, axis: int, component: 
                           np.linalg.cholesky(p + 1e-300 * np.eye(len(p))).tolist())
         phi, chol, c, start = cache[key]
         steps.append((phi, chol, c, float(sigmas[axis])))
-    return steps, (cache[next(iter(cache))][3] if cache else None)
+        first = start if first is None else first
+    return steps, first
 
 
 def _path(times, altitude, speed):
