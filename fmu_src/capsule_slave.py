@@ -73,6 +73,16 @@ def _defaults(pm, n_chutes: int):
     return _DEFAULTS[key]
 
 
+#: The declarations of the first instance of each FMU in the process and the attributes
+#: that depend on them alone (read-only: the next instances share them, which makes
+#: fmi2Instantiate cost what the binary and the host cost, not the declarations).
+_SHARED: dict = {}
+_DECLARED = ("_pm", "_sim_mod", "_cstep", "_reasons", "n_chutes", "_defaults", "_parameters",
+             "_parameter_slots", "_tables", "_wind", "_outputs", "_validated")
+#: How many validated parameter sets an FMU keeps per process (by their values).
+_KEEP_VALIDATED = 8
+
+
 class CapsuleParachutesSlave(Fmi2Slave):
     """Capsule under N main parachutes: descent, swing and flyout dynamics."""
 
@@ -80,6 +90,20 @@ class CapsuleParachutesSlave(Fmi2Slave):
         super().__init__(instance_name, resources, logging_on)
         build = build_info(Path(resources) / "parafmu_fmu")
         core = load_core(resources, build["core_sha256"])
+        self._sim = None
+        key = (type(self), core.__name__, int(build["chutes"]))
+        if key in _SHARED:   # declared like the first instance of this FMU in the process
+            declarations, attributes = _SHARED[key]
+            self.share_declarations(declarations)
+            self.__dict__.update(attributes)
+            return
+        self._declare(core, int(build["chutes"]))
+        self._allocate()
+        _SHARED[key] = self.declarations(), {name: getattr(self, name) for name in _DECLARED}
+
+    def _declare(self, core, n_chutes):
+        """Declare the variables (parameters, table cells, inputs, outputs) and keep
+        the model's modules and the layouts the instance reads them with."""
         self._pm = importlib.import_module(core.__name__ + ".parameters")
         self._sim_mod = importlib.import_module(core.__name__ + ".simulation")
         self._cstep = importlib.import_module(core.__name__ + ".cstep")
@@ -87,7 +111,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         self._reasons = {integrator.GROUND: "the capsule would reach the ground",
                          integrator.NON_FINITE: "a state or an output would become non-finite"}
         outputs = importlib.import_module(core.__name__ + ".outputs")
-        self.n_chutes = int(build["chutes"])
+        self.n_chutes = n_chutes
         pm = self._pm
         self._defaults, named = _defaults(pm, self.n_chutes)
         self._parameters = [self._declare_parameter(name, meta, value)
@@ -106,7 +130,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         self._outputs = [self.declare(name, "Real", "output", "continuous", None,
                                       f"{text} [{unit}]", unit=unit, initial="calculated")
                          for name, unit, text in outputs.output_names(self.n_chutes)]
-        self._sim = None
+        self._validated = {}   # parameter values (bytes) -> Parameters, oldest first
 
     # -- declarations --------------------------------------------------------------
 
@@ -132,7 +156,23 @@ class CapsuleParachutesSlave(Fmi2Slave):
         return points, cells
 
     def _current_parameters(self):
-        """The validated parameter object of the values set (raises ParameterError)."""
+        """The validated parameter object of the values set (raises ParameterError).
+
+        The last few sets validated in this process are kept by their exact values
+        (the buffers' bytes: every parameter is declared before the inputs): an FMU
+        instantiated again with the same values (a regression loop, a reset, another
+        instance) gets the same immutable object without validating it again."""
+        key = (self.reals[:self._wind[0].index].tobytes() + self.integers.tobytes()
+               + self.booleans.tobytes())
+        params = self._validated.get(key)
+        if params is None:
+            params = self._parameters_of_values()
+            if len(self._validated) >= _KEEP_VALIDATED:
+                del self._validated[next(iter(self._validated))]   # the oldest
+            self._validated[key] = params
+        return params
+
+    def _parameters_of_values(self):
         pm = self._pm
         values = {}
         for kind, buffer, convert in (("Real", self.reals, float), ("Integer", self.integers, int),

@@ -93,6 +93,19 @@ class Variable:
         return Kind.NOT_SETTABLE
 
 
+@dataclass(frozen=True)
+class Declarations:
+    """What every instance of a slave declared the same way has in common: its
+    variables (by value reference and by name), the value buffers' sizes, the binary's
+    table of variables and the start value of each buffer (all read-only)."""
+
+    variables: tuple
+    by_name: dict
+    counts: dict
+    table: np.ndarray
+    starts: tuple
+
+
 class Fmi2Slave:
     """Base class of a co-simulation slave run by parafmu's FMI 2.0 binary.
 
@@ -119,6 +132,7 @@ class Fmi2Slave:
         self.clock = np.zeros(1)
         self.reals = self.integers = self.booleans = None
         self._step = None   # (address, dims, buffers) of a compiled step, or None
+        self._shared: Declarations | None = None
 
     # -- declarations --------------------------------------------------------------
 
@@ -130,6 +144,8 @@ class Fmi2Slave:
             raise RuntimeError("variables are declared in __init__ only")
         if name in self.by_name:
             raise ValueError(f"variable {name} declared twice")
+        if self._shared is not None:
+            raise RuntimeError("declare after share_declarations")
         variable = Variable(name, len(self.variables), type, self._counts[type], causality,
                             variability, start, description, unit, initial)
         self._counts[type] += 1
@@ -139,16 +155,42 @@ class Fmi2Slave:
 
     def _allocate(self) -> None:
         """The value buffers, holding the start values (after ``__init__``)."""
-        buffers = {name: np.zeros(count, dtype=_DTYPES[name]) for name, count in self._counts.items()}
-        self.reals, self.integers, self.booleans = (buffers[n] for n in TYPES)
-        self._table = np.array([(TYPES[v.type], v.index, int(v.kind)) for v in self.variables],
-                               dtype=np.int32).reshape(-1, 3)
-        self._apply_starts()
+        shared = self._shared
+        if shared is None:
+            starts = {name: np.zeros(count, dtype=_DTYPES[name])
+                      for name, count in self._counts.items()}
+            for v in self.variables:
+                if v.start is not None:
+                    starts[v.type][v.index] = v.start
+            table = np.array([(TYPES[v.type], v.index, int(v.kind)) for v in self.variables],
+                             dtype=np.int32).reshape(-1, 3)
+            for a in (table, *starts.values()):
+                a.flags.writeable = False
+            shared = self._shared = Declarations(tuple(self.variables), dict(self.by_name),
+                                                 dict(self._counts), table,
+                                                 tuple(starts[n] for n in TYPES))
+        self._table = shared.table   # read by the binary, never written
+        self.reals, self.integers, self.booleans = (a.copy() for a in shared.starts)
 
     def _apply_starts(self) -> None:
-        for v in self.variables:
-            if v.start is not None:
-                self.buffer(v)[v.index] = v.start
+        for buffer, start in zip((self.reals, self.integers, self.booleans), self._shared.starts):
+            buffer[:] = start
+
+    def declarations(self) -> "Declarations":
+        """This instance's variables, value-reference table and start values (after
+        ``_allocate``): immutable, so that instances declared the same way can share
+        them (:meth:`share_declarations`)."""
+        return self._shared
+
+    def share_declarations(self, shared: "Declarations") -> None:
+        """Declare the variables of ``shared`` (another instance's
+        :meth:`declarations`), in place of calling :meth:`declare` for each."""
+        if self.variables:
+            raise RuntimeError("share_declarations replaces declare: call it first")
+        self.variables = list(shared.variables)
+        self.by_name = dict(shared.by_name)
+        self._counts = dict(shared.counts)
+        self._shared = shared
 
     def buffer(self, variable: Variable) -> np.ndarray:
         """The value buffer of the variable's type."""
