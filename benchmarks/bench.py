@@ -4,7 +4,9 @@
 Scenarios: capsule + 2 canopies, elastic risers, 100 s at 0.01 s communication steps
 (10,000 steps), RK4 at ``solver.max_step`` = 0.01 s — a descent from an equilibrium
 start and the flyout of case 7. Every timing is the best of ``--repeat`` runs (the
-machines are shared: ratios, not seconds, are the result).
+machines are shared: ratios, not seconds, are the result); the runs through fmpy and
+the direct model take turns, one of each per round, so that the machine's slow spells
+fall on all of them alike.
 
 Prints, per scenario:
 * the real-time factor (simulated / wall time) of the FMU through ``fmpy.simulate_fmu``
@@ -33,12 +35,28 @@ Prints, per scenario:
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+
+def interleaved(runs: dict, repeat: int):
+    """The best time of each of ``runs`` (name -> callable) over ``repeat`` rounds that
+    run them in turn, and the value of each one's last run: what the shared machine
+    does meanwhile (another job, a frequency change) falls on all of them alike, where
+    one block of repeats after another would give it to whichever ran then."""
+    times = {name: math.inf for name in runs}
+    values = {}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            values[name] = run()
+            times[name] = min(times[name], time.perf_counter() - start)
+    return times, values
 
 
 def best(fn, repeat):
@@ -175,7 +193,7 @@ def scenarios():
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=9)
     parser.add_argument("--fmu", help="FMU to use (default: build one)")
     parser.add_argument("--endurance", action="store_true",
                         help="also run the endurance check (instance cycles, long run, RSS)")
@@ -306,13 +324,31 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
 
     unzipdir = fmpy.extract(str(fmu))
 
-    def fmu_run(output=None):
-        return fmpy.simulate_fmu(unzipdir, stop_time=stop, output_interval=step,
-                                 start_values=values, output=output)
+    three = ["h", "capsule.v_d", "chute[1].tension"]
+    null_dir, iface_dir, floor_dir = (fmpy.extract(str(path)) for path in (null, null_iface, floor))
 
-    t_fmu_all, r_fmu = best(fmu_run, repeat)
-    t_fmu_3, _ = best(lambda: fmu_run(["h", "capsule.v_d", "chute[1].tension"]), repeat)
-    t_direct, r_direct = best(lambda: Simulator(params).run(stop, step), repeat)
+    def simulate(folder, output=None, start_values=None):
+        start_values = start_values or {}
+        return lambda: fmpy.simulate_fmu(folder, stop_time=stop, output_interval=step,
+                                         start_values=start_values, output=output)
+
+    timed = {
+        "fmu_all": simulate(unzipdir, start_values=values),
+        "fmu_3": simulate(unzipdir, three, values),
+        "direct": lambda: Simulator(params).run(stop, step),
+        "null_all": simulate(null_dir),
+        "null_3": simulate(null_dir, ["y0", "y1", "y2"]),
+        "iface_all": simulate(iface_dir, start_values=values),
+        "iface_3": simulate(iface_dir, three, values),
+        "loop_floor": lambda: slave_loop(floor_dir, {}, ["y0", "y1", "y2"], stop, step),
+        "loop_fmu": lambda: slave_loop(unzipdir, values, three, stop, step),
+    }
+    for run in timed.values():   # warm up each (first instantiation, first pages touched)
+        run()
+    times, results = interleaved(timed, repeat)
+    r_fmu, r_direct = results["fmu_all"], results["direct"]
+    (t_fmu_all, t_fmu_3, t_direct, t_null_all, t_null_3, t_iface_all, t_iface_3, t_loop_floor,
+     t_loop_fmu) = (times[key] for key in timed)
 
     sim = Simulator(params)
     x0, u = sim.x.copy(), np.zeros(3)
@@ -330,26 +366,6 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
     assert sol.nfev == sol_jit.nfev
 
     assert len(r_fmu.dtype.names) - 1 == len(output_names(params.n_chutes))
-    three = ["h", "capsule.v_d", "chute[1].tension"]
-    null_dir = fmpy.extract(str(null))
-    fmpy.simulate_fmu(null_dir, stop_time=1.0, output_interval=step)
-    t_null_all, _ = best(lambda: fmpy.simulate_fmu(null_dir, stop_time=stop,
-                                                   output_interval=step), repeat)
-    t_null_3, _ = best(lambda: fmpy.simulate_fmu(null_dir, stop_time=stop, output_interval=step,
-                                                 output=["y0", "y1", "y2"]), repeat)
-    iface_dir = fmpy.extract(str(null_iface))
-    fmpy.simulate_fmu(iface_dir, stop_time=1.0, output_interval=step, start_values=values)
-    t_iface_all, _ = best(lambda: fmpy.simulate_fmu(iface_dir, stop_time=stop,
-                                                    output_interval=step,
-                                                    start_values=values), repeat)
-    t_iface_3, _ = best(lambda: fmpy.simulate_fmu(iface_dir, stop_time=stop,
-                                                  output_interval=step, start_values=values,
-                                                  output=three), repeat)
-    floor_dir = fmpy.extract(str(floor))
-    slave_loop(floor_dir, {}, ["y0", "y1", "y2"], 1.0, step)
-    t_loop_floor, _ = best(lambda: slave_loop(floor_dir, {}, ["y0", "y1", "y2"], stop, step),
-                           repeat)
-    t_loop_fmu, _ = best(lambda: slave_loop(unzipdir, values, three, stop, step), repeat)
     from parafmu.fmu_src import chost
     host_runs = [chost.run_host(fmu, stop=stop, step=step, start_values=values)
                  for _ in range(repeat)]
