@@ -60,22 +60,10 @@ def load_core(resources: str, digest: str):
     return package
 
 
-_DEFAULTS: dict = {}
-
-
-def _defaults(pm, n_chutes: int):
-    """The default parameters of N canopies and their (FMU name, metadata, value) list,
-    built once per process (they are immutable; each instance would validate them)."""
-    key = (pm.__name__, n_chutes)
-    if key not in _DEFAULTS:
-        defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * n_chutes)
-        _DEFAULTS[key] = defaults, tuple(defaults.named_values())
-    return _DEFAULTS[key]
-
-
 #: The declarations of the first instance of each FMU in the process and the attributes
-#: that depend on them alone (read-only: the next instances share them, which makes
-#: fmi2Instantiate cost what the binary and the host cost, not the declarations).
+#: that depend on them alone, which the next instances share (so that fmi2Instantiate
+#: costs what the binary and the host cost, not the declarations). All are read-only
+#: but ``_validated``, the validated parameter sets every instance adds to.
 _SHARED: dict = {}
 _DECLARED = ("_pm", "_sim_mod", "_cstep", "_reasons", "n_chutes", "_defaults", "_parameters",
              "_parameter_slots", "_tables", "_wind", "_outputs", "_validated")
@@ -98,7 +86,6 @@ class CapsuleParachutesSlave(Fmi2Slave):
             self.__dict__.update(attributes)
             return
         self._declare(core, int(build["chutes"]))
-        self._allocate()
         _SHARED[key] = self.declarations(), {name: getattr(self, name) for name in _DECLARED}
 
     def _declare(self, core, n_chutes):
@@ -113,9 +100,9 @@ class CapsuleParachutesSlave(Fmi2Slave):
         outputs = importlib.import_module(core.__name__ + ".outputs")
         self.n_chutes = n_chutes
         pm = self._pm
-        self._defaults, named = _defaults(pm, self.n_chutes)
+        self._defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * self.n_chutes)
         self._parameters = [self._declare_parameter(name, meta, value)
-                            for name, meta, value in named]
+                            for name, meta, value in self._defaults.named_values()]
         # where _current_parameters reads them: (names, indices) per buffer type
         self._parameter_slots = {
             kind: ([v.name for v in self._parameters if v.type == kind],

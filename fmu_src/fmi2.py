@@ -145,7 +145,7 @@ class Fmi2Slave:
         if name in self.by_name:
             raise ValueError(f"variable {name} declared twice")
         if self._shared is not None:
-            raise RuntimeError("declare after share_declarations")
+            raise RuntimeError("declare after declarations() or share_declarations")
         variable = Variable(name, len(self.variables), type, self._counts[type], causality,
                             variability, start, description, unit, initial)
         self._counts[type] += 1
@@ -155,8 +155,20 @@ class Fmi2Slave:
 
     def _allocate(self) -> None:
         """The value buffers, holding the start values (after ``__init__``)."""
-        shared = self._shared
-        if shared is None:
+        shared = self.declarations()
+        self._table = shared.table   # read by the binary, never written
+        self.reals, self.integers, self.booleans = (a.copy() for a in shared.starts)
+
+    def _apply_starts(self) -> None:
+        for buffer, start in zip((self.reals, self.integers, self.booleans), self._shared.starts):
+            buffer[:] = start
+
+    def declarations(self) -> "Declarations":
+        """This instance's variables, value-reference table and start values (once
+        ``__init__`` has declared them): immutable, so that instances declared the
+        same way can share them (:meth:`share_declarations`). No variable can be
+        declared after the first call."""
+        if self._shared is None:
             starts = {name: np.zeros(count, dtype=_DTYPES[name])
                       for name, count in self._counts.items()}
             for v in self.variables:
@@ -166,20 +178,9 @@ class Fmi2Slave:
                              dtype=np.int32).reshape(-1, 3)
             for a in (table, *starts.values()):
                 a.flags.writeable = False
-            shared = self._shared = Declarations(tuple(self.variables), dict(self.by_name),
-                                                 dict(self._counts), table,
-                                                 tuple(starts[n] for n in TYPES))
-        self._table = shared.table   # read by the binary, never written
-        self.reals, self.integers, self.booleans = (a.copy() for a in shared.starts)
-
-    def _apply_starts(self) -> None:
-        for buffer, start in zip((self.reals, self.integers, self.booleans), self._shared.starts):
-            buffer[:] = start
-
-    def declarations(self) -> "Declarations":
-        """This instance's variables, value-reference table and start values (after
-        ``_allocate``): immutable, so that instances declared the same way can share
-        them (:meth:`share_declarations`)."""
+            self._shared = Declarations(tuple(self.variables), dict(self.by_name),
+                                        dict(self._counts), table,
+                                        tuple(starts[n] for n in TYPES))
         return self._shared
 
     def share_declarations(self, shared: "Declarations") -> None:
