@@ -1,8 +1,9 @@
 """The communication step as a C function: what the FMU's binary calls in fmi2DoStep.
 
-``step(buffers, dims, t, h) -> int32`` is a numba ``cfunc`` over
-:func:`.integrator.advance`: the binary calls it through its address with no Python
-in between. ``buffers`` holds pointers to the float64 arrays of one
+``step(buffers, dims, t, h) -> int32`` is a numba ``cfunc`` with the step of
+:func:`.integrator.advance` compiled into it (not called: a call would pass its
+thirteen arrays field by field): the binary calls it through its address with no
+Python in between. ``buffers`` holds pointers to the float64 arrays of one
 :class:`.simulation.Simulator` (in :data:`BUFFERS` order), ``dims`` their shapes
 (:func:`pack` writes both). It returns
 
@@ -21,7 +22,7 @@ import math
 
 import numpy as np
 
-from .integrator import advance
+from .integrator import step_into_row
 from .jit import JIT, c_function
 from .parameters import G
 
@@ -49,7 +50,7 @@ def _step(buffers, dims, t, h):
     work = carray(buffers[6], (dims[10], dims[11]))
     acc = carray(buffers[7], (dims[12], dims[13]))
     matrix = carray(buffers[8], (dims[14],))
-    y = carray(buffers[9], (dims[15],))
+    y = carray(buffers[9], (1, dims[15]))   # the outputs: row 0 of a one-row table
     clock = carray(buffers[10], (dims[16],))
     for j in range(u.shape[0]):
         if not math.isfinite(u[j]):
@@ -57,7 +58,8 @@ def _step(buffers, dims, t, h):
     max_step = glob[G.solver_max_step]
     if h / max_step > MAX_SUBSTEPS:
         return TOO_MANY_SUBSTEPS
-    status = advance(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc, matrix, y)
+    status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
+                           y, 0)
     if status == 0:
         clock[0] = t + h
     return status

@@ -185,8 +185,10 @@ def _discontinuous_at(time, glob, chutes):
 
 
 @inline
-def _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, Y, row):
-    """:func:`advance`, its outputs into row ``row`` of Y."""
+def step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, Y,
+                  row):
+    """:func:`advance`, its outputs into row ``row`` of Y (inlined: the body of
+    :func:`advance`, :func:`run_steps` and the FMU's compiled step, :mod:`.cstep`)."""
     x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
                                   borrow(tables))
     stages, work, acc, matrix, Y = (borrow(stages), borrow(work), borrow(acc), borrow(matrix),
@@ -260,8 +262,8 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
         OK (0); NON_FINITE (1: a state or an output would be non-finite) or GROUND (2),
         in which case x and y are left as they were.
     """
-    return _step(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
-                 y.reshape((1, y.shape[0])), 0)
+    return step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc,
+                         matrix, y.reshape((1, y.shape[0])), 0)
 
 
 @kernel
@@ -281,8 +283,8 @@ def run_steps(t0, x, dt, steps, max_step, u, glob, chutes, tables, stages, work,
     t = t0
     for k in range(steps):
         h = (t0 + (k + 1) * dt) - t
-        status = _step(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
-                       matrix, rows, k)
+        status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work,
+                               acc, matrix, rows, k)
         if status != OK:
             return k, status
         t += h
