@@ -124,7 +124,11 @@ def null_parafmu_fmu(folder: Path, outputs: int) -> Path:
 
 
 def slave_loop(fmu_dir, values, outputs, stop, step):
-    """Seconds of an fmpy FMU2Slave loop: doStep, then getReal of ``outputs``."""
+    """Seconds of an fmpy FMU2Slave loop: doStep, then getReal of ``outputs``.
+
+    Each step ends exactly where the next begins (``fmpy.simulate_fmu`` steps so): a
+    step of ``step`` from k·step ends a bit away from (k+1)·step about a third of the
+    time, and the FMU then recomputes the derivative it kept from the last step's end."""
     from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
     description = read_model_description(str(fmu_dir))
@@ -144,8 +148,8 @@ def slave_loop(fmu_dir, values, outputs, stop, step):
     vrs = [variables[name].valueReference for name in outputs]
     steps = int(round(stop / step))
     start = time.perf_counter()
-    for k in range(steps):
-        slave.doStep(k * step, step)
+    for k in range(steps):   # the communication points k·step, as fmpy steps between them
+        slave.doStep(k * step, (k + 1) * step - k * step)
         slave.getReal(vrs)
     elapsed = time.perf_counter() - start
     slave.terminate()
@@ -269,7 +273,7 @@ def endurance(fmu, cycles, steps, floor=None):
     start = _rss_mib()
     t0 = time.perf_counter()
     for k in range(steps):
-        inst.slave.doStep(k * 0.001, 0.001)
+        inst.slave.doStep(k * 0.001, (k + 1) * 0.001 - k * 0.001)
         inst.slave.getReal([h])
         if (k + 1) % max(1, steps // 5) == 0:
             print(f"  {k + 1:7d} steps : RSS {_rss_mib():7.1f} MiB "

@@ -18,6 +18,9 @@ from .fmi2 import Fmi2Slave
 OUTPUTS = 48
 #: (name, type, causality, start, unit) of every variable, or None: y0.. and u0..u2
 VARIABLES = None
+#: the declarations of the first instance in the process, shared by the next ones (as
+#: the capsule FMU's instances share theirs)
+_SHARED = []
 
 
 class NullSlave(Fmi2Slave):
@@ -25,6 +28,13 @@ class NullSlave(Fmi2Slave):
 
     def __init__(self, instance_name, resources, logging_on=False):
         super().__init__(instance_name, resources, logging_on)
+        if _SHARED:
+            self.share_declarations(_SHARED[0])
+            return
+        self._declare()
+        _SHARED.append(self.declarations())
+
+    def _declare(self):
         if VARIABLES is not None:
             for name, kind, causality, start, unit in VARIABLES:
                 variability = {"parameter": "fixed", "input": "continuous",
