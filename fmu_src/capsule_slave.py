@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .core_cache import stable_copy
-from .fmi2 import Fmi2Slave, SlaveError, Status, build_info
+from .fmi2 import Fmi2Slave, SlaveError, Status, instance_build
 
 CORE_FOLDER = "parafmu_core"
 
@@ -76,7 +76,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
 
     def __init__(self, instance_name, resources, logging_on=False):
         super().__init__(instance_name, resources, logging_on)
-        build = build_info(Path(resources) / "parafmu_fmu")
+        build = instance_build(resources)
         core = load_core(resources, build["core_sha256"])
         self._sim = None
         key = (type(self), core.__name__, int(build["chutes"]))

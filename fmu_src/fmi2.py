@@ -34,9 +34,11 @@ import json
 import math
 import struct
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -411,6 +413,21 @@ def build_info(package: Path) -> dict:
     return json.loads((Path(package) / BUILD_FILE).read_text())
 
 
+#: The build records read by :func:`instance_build`, by resources folder (read-only).
+_BUILDS: dict = {}
+
+
+def instance_build(resources: str) -> Mapping:
+    """The build record of the FMU extracted at ``resources``, read once per folder:
+    every fmi2Instantiate needs it (twice), and reading it cost about a tenth of a
+    millisecond each time. The binary loads this module by the hash of its files, the
+    record's included, so a folder that held another FMU reaches another module."""
+    if resources not in _BUILDS:
+        _BUILDS[resources] = MappingProxyType(
+            build_info(Path(resources) / Path(__file__).parent.name))
+    return _BUILDS[resources]
+
+
 def create(resources: str, instance_name: str, guid: str, logging_on: int) -> Fmi2Slave:
     """Instantiate the FMU's slave (called by the binary in fmi2Instantiate).
 
@@ -421,7 +438,7 @@ def create(resources: str, instance_name: str, guid: str, logging_on: int) -> Fm
 
     # the resources given, not this module's folder: the module is shared by every
     # extraction of the same FMU in the process, and the first may be gone
-    info = build_info(Path(resources) / Path(__file__).parent.name)
+    info = instance_build(resources)
     if guid and guid != info["guid"]:
         raise SlaveError(f"fmuGUID {guid} is not this FMU's ({info['guid']}): the model "
                          f"description and the binary come from different builds")
