@@ -17,11 +17,23 @@ also times the pieces of the step alone, each called in a compiled loop as a ste
 calls it: the right-hand side (three or four per RK4 step: the first stage of a step
 reuses the derivative evaluated for the outputs of the step before) and the outputs
 (one per communication step).
+
+``--host`` times the FMU's compiled step (:mod:`parafmu.model.cstep`, what
+``fmi2DoStep`` calls) as a host calls it, over a step that only advances the clock
+(the do-nothing FMU's), against the direct model (``Simulator.run``, construction
+excluded): 10,000 steps in one C loop, then one step per call from a Python loop (a
+ctypes call, as fmpy makes; the Python between steps evicts the step's code and data
+from the first-level caches, and the step's code evicts Python's). The C loop is
+compiled with the system's ``cc``.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -101,11 +113,93 @@ def profile(params, repeat: int, calls: int = 10000) -> dict[str, float]:
     return found
 
 
+#: The host's loop: ``n`` steps of the compiled step ``step`` from the communication
+#: point t0 + k·h to the next (as fmpy steps), in C.
+HOST_LOOP = r"""
+#include <stdint.h>
+typedef int32_t (*step_fn)(double **, int64_t *, double, double);
+int32_t steps(step_fn step, double **buffers, int64_t *dims, double t0, double h, long n) {
+    int32_t status = 0;
+    for (long k = 0; k < n && status == 0; ++k) {
+        double t = t0 + (double)k * h;
+        status = step(buffers, dims, t, (t0 + (double)(k + 1) * h) - t);
+    }
+    return status;
+}
+"""
+
+
+def host_loops(params, repeat: int) -> dict[str, float]:
+    """Best time [s] of 10,000 steps of the FMU's compiled step less those of a step
+    that only advances the clock, in one C loop (``c_loop``) and one step per Python
+    call (``python_calls``), and of ``Simulator.run`` (``direct``), in turns."""
+    import numpy as np
+    from numba import cfunc, types
+
+    from parafmu.model import cstep
+    from parafmu.model.simulation import Simulator
+
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        raise SystemExit("kernel_bench --host: no C compiler (cc or gcc) on PATH")
+    folder = Path(tempfile.mkdtemp(prefix="parafmu-kernel-bench-"))
+    (folder / "loop.c").write_text(HOST_LOOP)
+    subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(folder / "loop.so"),
+                    str(folder / "loop.c")], check=True)
+    loop = ctypes.CDLL(str(folder / "loop.so")).steps
+    loop.argtypes = [ctypes.c_void_p] * 3 + [ctypes.c_double, ctypes.c_double, ctypes.c_long]
+    loop.restype = ctypes.c_int32
+    clock = [name for name, _ in cstep.BUFFERS].index("clock")
+
+    @cfunc(types.int32(types.CPointer(types.CPointer(types.float64)),
+                       types.CPointer(types.int64), types.float64, types.float64))
+    def clock_only(buffers, dims, t, h):   # the do-nothing FMU's step
+        buffers[clock][0] = t + h
+        return 0
+
+    functions = {"model": cstep.step_function().address, "clock": clock_only.address}
+    steps = int(round(STOP / STEP))
+
+    def run(which, per_call):
+        sim = Simulator(params)
+        stages, work, acc, matrix = sim.workspace
+        dims, buffers = cstep.pack(dict(
+            x=sim.x, u=sim.u, glob=sim.glob, chutes=sim.chutes, tables=sim.tables,
+            stages=stages, work=work, acc=acc, matrix=matrix, y=sim.y, clock=np.zeros(1)))
+        pointers = (ctypes.c_void_p * len(buffers))(*(b.ctypes.data for b in buffers))
+        step, dims_address = functions[which], dims.ctypes.data
+        start = time.perf_counter()
+        for k in range(0, steps, per_call):
+            if loop(step, pointers, dims_address, k * STEP, STEP, per_call) != 0:
+                raise RuntimeError(f"the compiled step refused step {k}")
+        return time.perf_counter() - start
+
+    def direct():
+        sim = Simulator(params)
+        start = time.perf_counter()
+        sim.run(STOP, STEP)
+        return time.perf_counter() - start
+
+    timed = {"direct": direct}
+    for which in functions:
+        timed[("c_loop", which)] = lambda which=which: run(which, steps)
+        timed[("python_calls", which)] = lambda which=which: run(which, 1)
+    best = {name: float("inf") for name in timed}
+    for _ in range(repeat + 1):   # the first round warms up (compiles, loads the cache)
+        for name, fn in timed.items():
+            best[name] = min(best[name], fn())
+    return {"direct": best["direct"],
+            **{way: best[(way, "model")] - best[(way, "clock")]
+               for way in ("c_loop", "python_calls")}}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=20)
     parser.add_argument("--profile", action="store_true",
                         help="also time the right-hand side and the outputs alone")
+    parser.add_argument("--host", action="store_true",
+                        help="also time the FMU's compiled step as a host calls it")
     args = parser.parse_args(argv)
     steps = int(round(STOP / STEP))
     for name, params in scenarios():
@@ -116,6 +210,15 @@ def main(argv=None) -> int:
             parts = profile(params, args.repeat)
             line += "; " + ", ".join(f"{k} {v:.0f} ns/call" for k, v in parts.items())
         print(line, flush=True)
+        if args.host:
+            found = host_loops(params, args.repeat)
+            direct = found["direct"]
+            print(f"{'':8s} the FMU's compiled step less a do-nothing step, against "
+                  f"Simulator.run ({direct * 1e3:.2f} ms): in one C loop "
+                  f"{found['c_loop'] / direct:5.2f}, one step per Python call "
+                  f"{found['python_calls'] / direct:5.2f} "
+                  f"(+{(found['python_calls'] - found['c_loop']) / steps * 1e6:.3f} us/step)",
+                  flush=True)
     return 0
 
 
