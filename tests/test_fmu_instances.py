@@ -118,3 +118,27 @@ def test_reset_then_other_values_runs_the_other_values(unpacked):
         assert np.array_equal(run(inst, 3), direct(second, 3))
     finally:
         inst.close()
+
+
+def test_a_folder_extracted_again_with_another_fmu_runs_that_fmu(fmu, fmu_factory, tmp_path):
+    """The build record is read once per extraction folder: a folder that held the
+    2-canopy FMU and then holds the 1-canopy one (in the same process) runs the latter."""
+    import shutil
+
+    folder = tmp_path / "reused"
+    for path, n_chutes in ((fmu, 2), (fmu_factory(1), 1), (fmu, 2)):
+        shutil.rmtree(folder, ignore_errors=True)
+        extract(str(path), unzipdir=str(folder))
+        description = read_model_description(str(folder))
+        params = Parameters().with_values({}) if n_chutes == 2 else _one_chute()
+        inst = Instance(description, str(folder), start_values(params), f"n{n_chutes}")
+        try:
+            assert len(inst.outputs()) == len(output_names(n_chutes))
+            assert np.array_equal(run(inst, 3), direct(params, 3)), n_chutes
+        finally:
+            inst.close()
+
+
+def _one_chute():
+    from parafmu.model.parameters import ChuteParameters
+    return Parameters(chutes=(ChuteParameters(),))
