@@ -24,14 +24,14 @@ reuses the derivative evaluated for the outputs of the step before) and the outp
 excluded): 10,000 steps in one C loop, then one step per call from a Python loop (a
 ctypes call, as fmpy makes; the Python between steps evicts the step's code and data
 from the first-level caches, and the step's code evicts Python's). The C loop is
-compiled with the system's ``cc``.
+compiled with the system's C compiler
+(``$CC``, else ``cc`` or ``gcc``).
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
-import shutil
 import subprocess
 import tempfile
 import time
@@ -136,17 +136,20 @@ def host_loops(params, repeat: int) -> dict[str, float]:
     import numpy as np
     from numba import cfunc, types
 
+    from parafmu.fmu_src.chost import c_compiler
     from parafmu.model import cstep
     from parafmu.model.simulation import Simulator
 
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        raise SystemExit("kernel_bench --host: no C compiler (cc or gcc) on PATH")
-    folder = Path(tempfile.mkdtemp(prefix="parafmu-kernel-bench-"))
-    (folder / "loop.c").write_text(HOST_LOOP)
-    subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(folder / "loop.so"),
-                    str(folder / "loop.c")], check=True)
-    loop = ctypes.CDLL(str(folder / "loop.so")).steps
+    try:
+        compiler = c_compiler()
+    except RuntimeError as exc:
+        raise SystemExit(f"kernel_bench --host: {exc}") from None
+    with tempfile.TemporaryDirectory(prefix="parafmu-kernel-bench-") as name:
+        folder = Path(name)   # the library stays loaded once its file is gone
+        (folder / "loop.c").write_text(HOST_LOOP)
+        subprocess.run([*compiler, "-O2", "-shared", "-fPIC", "-o", str(folder / "loop.so"),
+                        str(folder / "loop.c")], check=True)
+        loop = ctypes.CDLL(str(folder / "loop.so")).steps
     loop.argtypes = [ctypes.c_void_p] * 3 + [ctypes.c_double, ctypes.c_double, ctypes.c_long]
     loop.restype = ctypes.c_int32
     clock = [name for name, _ in cstep.BUFFERS].index("clock")

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -44,12 +43,15 @@ RATIO_BAR, AGREEMENT_BAR, STUDY_BAR = 3.0, 1e-9, 60.0
 
 
 def compile_reference(folder: Path) -> ctypes.CDLL:
-    """The C reference as a shared library, compiled with the system's cc -O2."""
-    cc = shutil.which("cc")
-    if cc is None:
-        sys.exit("montecarlo_bench: no C compiler (cc) on PATH")
+    """The C reference as a shared library, compiled with the system's C compiler
+    (``$CC``, else cc or gcc) at -O2."""
+    from parafmu.fmu_src.chost import c_compiler
+    try:
+        cc = c_compiler()
+    except RuntimeError as exc:
+        sys.exit(f"montecarlo_bench: {exc}")
     library = folder / "descent.so"
-    subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(library), str(C_SOURCE), "-lm"],
+    subprocess.run([*cc, "-O2", "-shared", "-fPIC", "-o", str(library), str(C_SOURCE), "-lm"],
                    check=True)
     lib = ctypes.CDLL(str(library))
     pointer = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")

@@ -85,7 +85,9 @@ class HostRun:
     command: list = field(default_factory=list)
 
 
-def _compiler() -> list[str]:
+def c_compiler() -> list[str]:
+    """The system's C compiler as a command: ``$CC`` (split as a shell would) when set,
+    else ``cc`` or ``gcc`` on PATH. Raises RuntimeError naming what was tried."""
     if os.environ.get("CC"):
         command = shlex.split(os.environ["CC"])
         if shutil.which(command[0]):
@@ -164,7 +166,7 @@ def build_host(cache_dir: str | os.PathLike | None = None) -> Path:
     if exe.is_file() and os.access(exe, os.X_OK):
         return exe
     folder.mkdir(parents=True, exist_ok=True)
-    compiler = _compiler()
+    compiler = c_compiler()
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".fmi2_host-", suffix=".partial")
     os.close(fd)
     command = [*compiler, *CFLAGS, "-o", tmp, str(SOURCE), *LIBS]
