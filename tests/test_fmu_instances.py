@@ -7,6 +7,8 @@ The reference is the model called directly with each instance's own parameters; 
 FMU agrees with it to the last bit.
 """
 
+import shutil
+
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -14,7 +16,7 @@ from fmpy import extract, read_model_description
 from parafmu.app.runner import Instance, start_values
 from parafmu.model.choices import AtmosphereModel
 from parafmu.model.outputs import output_names
-from parafmu.model.parameters import Parameters
+from parafmu.model.parameters import ChuteParameters, Parameters
 from parafmu.model.simulation import Simulator
 
 STEPS, DT = 40, 0.01
@@ -123,22 +125,15 @@ def test_reset_then_other_values_runs_the_other_values(unpacked):
 def test_a_folder_extracted_again_with_another_fmu_runs_that_fmu(fmu, fmu_factory, tmp_path):
     """The build record is read once per extraction folder: a folder that held the
     2-canopy FMU and then holds the 1-canopy one (in the same process) runs the latter."""
-    import shutil
-
     folder = tmp_path / "reused"
     for path, n_chutes in ((fmu, 2), (fmu_factory(1), 1), (fmu, 2)):
         shutil.rmtree(folder, ignore_errors=True)
         extract(str(path), unzipdir=str(folder))
         description = read_model_description(str(folder))
-        params = Parameters().with_values({}) if n_chutes == 2 else _one_chute()
+        params = Parameters(chutes=(ChuteParameters(),) * n_chutes)
         inst = Instance(description, str(folder), start_values(params), f"n{n_chutes}")
         try:
             assert len(inst.outputs()) == len(output_names(n_chutes))
             assert np.array_equal(run(inst, 3), direct(params, 3)), n_chutes
         finally:
             inst.close()
-
-
-def _one_chute():
-    from parafmu.model.parameters import ChuteParameters
-    return Parameters(chutes=(ChuteParameters(),))
