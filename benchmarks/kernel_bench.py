@@ -136,7 +136,7 @@ def host_loops(params, repeat: int) -> dict[str, float]:
     import numpy as np
     from numba import cfunc, types
 
-    from parafmu.fmu_src.chost import c_compiler
+    from parafmu.fmu_src.packaging import c_compiler
     from parafmu.model import cstep
     from parafmu.model.simulation import Simulator
 

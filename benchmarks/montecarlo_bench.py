@@ -45,7 +45,7 @@ RATIO_BAR, AGREEMENT_BAR, STUDY_BAR = 3.0, 1e-9, 60.0
 def compile_reference(folder: Path) -> ctypes.CDLL:
     """The C reference as a shared library, compiled with the system's C compiler
     (``$CC``, else cc or gcc) at -O2."""
-    from parafmu.fmu_src.chost import c_compiler
+    from parafmu.fmu_src.packaging import c_compiler
     try:
         cc = c_compiler()
     except RuntimeError as exc:

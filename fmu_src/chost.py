@@ -26,13 +26,14 @@ import hashlib
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .packaging import c_compiler
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "c" / "fmi2_host.c"
@@ -83,22 +84,6 @@ class HostRun:
     steps: int | None = None
     wall_s: float | None = None
     command: list = field(default_factory=list)
-
-
-def c_compiler() -> list[str]:
-    """The system's C compiler as a command: ``$CC`` (split as a shell would) when set,
-    else ``cc`` or ``gcc`` on PATH. Raises RuntimeError naming what was tried."""
-    if os.environ.get("CC"):
-        command = shlex.split(os.environ["CC"])
-        if shutil.which(command[0]):
-            return command
-        raise RuntimeError(f"the C compiler CC={os.environ['CC']!r} was not found")
-    for name in ("cc", "gcc"):
-        path = shutil.which(name)
-        if path:
-            return [path]
-    raise RuntimeError("no C compiler found (tried $CC, cc and gcc on PATH): fmi2_host "
-                       "is built from fmu_src/c/fmi2_host.c with the system C compiler")
 
 
 def _writable_dir(path: Path) -> bool:

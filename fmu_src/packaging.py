@@ -26,6 +26,7 @@ import hashlib
 import json
 import os
 import platform
+import shlex
 import shutil
 import site
 import subprocess
@@ -104,14 +105,29 @@ def python_record() -> str:
     return "\n".join([libpython(), sys.base_prefix, *folders]) + "\n"
 
 
+def c_compiler() -> list[str]:
+    """The system's C compiler as a command: ``$CC`` (split as a shell would) when set,
+    else ``cc`` or ``gcc`` on PATH. Raises :class:`BuildError` naming what was tried.
+
+    parafmu compiles the FMU's binary with it, and its own C host
+    (:mod:`.chost`) and the benchmarks' C loops."""
+    if os.environ.get("CC"):
+        command = shlex.split(os.environ["CC"])
+        if command and shutil.which(command[0]):
+            return command
+        raise BuildError(f"the C compiler CC={os.environ['CC']!r} was not found")
+    for name in ("cc", "gcc"):
+        path = shutil.which(name)
+        if path:
+            return [path]
+    raise BuildError("no C compiler found (tried $CC, cc and gcc on PATH): parafmu compiles "
+                     "the FMU's binary with one (Debian: apt-get install gcc)")
+
+
 def compile_binary(target: Path, model_identifier: str) -> None:
     """Compile the FMI binary to ``target`` (a shared library)."""
-    compilers = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
-    compiler = next((c for c in compilers if shutil.which(c)), None)
-    if compiler is None:
-        raise BuildError(f"no C compiler found (tried {', '.join(compilers)}): building the "
-                         "FMU needs one (Debian: apt-get install gcc)")
-    command = [compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+    compiler = c_compiler()
+    command = [*compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
                "-Wall", "-Wextra", "-Wno-format-truncation",
                f'-DPARAFMU_MODEL_IDENTIFIER="{model_identifier}"', "-o", str(target),
                str(C_SOURCE), "-ldl", "-lm", "-lpthread"]

@@ -124,6 +124,25 @@ def test_build_failure_names_the_compiler(tmp_path, monkeypatch):
     assert not list(tmp_path.iterdir())  # no partial executable left behind
 
 
+def test_the_fmu_binary_is_built_with_cc(tmp_path, monkeypatch):
+    """The FMU's build finds its compiler as the C host's does: $CC split as a shell
+    would (a compiler with flags), else cc or gcc; a missing one is named."""
+    from parafmu.fmu_src.packaging import BuildError, compile_binary
+    target = tmp_path / "X.so"
+    monkeypatch.setenv("CC", "no-such-compiler-parafmu -O1")
+    with pytest.raises(BuildError, match="CC='no-such-compiler-parafmu -O1' was not found"):
+        compile_binary(target, "X")
+    cc = shutil.which("cc") or shutil.which("gcc")
+    monkeypatch.setenv("CC", f"{cc} -DPARAFMU_A_FLAG_OF_CC")
+    compile_binary(target, "X")
+    assert target.stat().st_size > 0
+    monkeypatch.delenv("CC")
+    monkeypatch.setenv("PATH", str(tmp_path))   # no compiler on PATH
+    with pytest.raises(BuildError, match=r"no C compiler found \(tried \$CC, cc and gcc"):
+        compile_binary(tmp_path / "Y.so", "Y")
+    assert not (tmp_path / "Y.so").exists()
+
+
 def test_wind_step_in_c_host(host, wind_fmu, env, tmp_path):
     csv = tmp_path / "wind.csv"
     run = run_host(wind_fmu, stop=1.0, step=0.1, start_values=WIND_START, env=env,
