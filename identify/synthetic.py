@@ -27,8 +27,9 @@ from .data import TestData
 from .noise import Sensor, sample_every
 
 
-def _streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """(noise stream, turbulence stream) of a seed."""
+def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """(noise stream, turbulence stream) of a seed: the two independent generators
+    :func:`simulate_test` spawns from it, for a test made step by step."""
     noise, turbulence = np.random.SeedSequence(int(seed)).spawn(2)
     return np.random.default_rng(noise), np.random.default_rng(turbulence)
 
@@ -122,7 +123,7 @@ def simulate_test(case, sensors: list[Sensor], seed: int, *, turbulence: float =
     TestData
         The sampled signals (rows where some sensor samples).
     """
-    noise_rng, turbulence_rng = _streams(seed)
+    noise_rng, turbulence_rng = seed_streams(seed)
     wind = turbulence_input(case, turbulence, turbulence_rng) if turbulence else None
     if fmu is None:   # as parafmu run does (identify may not import app: layers go down)
         from ..fmu_src.build import build_fmu

@@ -64,13 +64,11 @@ def fmutool_check(fmu) -> str:
 
 
 def wind_drop(stop_time: float):
-    """identify/examples' case-6 drop with the wind-angle (physical) aerodynamics,
-    released from a 13 deg swing at rest, run for ``stop_time`` [s]."""
-    import dataclasses
-    import math
-    case = load_case(ROOT / "identify" / "examples" / "drop06_pendulum.toml")
-    values = {"aero.angle": 0, "aero.q_fixed": 0.0}
-    for i in (1, 2):
-        values |= {f"chute[{i}].init_flyout_rate": 0.0,
-                   f"chute[{i}].init_flyout": math.radians(13.0)}
-    return dataclasses.replace(case, params=case.params.with_values(values), stop_time=stop_time)
+    """The drop of identify/examples/turbulence_coverage.py (case 6 with the wind-angle
+    aerodynamics, released from a 13 deg swing at rest), run for ``stop_time`` [s]."""
+    import importlib.util
+    path = ROOT / "identify" / "examples" / "turbulence_coverage.py"
+    spec = importlib.util.spec_from_file_location("turbulence_coverage", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    return example.wind_drop(stop_time)

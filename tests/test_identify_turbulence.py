@@ -13,7 +13,7 @@ from parafmu.identify import identify, read_noise
 from parafmu.identify.noise import Sensor
 from parafmu.identify.dryden import dryden_wind, dryden_winds
 from parafmu.identify.process_noise import measurement_noise
-from parafmu.identify.synthetic import (_streams, add_noise, held_inputs, truth_run,
+from parafmu.identify.synthetic import (add_noise, held_inputs, seed_streams, truth_run,
                                         turbulence_input)
 from parafmu.model.simulation import Simulator
 
@@ -86,18 +86,18 @@ def test_many_dryden_histories_have_the_intensity_from_the_start():
 
 
 def test_streams_are_seeded_and_independent():
-    a_noise, a_turb = _streams(5)
-    b_noise, b_turb = _streams(5)
+    a_noise, a_turb = seed_streams(5)
+    b_noise, b_turb = seed_streams(5)
     assert a_noise.standard_normal() == b_noise.standard_normal()
     assert a_turb.standard_normal() == b_turb.standard_normal()
-    assert _streams(5)[0].standard_normal() != _streams(5)[1].standard_normal()
+    assert seed_streams(5)[0].standard_normal() != seed_streams(5)[1].standard_normal()
 
 
 def test_corrected_bounds_widen_under_turbulence(wind_case, fmu):
     case = dataclasses.replace(wind_case, stop_time=45.0)
     sensors = read_noise(EXAMPLES / "noise_drop06.toml") + [Sensor("chute[1].tension", 50.0,
                                                                     50.0)]
-    noise_rng, turb_rng = _streams(3)
+    noise_rng, turb_rng = seed_streams(3)
     run = truth_run(case, fmu, turbulence_input(case, 0.05, turb_rng))
     est = identify(add_noise(run, sensors, case.step, noise_rng), case, FREE, start="case")
     assert est.converged
@@ -119,7 +119,7 @@ def test_bounds_under_turbulence_cover_the_truth(wind_case, fmu):
                                                                     50.0)]
     z = []
     for seed in range(30):
-        noise_rng, turb_rng = _streams(seed)
+        noise_rng, turb_rng = seed_streams(seed)
         run = truth_run(case, fmu, turbulence_input(case, 0.1, turb_rng))
         est = identify(add_noise(run, sensors, case.step, noise_rng), case, FREE,
                        start="case", turbulence=0.1)

@@ -25,7 +25,7 @@ import numpy as np
 
 from parafmu.identify import identify, read_noise
 from parafmu.identify.noise import Sensor
-from parafmu.identify.synthetic import _streams, add_noise, held_inputs, turbulence_input
+from parafmu.identify.synthetic import add_noise, held_inputs, seed_streams, turbulence_input
 from parafmu.model import load_case
 from parafmu.model.simulation import Simulator
 
@@ -35,14 +35,16 @@ LABELS = ["$C_{N\\alpha}$", "$C_{N\\dot\\alpha}$", "$C_A$"]
 SIGMA_W = 0.1   # m/s
 
 
-def wind_drop():
-    """The example drop with the wind-angle aerodynamics, released from 13° at rest."""
+def wind_drop(stop_time: float | None = None):
+    """The example drop with the wind-angle aerodynamics, released from 13° at rest
+    (45 s, or ``stop_time`` [s]; the tests' drop too)."""
     case = load_case(HERE / "drop06_pendulum.toml")
     values = {"aero.angle": 0, "aero.q_fixed": 0.0}
     for i in (1, 2):
         values |= {f"chute[{i}].init_flyout_rate": 0.0,
                    f"chute[{i}].init_flyout": math.radians(13.0)}
-    return dataclasses.replace(case, params=case.params.with_values(values))
+    case = dataclasses.replace(case, params=case.params.with_values(values))
+    return case if stop_time is None else dataclasses.replace(case, stop_time=stop_time)
 
 
 def main(argv=None) -> int:
@@ -57,7 +59,7 @@ def main(argv=None) -> int:
     sensors = read_noise(HERE / "noise_drop06.toml") + [Sensor("chute[1].tension", 50.0, 50.0)]
     z_coloured, z_turbulence = [], []
     for seed in range(args.seeds):
-        noise_rng, turbulence_rng = _streams(seed)
+        noise_rng, turbulence_rng = seed_streams(seed)
         wind = turbulence_input(case, SIGMA_W, turbulence_rng)
         inputs = held_inputs(wind)
         run = Simulator(case.params, wind=inputs[0]).run_inputs(inputs, case.step)
