@@ -232,8 +232,10 @@ class CapsuleParachutesSlave(Fmi2Slave):
         sim, cstep = self._sim, self._cstep
         where = f"fmi2DoStep from t = {current_time:.6g} s over {step_size:.6g} s"
         if code == cstep.BAD_INPUT:
-            self.log(f"{where}: wind input {self._wind_view().tolist()} is not finite; "
-                     f"accepted finite numbers [m/s]", Status.DISCARD)
+            bad = ", ".join(f"{v.name} = {value!r}" for v, value in
+                            zip(self._wind, self._wind_view().tolist()) if not np.isfinite(value))
+            self.log(f"{where}: the wind input {bad} is not finite; accepted finite numbers "
+                     f"[m/s]", Status.DISCARD)
             return Status.DISCARD
         if code == cstep.TOO_MANY_SUBSTEPS:
             max_step = sim.params.solver.max_step

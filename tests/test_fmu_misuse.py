@@ -87,7 +87,7 @@ def test_non_finite_wind_input_is_discarded_and_the_step_can_be_retried(unpacked
     before = inst.slave.getReal(inst.outputs())
     inst.slave.setReal([vr(inst, "wind.e")], [math.inf])
     assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2Discard
-    assert said(inst, "wind input", "not finite")
+    assert said(inst, "the wind input wind.e = inf is not finite", "[m/s]")
     assert inst.slave.getReal(inst.outputs()) == before
     inst.slave.setReal([vr(inst, "wind.e")], [0.0])
     assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2OK and finite_outputs(inst)
