@@ -46,17 +46,27 @@ import numpy as np
 
 def interleaved(runs: dict, repeat: int):
     """The best time of each of ``runs`` (name -> callable) over ``repeat`` rounds that
-    run them in turn, and the value of each one's last run: what the shared machine
-    does meanwhile (another job, a frequency change) falls on all of them alike, where
-    one block of repeats after another would give it to whichever ran then."""
-    times = {name: math.inf for name in runs}
+    run them in turn, the value of each one's last run, and every round's times (name
+    -> list): what the shared machine does meanwhile (another job, a frequency change)
+    falls on all of them alike, where one block of repeats after another would give it
+    to whichever ran then."""
+    rounds = {name: [] for name in runs}
     values = {}
     for _ in range(repeat):
         for name, run in runs.items():
             start = time.perf_counter()
             values[name] = run()
-            times[name] = min(times[name], time.perf_counter() - start)
-    return times, values
+            rounds[name].append(time.perf_counter() - start)
+    return {name: min(t) for name, t in rounds.items()}, values, rounds
+
+
+def spread(rounds: dict, fmu: str, baseline: str, direct: str) -> str:
+    """The ratio (fmu − baseline) / direct of each round's own times: its median and
+    quartiles, which show how far the ratio of the best times can be trusted on a
+    shared machine (a ratio of two differences of ~80 ms runs to a ~9 ms one)."""
+    ratios = [(a - b) / c for a, b, c in zip(rounds[fmu], rounds[baseline], rounds[direct])]
+    q25, median, q75 = np.quantile(ratios, [0.25, 0.5, 0.75])
+    return f"(per round: median {median:.2f}, quartiles {q25:.2f}-{q75:.2f})"
 
 
 def best(fn, repeat):
@@ -349,7 +359,7 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
     }
     for run in timed.values():   # warm up each (first instantiation, first pages touched)
         run()
-    times, results = interleaved(timed, repeat)
+    times, results, rounds = interleaved(timed, repeat)
     r_fmu, r_direct = results["fmu_all"], results["direct"]
     (t_fmu_all, t_fmu_3, t_direct, t_null_all, t_null_3, t_iface_all, t_iface_3, t_loop_floor,
      t_loop_fmu) = (times[key] for key in timed)
@@ -403,12 +413,14 @@ def run_scenario(name, params, fmu, floor, null, null_iface, repeat):
     print(f"{'naive solve_ivp, Python f':44s}: {t_ivp * 1e3:8.1f} ms  ({sol.nfev} evaluations)")
     print(f"{'solve_ivp, compiled f':44s}: {t_ivp_jit * 1e3:8.1f} ms")
     print(f"ratio (FMU - do-nothing FMU) / direct: 3 outputs {added_3:5.2f}, all outputs "
-          f"{added_all:5.2f}   bar <= 1.3: {_verdict(added_3 <= 1.3)}")
+          f"{added_all:5.2f}   bar <= 1.3: {_verdict(added_3 <= 1.3)} "
+          f"{spread(rounds, 'fmu_3', 'null_3', 'direct')}")
     added_iface_3 = (t_fmu_3 - t_iface_3) / t_direct
     print(f"ratio (FMU - do-nothing FMU with the FMU's interface and start values) / direct: "
           f"3 outputs {added_iface_3:5.2f}, all outputs "
           f"{(t_fmu_all - t_iface_all) / t_direct:5.2f}   bar <= 1.3: "
-          f"{_verdict(added_iface_3 <= 1.3)} (what the model adds: its initialisation and steps)")
+          f"{_verdict(added_iface_3 <= 1.3)} (what the model adds: its initialisation and steps) "
+          f"{spread(rounds, 'fmu_3', 'iface_3', 'direct')}")
     print(f"ratio (FMU - do-nothing FMU) / direct in the C host: "
           f"{(t_host - null_host) / t_direct:5.2f} (the same step without fmpy's Python around it)")
     print(f"ratio FMU / do-nothing pythonfmu FMU, same FMU2Slave loop: {loop_ratio:5.2f}   "
