@@ -3,22 +3,23 @@
 A communication step dt is split into ⌈dt/max_step⌉ equal substeps; a step that spans
 the wind-shear time, or a change of law of a canopy's drag-area schedule (line
 stretch, the end of a fill, a disreef), is first split there, so the integrator never
-steps across a discontinuity of the right-hand side or of its rate. The input u is held constant over the step (co-simulation semantics).
-Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
+steps across a discontinuity of the right-hand side or of its rate. The input u is
+held constant over the step (co-simulation semantics). Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
 end state or outputs are non-finite, or whose end state is below ground, is undone
 (state and outputs as they were) and reported by its status code.
 
 Each riser's peak tension so far is the run's memory (``work``'s ``peak_tension``,
 :mod:`.workspace`): a step raises a trial copy at every substep's point, t + k·h
 (the RK4 stage evaluated there, and the end), and keeps it only if the step is kept.
-The drag-area schedule's instants (line stretch, disreefs, the ends of fills) are not
-stepped to: the drag area is continuous there and only its rate jumps, which costs RK4
-an O(h³) error in the step across it (none when the instant is a substep's point).
 
 The outputs at the end of a step need f(t, x, u) there, which is also the first stage
 of the next step: it is kept (rows 5 and 6 of ``stages``) and used when the next step
-starts from exactly that time, state and input — bit for bit the value it would
-compute again, so a run does not depend on it.
+starts from exactly that state and input, at that time or at one where the right-hand
+side is the same function of (x, u) — no canopy inflating or reefed, and the same side
+of the wind shear; time enters f nowhere else. So a host that steps
+``doStep(t0 + k·h, h)``, which starts a step a rounding away from where the last one
+ended, uses it too. It is bit for bit the value the step would compute again, so a run
+does not depend on it.
 """
 
 import math
@@ -55,7 +56,8 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     5. the key of the derivative kept from the last good step: a flag (1: kept), the
        time, the input u and the state (5 + n values);
     6. that derivative, f(t, x, u) at the end of the last good step (n values): the
-       first stage of the next step, when it starts from exactly that key.
+       first stage of the next step, when it starts from that key (see the module
+       text for the time).
 
     The rows are the integrator's own: a step reads row 5 and 6 only if its (t, x, u)
     are bit for bit those of the key, with the same parameters (a new workspace for
@@ -73,9 +75,24 @@ def _same(a, b):
 
 
 @inline
-def _kept(t, x, u, stages):
+def _same_function_of_time(a, b, glob, chutes):
+    """Whether f(a, x, u) is f(b, x, u) for every x and u: no canopy's drag area follows
+    a schedule (inflating or reefed), and a and b are on the same side of the wind
+    shear (the only other place time enters, :func:`.wind.wind_base`)."""
+    for i in range(chutes.shape[0]):
+        if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+            return False
+    shear = glob[G.windfield_shear_time]
+    return (a >= shear) == (b >= shear)
+
+
+@inline
+def _kept(t, x, u, glob, chutes, stages):
     """Whether row CACHE_RATE holds f(t, x, u) (see :func:`stepper_workspace`)."""
-    if stages[CACHE_KEY, 0] != 1.0 or not _same(stages[CACHE_KEY, 1], t):
+    if stages[CACHE_KEY, 0] != 1.0:
+        return False
+    if not _same(stages[CACHE_KEY, 1], t) and not _same_function_of_time(
+            stages[CACHE_KEY, 1], t, glob, chutes):
         return False
     for j in range(3):
         if not _same(stages[CACHE_KEY, 2 + j], u[j]):
@@ -195,7 +212,7 @@ def step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc
                                     borrow(Y))
     n = x.shape[0]
     m = N_GLOBAL + N_CHUTE * chutes.shape[0]   # the outputs written (Y[row, :m])
-    kept = _kept(t, x, u, stages)
+    kept = _kept(t, x, u, glob, chutes, stages)
     for j in range(n):
         stages[BACKUP, j] = x[j]
     t_end = t + dt

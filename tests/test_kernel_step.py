@@ -2,6 +2,7 @@
 agree bit for bit; the pure-Python fallback computes the same numbers."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from parafmu.model.cases import load_case
-from parafmu.model.integrator import CACHE_KEY, K, stepper_workspace
+from parafmu.model.integrator import CACHE_KEY, CACHE_RATE, K, stepper_workspace
 from parafmu.model.parameters import Parameters
 from parafmu.model.simulation import Simulator
 
@@ -37,12 +38,29 @@ SCENARIOS = {
 }
 
 
-def stepped(params, steps, dt, forget, wind_change_at=None):
+#: Time-dependent right-hand sides: a canopy inflating (its drag area grows with
+#: time) and a wind shear at a communication point of a 0.01 s grid.
+TIMED = {
+    "inflating": lambda: Parameters().with_values({
+        "chute[1].fill_start": 0.05, "chute[1].fill_time": 0.4, "init.v_d": 10.42}),
+    "shear on the grid": lambda: Parameters().with_values({
+        "windfield.shear_time": 0.3, "windfield.shear_e": 2.0, "init.v_d": 10.42}),
+    # six steps of 0.01 s end at 0.060000000000000005, a rounding after 6·0.01
+    "shear a rounding after 0.06": lambda: Parameters().with_values({
+        "windfield.shear_time": 0.060000000000000005, "windfield.shear_e": 2.0,
+        "init.v_d": 10.42}),
+}
+
+
+def stepped(params, steps, dt, forget, wind_change_at=None, grid=False):
     """Outputs of ``steps`` steps through :meth:`Simulator.step`; ``forget``: drop the
-    derivative kept from the step before, every step."""
+    derivative kept from the step before, every step; ``grid``: start step k at k·dt,
+    as a host stepping doStep(k·h, h) does (the time reached is the sum of the steps)."""
     sim = Simulator(params)
     rows = []
     for k in range(steps):
+        if grid:
+            sim.time = k * dt
         if forget:
             sim.workspace[0][CACHE_KEY, 0] = 0.0
         if k == wind_change_at:
@@ -58,6 +76,45 @@ def test_the_kept_derivative_changes_nothing(name):
     kept, x_kept = stepped(params, 60, 0.01, forget=False, wind_change_at=30)
     fresh, x_fresh = stepped(params, 60, 0.01, forget=True, wind_change_at=30)
     assert np.array_equal(kept, fresh) and np.array_equal(x_kept, x_fresh)
+
+
+@pytest.mark.parametrize("name", [*SCENARIOS, *TIMED])
+def test_the_kept_derivative_changes_nothing_on_a_grid_of_k_h(name):
+    """A host stepping doStep(k·h, h) starts a step a rounding away from where the last
+    one ended (for 0.01 s, at 12 of the first 60 points): the derivative kept is used
+    where f is the same function of time, and the run is the one that never keeps it."""
+    assert sum(k * 0.01 != (k - 1) * 0.01 + 0.01 for k in range(1, 60)) >= 10
+    params = (SCENARIOS | TIMED)[name]()
+    kept, x_kept = stepped(params, 60, 0.01, forget=False, wind_change_at=30, grid=True)
+    fresh, x_fresh = stepped(params, 60, 0.01, forget=True, wind_change_at=30, grid=True)
+    assert np.array_equal(kept, fresh) and np.array_equal(x_kept, x_fresh)
+
+
+@pytest.mark.parametrize("name, shifted, used", [
+    ("descent", False, True), ("descent", True, True),
+    ("inflating", False, True), ("inflating", True, False),
+    ("shear on the grid", True, True), ("shear a rounding after 0.06", False, True),
+    ("shear a rounding after 0.06", True, False)])
+def test_when_the_kept_derivative_is_used(name, shifted, used):
+    """Whether a step uses the derivative kept from the step before, told by spoiling
+    it: a step from exactly where the last one ended uses it; one from a time a
+    rounding away uses it only where f does not depend on time (here: no canopy
+    inflating, the same side of the wind shear)."""
+    params = (SCENARIOS | TIMED)[name]()
+    k = 6   # six steps of 0.01 s end a rounding after 6·0.01
+    assert math.fsum([0.01] * k) == k * 0.01 and sum([0.01] * k) != k * 0.01
+    runs = []
+    for spoil in (False, True):
+        sim = Simulator(params)
+        for _ in range(k):
+            sim.step(0.01)
+        if shifted:
+            sim.time = k * 0.01
+        if spoil:
+            sim.workspace[0][CACHE_RATE, :sim.x.shape[0]] += 1.0
+        sim.step(0.01)
+        runs.append(sim.y.copy())
+    assert np.array_equal(runs[0], runs[1]) is not used
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
