@@ -97,6 +97,10 @@ import importlib, importlib.util, json, sys, time
 start = time.time()
 config = json.loads(sys.argv[1])
 source = config["source"]
+# numpy and numba imported before the start (they take a second of a shared core): the
+# processes started together then race from the start on what the cache does
+import numpy, numba
+ready = time.time()
 while time.time() < config["at"]:  # processes started together: go at once
     time.sleep(0.001)
 if config["fmu"]:  # as the FMU: core_cache.py by its path, the copy by its path
@@ -148,7 +152,7 @@ for modname, module in list(sys.modules.items()):
         if stats.cache_hits or stats.cache_misses:
             paths.add(stats.cache_path)
 print(json.dumps(dict(folder=folder, result=result, hits=hits, misses=misses,
-                      paths=sorted(paths), start=start, end=time.time(),
+                      paths=sorted(paths), start=start, ready=ready, end=time.time(),
                       kernels_seconds=time.time() - imported)))
 '''
 
@@ -527,16 +531,16 @@ def test_nothing_writable_compiles_without_cache(child, temp):
 
 
 def test_processes_starting_at_once(child):
-    """Empty writable cache: three processes copy and compile at once (two of them
-    with another signature of the kernels): all succeed with the same results, and the
-    cache they left serves both signatures."""
+    """Empty writable cache: four processes copy and compile at once (two with each of
+    two signatures of the kernels): all succeed with the same results, and the cache
+    they left serves both signatures."""
     source = resources(child)
     env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
     kinds = [("float64",), ("int64",), ("float64",), ("int64",)]
-    at = time.time() + 3.0
+    at = time.time() + 6.0
     procs = [child.start(env, source, kinds=k, at=at) for k in kinds]
     reports = [child.finish(p) for p in procs]
-    assert all(r["start"] < at for r in reports), "a process started late"
+    assert all(r["ready"] < at for r in reports), "a process was not ready at the start"
     assert all(r["misses"] > 0 for r in reports), "not compiling at once"
     assert len({r["folder"] for r in reports}) == 1
     for report in reports:
