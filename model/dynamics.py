@@ -54,7 +54,7 @@ from .choices import AeroAngle, RiserModel
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
-from .reefing import drag_area_schedule_rate
+from .reefing import drag_area_schedule_rate, has_schedule
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base, wind_profile_slope
 from .workspace import W, workspace
@@ -136,7 +136,7 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
         altitude = -X[r, b + S.r_d]
         rho = density(model, altitude, rho0, rho_a, rho_b)
         # inflating or reefed: the drag-area schedule, once for the force and the air
-        scheduled = chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0
+        scheduled = has_schedule(chutes, i)
         share, ratio, ratio_rate = 1.0, 1.0, 0.0
         if scheduled:
             share, ratio, _, ratio_rate = drag_area_schedule_rate(t, chutes, i)

@@ -4,9 +4,10 @@ A communication step dt is split into ⌈dt/max_step⌉ equal substeps; a step t
 the wind-shear time, or a change of law of a canopy's drag-area schedule (line
 stretch, the end of a fill, a disreef), is first split there, so the integrator never
 steps across a discontinuity of the right-hand side or of its rate. The input u is
-held constant over the step (co-simulation semantics). Fixed steps make a run reproducible bit for bit and cheap to roll back. A step whose
-end state or outputs are non-finite, or whose end state is below ground, is undone
-(state and outputs as they were) and reported by its status code.
+held constant over the step (co-simulation semantics). Fixed steps make a run
+reproducible bit for bit and cheap to roll back. A step whose end state or outputs are
+non-finite, or whose end state is below ground, is undone (state and outputs as they
+were) and reported by its status code.
 
 Each riser's peak tension so far is the run's memory (``work``'s ``peak_tension``,
 :mod:`.workspace`): a step raises a trial copy at every substep's point, t + k·h
@@ -31,7 +32,7 @@ from .jit import inline, kernel
 from .layout import VELOCITY, S, body, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import C, G
-from .reefing import next_change
+from .reefing import has_schedule, next_change
 from .workspace import W, borrow, workspace
 
 OK, NON_FINITE, GROUND = 0, 1, 2
@@ -59,9 +60,9 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
        first stage of the next step, when it starts from that key (see the module
        text for the time).
 
-    The rows are the integrator's own: a step reads row 5 and 6 only if its (t, x, u)
-    are bit for bit those of the key, with the same parameters (a new workspace for
-    new parameters).
+    The rows are the integrator's own: a step reads row 5 and 6 only if its (x, u) are
+    bit for bit those of the key, and its t too or f the same function at both times,
+    with the same parameters (a new workspace for new parameters).
     """
     n = state_size(n_chutes)
     width = max(n + 5, N_GLOBAL + N_CHUTE * n_chutes)
@@ -80,7 +81,7 @@ def _same_function_of_time(a, b, glob, chutes):
     a schedule (inflating or reefed), and a and b are on the same side of the wind
     shear (the only other place time enters, :func:`.wind.wind_base`)."""
     for i in range(chutes.shape[0]):
-        if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+        if has_schedule(chutes, i):
             return False
     shear = glob[G.windfield_shear_time]
     return (a >= shear) == (b >= shear)
@@ -182,7 +183,7 @@ def _next_discontinuity(t, t_end, glob, chutes):
     if t < t_shear < best:
         best = t_shear
     for i in range(chutes.shape[0]):
-        if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+        if has_schedule(chutes, i):
             best = next_change(t, best, chutes, i)
     return best
 

@@ -31,7 +31,7 @@ from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel
 from .layout import VELOCITY, S, body
 from .parameters import C, G
-from .reefing import drag_area_schedule
+from .reefing import drag_area_schedule, has_schedule
 from .wind import wind_at
 from .workspace import W
 
@@ -172,7 +172,7 @@ def _chute_outputs(t, X, r, i, chutes, work, Y, k_out, k):
     Y[k_out, k + OC.prox_distance] = distance
     Y[k_out, k + OC.prox_angle] = angle
     share, stage = 1.0, 1.0   # open from the start, unreefed: full, stage 1
-    if chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0:
+    if has_schedule(chutes, i):
         share, _, stage = drag_area_schedule(t, chutes, i)
     Y[k_out, k + OC.drag_area] = share * chutes[i, C.CA] * chutes[i, C.area]
     Y[k_out, k + OC.stage] = stage

@@ -45,6 +45,13 @@ from .parameters import C, REEF_STAGE_FIELDS
 
 
 @inline
+def has_schedule(chutes, i):
+    """Whether canopy i's drag area follows a schedule (it inflates from ``fill_start``
+    ≥ 0, or it is reefed): else it is the full canopy's at every time."""
+    return chutes[i, C.fill_start] >= 0.0 or chutes[i, C.reef_stages] > 0.0
+
+
+@inline
 def inflation(t, start, fill_time, exponent):
     """The fill fraction g at time t [s]: 0 before ``start``, ((t − start)/t_fill)^n
     while it fills, 1 after (the inflation law of Pflanz's opening-load analysis)."""
