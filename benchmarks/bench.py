@@ -35,7 +35,6 @@ Prints, per scenario:
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import tempfile
 import time
@@ -136,9 +135,9 @@ def null_parafmu_fmu(folder: Path, outputs: int) -> Path:
 def slave_loop(fmu_dir, values, outputs, stop, step):
     """Seconds of an fmpy FMU2Slave loop: doStep, then getReal of ``outputs``.
 
-    Each step ends exactly where the next begins (``fmpy.simulate_fmu`` steps so): a
+    Each step ends exactly where the next begins, as ``fmpy.simulate_fmu`` steps (a
     step of ``step`` from k·step ends a bit away from (k+1)·step about a third of the
-    time, and the FMU then recomputes the derivative it kept from the last step's end."""
+    time)."""
     from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
     description = read_model_description(str(fmu_dir))

@@ -24,8 +24,7 @@ reuses the derivative evaluated for the outputs of the step before) and the outp
 excluded): 10,000 steps in one C loop, then one step per call from a Python loop (a
 ctypes call, as fmpy makes; the Python between steps evicts the step's code and data
 from the first-level caches, and the step's code evicts Python's). The C loop is
-compiled with the system's C compiler
-(``$CC``, else ``cc`` or ``gcc``).
+compiled with the system's C compiler (``$CC``, else ``cc`` or ``gcc``).
 """
 
 from __future__ import annotations

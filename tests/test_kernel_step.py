@@ -39,7 +39,8 @@ SCENARIOS = {
 
 
 #: Time-dependent right-hand sides: a canopy inflating (its drag area grows with
-#: time) and a wind shear at a communication point of a 0.01 s grid.
+#: time), a wind shear at a communication point of a 0.01 s grid, and one a rounding
+#: after a point.
 TIMED = {
     "inflating": lambda: Parameters().with_values({
         "chute[1].fill_start": 0.05, "chute[1].fill_time": 0.4, "init.v_d": 10.42}),
