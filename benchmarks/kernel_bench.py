@@ -164,10 +164,7 @@ def host_loops(params, repeat: int) -> dict[str, float]:
 
     def run(which, per_call):
         sim = Simulator(params)
-        stages, work, acc, matrix = sim.workspace
-        dims, buffers = cstep.pack(dict(
-            x=sim.x, u=sim.u, glob=sim.glob, chutes=sim.chutes, tables=sim.tables,
-            stages=stages, work=work, acc=acc, matrix=matrix, y=sim.y, clock=np.zeros(1)))
+        dims, buffers = cstep.simulator_buffers(sim, np.zeros(1))
         pointers = (ctypes.c_void_p * len(buffers))(*(b.ctypes.data for b in buffers))
         step, dims_address = functions[which], dims.ctypes.data
         start = time.perf_counter()
