@@ -25,8 +25,7 @@ import math
 import numpy as np
 
 from .jit import JIT, c_function
-from .lookahead import fill, length, observe, serve
-from .lookahead import tables as lookahead_tables
+from .lookahead import fill, length, observe, serve, tables as lookahead_tables
 from .parameters import G
 
 #: Largest number of RK4 substeps one communication step may take (about a minute).

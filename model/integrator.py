@@ -70,7 +70,7 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
 
 
 @inline
-def _same(a, b):
+def same_float(a, b):
     """a and b are the same float: equal, zeros of the same sign (NaN is never)."""
     return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
 
@@ -92,14 +92,14 @@ def _kept(t, x, u, glob, chutes, stages):
     """Whether row CACHE_RATE holds f(t, x, u) (see :func:`stepper_workspace`)."""
     if stages[CACHE_KEY, 0] != 1.0:
         return False
-    if not _same(stages[CACHE_KEY, 1], t) and not _same_function_of_time(
+    if not same_float(stages[CACHE_KEY, 1], t) and not _same_function_of_time(
             stages[CACHE_KEY, 1], t, glob, chutes):
         return False
     for j in range(3):
-        if not _same(stages[CACHE_KEY, 2 + j], u[j]):
+        if not same_float(stages[CACHE_KEY, 2 + j], u[j]):
             return False
     for j in range(x.shape[0]):
-        if not _same(stages[CACHE_KEY, 5 + j], x[j]):
+        if not same_float(stages[CACHE_KEY, 5 + j], x[j]):
             return False
     return True
 

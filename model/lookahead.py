@@ -45,7 +45,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from .integrator import OK, step_into_row
+from .integrator import OK, same_float, step_into_row
 from .jit import inline
 from .workspace import W, borrow
 
@@ -75,12 +75,6 @@ def tables(n_state: int, n_chutes: int, n_outputs: int, stop_time: float | None)
 
 
 @inline
-def _same(a, b):
-    """Bit for bit the same float (zeros of either sign are told apart)."""
-    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
-
-
-@inline
 def _foreseen(rule, j, t, h, steady):
     """The step (t', h') that ``rule`` foresees after step (t, h), the j-th since the
     origin."""
@@ -104,13 +98,13 @@ def observe(t, h, u, steady):
     else:
         same_input = True
         for j in range(3):
-            if not _same(u[j], steady[A.u_n + j]):
+            if not same_float(u[j], steady[A.u_n + j]):
                 same_input = False
         j, t_last, h_last = steady[A.index], steady[A.last_t], steady[A.last_h]
         on_grid = False
         for rule in range(3):
             t_rule, h_rule = _foreseen(rule, j, t_last, h_last, steady)
-            hit = _same(t_rule, t) and _same(h_rule, h)
+            hit = same_float(t_rule, t) and same_float(h_rule, h)
             if hit and rule != SUM:
                 on_grid = True
             run = A.run_grid + rule
@@ -137,9 +131,13 @@ def length(steady):
 
 
 @inline
-def _peaks_to(work, row, column, keys):
+def _state_to(row, x, work, keys):
+    """The state and peak tensions now into row ``row`` of the keys."""
+    n = x.shape[0]
+    for j in range(n):
+        keys[row, 2 + j] = x[j]
     for i in range(work.shape[0]):
-        keys[row, column + i] = work[i, W.peak_tension]
+        keys[row, 2 + n + i] = work[i, W.peak_tension]
 
 
 @inline
@@ -163,17 +161,17 @@ def serve(t, h, x, u, work, y, clock, keys, results, steady):
     row = int(steady[A.next])
     if row >= int(steady[A.rows]):
         return False
-    if not (_same(keys[row, 0], t) and _same(keys[row, 1], h)):
+    if not (same_float(keys[row, 0], t) and same_float(keys[row, 1], h)):
         return False
     for j in range(3):
-        if not _same(steady[A.table_u_n + j], u[j]):
+        if not same_float(steady[A.table_u_n + j], u[j]):
             return False
     n = x.shape[0]
     for j in range(n):
-        if not _same(keys[row, 2 + j], x[j]):
+        if not same_float(keys[row, 2 + j], x[j]):
             return False
     for i in range(work.shape[0]):
-        if not _same(keys[row, 2 + n + i], work[i, W.peak_tension]):
+        if not same_float(keys[row, 2 + n + i], work[i, W.peak_tension]):
             return False
     _restore(row, x, work, y, keys, results)
     clock[0] = t + h
@@ -192,7 +190,6 @@ def fill(t, h, rows, rule, x, max_step, u, glob, chutes, tables, stages, work, a
     stages, work, acc, matrix, y = (borrow(stages), borrow(work), borrow(acc), borrow(matrix),
                                     borrow(y))
     keys, results, steady = borrow(keys), borrow(results), borrow(steady)
-    n = x.shape[0]
     stop = steady[A.stop]
     j = steady[A.index]
     done = 0
@@ -202,9 +199,7 @@ def fill(t, h, rows, rule, x, max_step, u, glob, chutes, tables, stages, work, a
             if not t + 0.5 * h < stop:
                 break
         keys[done, 0], keys[done, 1] = t, h
-        for k in range(n):
-            keys[done, 2 + k] = x[k]
-        _peaks_to(work, done, 2 + n, keys)
+        _state_to(done, x, work, keys)
         status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
                                matrix, results, done)
         if status != OK:
@@ -213,9 +208,7 @@ def fill(t, h, rows, rule, x, max_step, u, glob, chutes, tables, stages, work, a
                 return status
             break
         done += 1
-    for k in range(n):
-        keys[done, 2 + k] = x[k]
-    _peaks_to(work, done, 2 + n, keys)
+    _state_to(done, x, work, keys)
     steady[A.rows], steady[A.next] = float(done), 1.0
     for k in range(3):
         steady[A.table_u_n + k] = u[k]
