@@ -18,10 +18,8 @@ fmi2Error with a message naming it and its accepted range. A step that would lea
 the domain (ground reached, non-finite state or output) or a non-finite wind input
 returns fmi2Discard and leaves the state at the start of the step; a step that would
 need more than 1e7 integrator steps returns fmi2Error. Stepping runs the model's
-compiled step (:mod:`parafmu.model.cstep`) straight from the binary; a host that holds
-the inputs and steps on a grid gets its steps from the step's lookahead table, computed
-several at a time and bit for bit the same (:mod:`parafmu.model.lookahead`, up to the
-experiment's stop time when the host sets one).
+compiled step (:mod:`parafmu.model.cstep`) straight from the binary, exactly the step
+asked for.
 """
 
 from __future__ import annotations
@@ -199,7 +197,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         if step is None:
             self.set_compiled_step(None, None, [])
             return
-        dims, buffers = self._cstep.simulator_buffers(sim, self.clock, self.stop_time)
+        dims, buffers = self._cstep.simulator_buffers(sim, self.clock)
         self.set_compiled_step(step.address, dims, buffers)
 
     def _build(self, start_time: float):

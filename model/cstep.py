@@ -4,10 +4,9 @@
 :func:`.integrator.advance` compiled into it (not called: a call would pass its
 thirteen arrays field by field): the binary calls it through its address with no
 Python in between. ``buffers`` holds pointers to the float64 arrays of one
-:class:`.simulation.Simulator` and its lookahead tables (in :data:`BUFFERS` order),
-``dims`` their shapes (:func:`simulator_buffers` or :func:`pack` writes both). A host
-that steps steadily gets its steps from the lookahead table, computed several at a
-time, bit for bit the same (:mod:`.lookahead`). It returns
+:class:`.simulation.Simulator` (in :data:`BUFFERS` order), ``dims`` their shapes
+(:func:`simulator_buffers` or :func:`pack` writes both). Each call computes exactly the
+step it is asked for. It returns
 
 * 0 (``integrator.OK``): the step is done, the outputs written and the clock at t + h;
 * an ``integrator`` failure code (non-finite result, ground reached): the state and
@@ -24,8 +23,8 @@ import math
 
 import numpy as np
 
+from .integrator import step_into_row
 from .jit import JIT, c_function
-from .lookahead import fill, length, observe, serve, tables as lookahead_tables
 from .parameters import G
 
 #: Largest number of RK4 substeps one communication step may take (about a minute).
@@ -35,8 +34,7 @@ TOO_MANY_SUBSTEPS = 11
 #: The arrays the step reads and writes, in pointer order, with their number of
 #: dimensions (their shapes follow each other in ``dims``).
 BUFFERS = (("x", 1), ("u", 1), ("glob", 1), ("chutes", 2), ("tables", 3), ("stages", 2),
-           ("work", 2), ("acc", 2), ("matrix", 1), ("y", 1), ("clock", 1),
-           ("keys", 2), ("results", 2), ("steady", 1))
+           ("work", 2), ("acc", 2), ("matrix", 1), ("y", 1), ("clock", 1))
 
 
 if JIT:
@@ -55,21 +53,17 @@ def _step(buffers, dims, t, h):
     matrix = carray(buffers[8], (dims[14],))
     y = carray(buffers[9], (1, dims[15]))   # the outputs: row 0 of a one-row table
     clock = carray(buffers[10], (dims[16],))
-    keys = carray(buffers[11], (dims[17], dims[18]))
-    results = carray(buffers[12], (dims[19], dims[20]))
-    steady = carray(buffers[13], (dims[21],))
     for j in range(u.shape[0]):
         if not math.isfinite(u[j]):
             return BAD_INPUT
     max_step = glob[G.solver_max_step]
     if h / max_step > MAX_SUBSTEPS:
         return TOO_MANY_SUBSTEPS
-    observe(t, h, u, steady)
-    if serve(t, h, x, u, work, y, clock, keys, results, steady):
-        return 0
-    rows, rule = length(steady)
-    return fill(t, h, rows, rule, x, max_step, u, glob, chutes, tables, stages, work, acc,
-                matrix, y, clock, keys, results, steady)
+    status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
+                           y, 0)
+    if status == 0:
+        clock[0] = t + h
+    return status
 
 
 _COMPILED = []
@@ -101,13 +95,9 @@ def pack(arrays: dict) -> tuple[np.ndarray, list[np.ndarray]]:
     return np.array(dims, dtype=np.int64), buffers
 
 
-def simulator_buffers(sim, clock: np.ndarray, stop_time: float | None = None):
+def simulator_buffers(sim, clock: np.ndarray):
     """``dims`` and the buffers of the compiled step of Simulator ``sim`` (its clock
-    the one-element array ``clock``), with new lookahead tables for steps up to
-    ``stop_time`` [s] (:mod:`.lookahead`)."""
+    the one-element array ``clock``)."""
     stages, work, acc, matrix = sim.workspace
-    keys, results, steady = lookahead_tables(sim.x.shape[0], sim.chutes.shape[0], sim.y.shape[0],
-                                             stop_time)
     return pack(dict(x=sim.x, u=sim.u, glob=sim.glob, chutes=sim.chutes, tables=sim.tables,
-                     stages=stages, work=work, acc=acc, matrix=matrix, y=sim.y, clock=clock,
-                     keys=keys, results=results, steady=steady))
+                     stages=stages, work=work, acc=acc, matrix=matrix, y=sim.y, clock=clock))
