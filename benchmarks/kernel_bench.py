@@ -84,18 +84,18 @@ def profile(params, repeat: int, calls: int = 10000) -> dict[str, float]:
             rhs_row(k * 1e-12, S, STAGE, K, u, glob, chutes, tables, work, acc, matrix)
 
     @kernel
-    def outputs_loop(count, S, u, glob, chutes, tables, work, acc, matrix, Y):
+    def outputs_loop(count, S, u, glob, chutes, tables, work, acc, matrix, y):
         S, u, glob, chutes = borrow(S), borrow(u), borrow(glob), borrow(chutes)
         tables, work, acc, matrix = borrow(tables), borrow(work), borrow(acc), borrow(matrix)
-        Y = borrow(Y)
+        y = borrow(y)
         for k in range(count):
-            outputs_row(k * 1e-12, S, STAGE, u, glob, chutes, tables, work, acc, matrix, Y, 0)
+            outputs_row(k * 1e-12, S, STAGE, u, glob, chutes, tables, work, acc, matrix, y, 0)
 
     sim = Simulator(params)
     glob, chutes, tables = params.packed
     stages, work, acc, matrix = stepper_workspace(params.n_chutes)
     stages[STAGE, :sim.x.shape[0]] = sim.x
-    y = np.empty((1, sim.y.shape[0]))
+    y = np.empty(sim.y.shape[0])
     found = {}
     for name, call in (
             ("rhs", lambda n: rhs_loop(n, stages, sim.u, glob, chutes, tables, work, acc,

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from .integrator import step_into_row
-from .jit import JIT, c_function
+from .integrator import step_into
+from .jit import JIT, c_function, variable
 from .parameters import G
 
 #: Largest number of RK4 substeps one communication step may take (about a minute).
@@ -51,7 +51,7 @@ def _step(buffers, dims, t, h):
     work = carray(buffers[6], (dims[10], dims[11]))
     acc = carray(buffers[7], (dims[12], dims[13]))
     matrix = carray(buffers[8], (dims[14],))
-    y = carray(buffers[9], (1, dims[15]))   # the outputs: row 0 of a one-row table
+    y = carray(buffers[9], (dims[15],))
     clock = carray(buffers[10], (dims[16],))
     for j in range(u.shape[0]):
         if not math.isfinite(u[j]):
@@ -59,8 +59,8 @@ def _step(buffers, dims, t, h):
     max_step = glob[G.solver_max_step]
     if h / max_step > MAX_SUBSTEPS:
         return TOO_MANY_SUBSTEPS
-    status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
-                           y, 0)
+    status = step_into(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc, matrix, y,
+                       variable(0))
     if status == 0:
         clock[0] = t + h
     return status

@@ -51,13 +51,13 @@ from .air_mass import (air_force, air_masses, apply_inverse, has_air_mass, solve
                        volume_scale)
 from .atmosphere import density, density_slope
 from .choices import AeroAngle, RiserModel
-from .jit import inline, kernel
+from .jit import inline, kernel, variable
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
 from .reefing import drag_area_schedule_rate, has_schedule
 from .tables import AERO, PROFILE, count_rows, interpolate
 from .wind import wind_add_profile, wind_base, wind_profile_slope
-from .workspace import W, workspace
+from .workspace import W, borrow, workspace
 
 #: Baumgarte rate of the rigid-riser constraint [1/s]: drift decays at this rate,
 #: slow enough for RK4 steps up to 0.1 s to resolve it.
@@ -408,17 +408,28 @@ def accelerations(glob, chutes, work, acc):
 
 
 @inline
-def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
-    """Loads, tensions and accelerations at (t, X[r], u), into the scratch arrays."""
+def evaluate_loads(t, X, r, u, glob, chutes, tables, work, acc, matrix):
+    """Loads, tensions and accelerations at (t, X[r], u), into the scratch arrays (inlined
+    into the integrator's stages, :func:`rhs_row`; compiled on its own for every other
+    caller as :func:`evaluate_row`)."""
     canopy_loads(t, X, r, u, glob, chutes, tables, work)
     riser_tensions(X, r, glob, chutes, work, matrix)
     accelerations(glob, chutes, work, acc)
 
 
+@kernel
+def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
+    """:func:`evaluate_loads` compiled once, called with a variable row (``variable(r)``,
+    not a constant: numba compiles a kernel once per constant argument)."""
+    X, u, glob, chutes, tables = borrow(X), borrow(u), borrow(glob), borrow(chutes), borrow(tables)
+    work, acc, matrix = borrow(work), borrow(acc), borrow(matrix)
+    evaluate_loads(t, X, r, u, glob, chutes, tables, work, acc, matrix)
+
+
 @inline
 def rhs_row(t, X, r, out, u, glob, chutes, tables, work, acc, matrix):
     """The right-hand side f(t, X[r], u), written into row ``out`` of X (≠ r)."""
-    evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix)
+    evaluate_row(t, X, variable(r), u, glob, chutes, tables, work, acc, matrix)
     for b in range(chutes.shape[0] + 1):
         for j in range(3):
             X[out, body(b) + S.r_n + j] = X[r, body(b) + VELOCITY + j]
@@ -428,7 +439,8 @@ def rhs_row(t, X, r, out, u, glob, chutes, tables, work, acc, matrix):
 @inline
 def evaluate(t, x, u, glob, chutes, tables, work, acc, matrix):
     """Loads, tensions and accelerations at (t, x, u), into the scratch arrays."""
-    evaluate_row(t, x.reshape((1, x.shape[0])), 0, u, glob, chutes, tables, work, acc, matrix)
+    evaluate_row(t, x.reshape((1, x.shape[0])), variable(0), u, glob, chutes, tables, work, acc,
+                 matrix)
 
 
 @inline

@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .dynamics import rhs_row
-from .jit import inline, kernel
+from .jit import inline, kernel, variable
 from .layout import VELOCITY, S, body, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import C, G
@@ -202,17 +202,18 @@ def _discontinuous_at(time, glob, chutes):
     return _next_discontinuity(_below(time), above, glob, chutes) < above
 
 
-@inline
-def step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, Y,
-                  row):
-    """:func:`advance`, its outputs into row ``row`` of Y (inlined: the body of
-    :func:`advance`, :func:`run_steps` and the FMU's compiled step, :mod:`.cstep`)."""
+@kernel
+def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, y,
+              start):
+    """:func:`advance`, its outputs into y[start:start + m] (m outputs): the step of
+    :func:`advance`, :func:`run_steps` and the FMU's compiled step (:mod:`.cstep`),
+    compiled once (called with a variable ``start``, ``variable(0)``)."""
     x, u, glob, chutes, tables = (borrow(x), borrow(u), borrow(glob), borrow(chutes),
                                   borrow(tables))
-    stages, work, acc, matrix, Y = (borrow(stages), borrow(work), borrow(acc), borrow(matrix),
-                                    borrow(Y))
+    stages, work, acc, matrix, y = (borrow(stages), borrow(work), borrow(acc), borrow(matrix),
+                                    borrow(y))
     n = x.shape[0]
-    m = N_GLOBAL + N_CHUTE * chutes.shape[0]   # the outputs written (Y[row, :m])
+    m = N_GLOBAL + N_CHUTE * chutes.shape[0]   # the outputs written (y[start:start + m])
     kept = _kept(t, x, u, glob, chutes, stages)
     for j in range(n):
         stages[BACKUP, j] = x[j]
@@ -240,16 +241,17 @@ def step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc
         status = GROUND
     if status == OK:
         for j in range(m):
-            stages[OUTPUTS_BACKUP, j] = Y[row, j]
+            stages[OUTPUTS_BACKUP, j] = y[start + j]
         for j in range(n):
             stages[STAGE, j] = x[j]
-        write_outputs(t_end, stages, STAGE, u, glob, chutes, tables, work, acc, Y, row)
+        write_outputs(t_end, stages, variable(STAGE), u, glob, chutes, tables, work, acc, y,
+                      start)
         for j in range(m):
-            if not math.isfinite(Y[row, j]):
+            if not math.isfinite(y[start + j]):
                 status = NON_FINITE
         if status != OK:
             for j in range(m):
-                Y[row, j] = stages[OUTPUTS_BACKUP, j]
+                y[start + j] = stages[OUTPUTS_BACKUP, j]
     if status != OK:
         for j in range(n):
             x[j] = stages[BACKUP, j]
@@ -280,14 +282,15 @@ def advance(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matr
         OK (0); NON_FINITE (1: a state or an output would be non-finite) or GROUND (2),
         in which case x and y are left as they were.
     """
-    return step_into_row(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc,
-                         matrix, y.reshape((1, y.shape[0])), 0)
+    return step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, matrix, y,
+                     variable(0))
 
 
 @kernel
 def run_steps(t0, x, dt, steps, max_step, u, glob, chutes, tables, stages, work, acc, matrix,
-              rows):
-    """``steps`` communication steps of dt from t0, the outputs of step k into rows[k].
+              table):
+    """``steps`` communication steps of dt from t0, the outputs of step k into row k + 1
+    of ``table`` from its column 1 (a run's records: column 0 the times, row 0 the start).
 
     The communication points are t0 + k·dt; each step runs from the time reached to
     the next point (as a master stepping to those points does), so that a run here and
@@ -299,10 +302,12 @@ def run_steps(t0, x, dt, steps, max_step, u, glob, chutes, tables, stages, work,
         The number of steps done and the status of the first failed one (OK if none).
     """
     t = t0
+    width = table.shape[1]
+    flat = table.reshape(table.shape[0] * width)   # contiguous: one signature of step_into
     for k in range(steps):
         h = (t0 + (k + 1) * dt) - t
-        status = step_into_row(t, x, h, max_step, u, glob, chutes, tables, stages, work,
-                               acc, matrix, rows, k)
+        status = step_into(t, x, h, max_step, u, glob, chutes, tables, stages, work, acc,
+                           matrix, flat, (k + 1) * width + 1)
         if status != OK:
             return k, status
         t += h

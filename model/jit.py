@@ -1,10 +1,22 @@
 """The just-in-time compiler of the numerical core, with a pure-Python fallback.
 
 The core's kernels are plain Python functions decorated with :func:`kernel` (compiled
-on their own, callable from Python) or :func:`inline` (small kernels, inlined into
-their callers: a call passing arrays costs more than they do). With numba installed
-they are compiled and cached on disk; without it, or with ``PARAFMU_NO_JIT=1``, they
-run as ordinary Python: same equations, slower.
+on their own, callable from Python and from other kernels) or :func:`inline` (small
+helpers, inlined into the kernel that calls them at numba's IR level). With numba
+installed they are compiled and cached on disk; without it, or with
+``PARAFMU_NO_JIT=1``, they run as ordinary Python: same equations, slower.
+
+**Each body compiled once.** numba types an inlined function's body again at every
+call site, and a kernel again for every distinct tuple of argument types, a constant
+argument being a type of its own. So the model's few large bodies are kernels, each
+compiled for one signature: the loads, tensions and accelerations
+(:func:`.dynamics.evaluate_row`), the outputs (:func:`.outputs.write_outputs`), the RK4
+stages (:func:`.integrator._rk4`) and the step (:func:`.integrator.step_into`); every
+caller, the FMU's C step included, calls them with the same array types and a variable
+row (:func:`variable`), never a constant. Only small helpers are inlined. A cold
+compile of the core took 224 s of CPU when the large bodies were inlined into each of
+their callers, 42 s since (``benchmarks/compile_profile.py`` prints each kernel's
+time and signatures); a step costs about 0.1 us more for the calls (about 1 us).
 
 **One cache, keyed by the kernels' sources.** numba's cache checks only the file of
 the cached function, not the files of the kernels it inlines; so a cached kernel is
@@ -40,8 +52,8 @@ corrupt them.
 (:func:`compile_core`: a short simulation through every kernel and the FMU's C step),
 so that a cold cache costs one wait, announced on stderr::
 
-    parafmu: compiling the numerical core (first run, about 200 s)...
-    parafmu: ... done in 127.3 s
+    parafmu: compiling the numerical core (first run, about 45 s)...
+    parafmu: ... done in 41.2 s
 
 Nothing is printed when everything is loaded from the cache. With
 ``PARAFMU_LAZY_JIT=1`` each kernel is compiled only when first called (each compile
@@ -66,10 +78,9 @@ from pathlib import Path
 _HERE = Path(__file__).parent
 #: The package's import name (``parafmu.model``, or the FMU copy's ``_parafmu_core_…``).
 _PACKAGE = __name__.rpartition(".")[0] or __name__
-#: How long compiling the whole core takes on a cold cache (194 s measured on an idle
-#: 2-core machine, with reefing and air mass; 123 s before them); only the estimate the
-#: message gives.
-COLD_SECONDS = 200
+#: How long compiling the whole core takes on a cold cache (42 s of CPU measured on a
+#: 2-core machine, ``benchmarks/compile_profile.py``); only the estimate the message gives.
+COLD_SECONDS = 45
 
 
 def _relative_imports(path: Path) -> set:
@@ -533,11 +544,29 @@ try:  # pragma: no cover - exercised by whichever branch the machine has
         """Compile ``fn`` to be inlined into the kernels that call it."""
         return _njit(cache=True, nogil=True, inline="always", error_model="numpy")(fn)
 
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def variable(typingctx, value):
+        """``value`` as a variable, not a constant known to the compiler: numba compiles
+        a kernel called with a constant argument (``evaluate_row(t, X, 0, …)``) once per
+        constant; called with ``variable(0)`` it compiles it once for the type."""
+        plain = _types.unliteral(value)
+
+        def codegen(context, builder, signature, args):
+            return context.cast(builder, args[0], signature.args[0], plain)
+        return plain(value), codegen
+
     JIT = True
 except ImportError:  # pragma: no cover
     def kernel(fn):
         """No compiler available: run ``fn`` as plain Python."""
         return fn
+
+    def variable(value):
+        """The value itself (no compiler: nothing is specialised)."""
+        return value
 
     inline = kernel
     JIT = False

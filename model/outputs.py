@@ -28,12 +28,12 @@ from enum import IntEnum
 
 from .atmosphere import density
 from .dynamics import evaluate, evaluate_row
-from .jit import inline, kernel
+from .jit import inline, kernel, variable
 from .layout import VELOCITY, S, body
 from .parameters import C, G
 from .reefing import drag_area_schedule, has_schedule
 from .wind import wind_at
-from .workspace import W
+from .workspace import W, borrow
 
 #: (name, unit, description) of the outputs that do not repeat per canopy.
 GLOBAL_OUTPUTS = (
@@ -112,71 +112,74 @@ def _angle_from_vertical(dn, de, dd):
 
 
 @inline
-def outputs_row(t, X, r, u, glob, chutes, tables, work, acc, matrix, Y, k_out):
-    """Write every output at (t, X[r], u) into row ``k_out`` of Y (length N_GLOBAL +
-    N·N_CHUTE). work, acc, matrix: scratch from :func:`.workspace.workspace`; they are
-    left holding the evaluation at (t, X[r], u)."""
-    evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix)
-    write_outputs(t, X, r, u, glob, chutes, tables, work, acc, Y, k_out)
+def outputs_row(t, X, r, u, glob, chutes, tables, work, acc, matrix, y, start):
+    """Write every output at (t, X[r], u) into y[start:start + N_GLOBAL + N·N_CHUTE].
+    work, acc, matrix: scratch from :func:`.workspace.workspace`; they are left holding
+    the evaluation at (t, X[r], u)."""
+    evaluate_row(t, X, variable(r), u, glob, chutes, tables, work, acc, matrix)
+    write_outputs(t, X, variable(r), u, glob, chutes, tables, work, acc, y, variable(start))
 
 
-@inline
-def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, Y, k_out):
+@kernel
+def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, y, start):
     """:func:`outputs_row` from an evaluation at (t, X[r], u) already in work and acc
-    (the integrator's last one, so that a step's code holds the model's loads once)."""
+    (the integrator's last one, so that a step's code holds the model's loads once).
+    Compiled once: called with a variable row and start (``variable(r)``)."""
+    X, u, glob, chutes, tables = borrow(X), borrow(u), borrow(glob), borrow(chutes), borrow(tables)
+    work, acc, y = borrow(work), borrow(acc), borrow(y)
     n = chutes.shape[0]
     h = -X[r, S.r_d]
     air0, air1, air2 = wind_at(t, h, u, glob, tables)
-    Y[k_out, O.h] = h
+    y[start + O.h] = h
     q_sum = 0.0
     for i in range(n):
         q_sum += work[i, W.q]
-    Y[k_out, O.q] = q_sum / n
-    Y[k_out, O.rho] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
+    y[start + O.q] = q_sum / n
+    y[start + O.rho] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
                               glob[G.atmosphere_A], glob[G.atmosphere_B])
     for j in range(3):
-        Y[k_out, O.capsule_r_n + j] = X[r, S.r_n + j]
-        Y[k_out, O.capsule_v_n + j] = X[r, S.v_n + j]
-        Y[k_out, O.capsule_a_n + j] = acc[0, j]
-    Y[k_out, O.capsule_vrel_n] = X[r, S.v_n] - air0
-    Y[k_out, O.capsule_vrel_e] = X[r, S.v_e] - air1
-    Y[k_out, O.capsule_vrel_d] = X[r, S.v_d] - air2
+        y[start + O.capsule_r_n + j] = X[r, S.r_n + j]
+        y[start + O.capsule_v_n + j] = X[r, S.v_n + j]
+        y[start + O.capsule_a_n + j] = acc[0, j]
+    y[start + O.capsule_vrel_n] = X[r, S.v_n] - air0
+    y[start + O.capsule_vrel_e] = X[r, S.v_e] - air1
+    y[start + O.capsule_vrel_d] = X[r, S.v_d] - air2
     mean_n, mean_e, mean_d = 0.0, 0.0, 0.0
     for i in range(n):
         b = body(i + 1)
         mean_n += X[r, b + S.r_n] - X[r, S.r_n]
         mean_e += X[r, b + S.r_e] - X[r, S.r_e]
         mean_d += X[r, b + S.r_d] - X[r, S.r_d]
-    Y[k_out, O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d)
+    y[start + O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d)
     for i in range(n):
-        _chute_outputs(t, X, r, i, chutes, work, Y, k_out, chute_block(i + 1))
+        _chute_outputs(t, X, r, i, chutes, work, y, start + chute_block(i + 1))
 
 
 @inline
-def _chute_outputs(t, X, r, i, chutes, work, Y, k_out, k):
-    """Canopy i's (0-based) outputs into Y[k_out, k:k + N_CHUTE]."""
+def _chute_outputs(t, X, r, i, chutes, work, y, k):
+    """Canopy i's (0-based) outputs into y[k:k + N_CHUTE]."""
     n = work.shape[0]
     b = body(i + 1)
     for j in range(3):
-        Y[k_out, k + OC.r_n + j] = X[r, b + S.r_n + j]
-        Y[k_out, k + OC.v_n + j] = X[r, b + VELOCITY + j]
+        y[k + OC.r_n + j] = X[r, b + S.r_n + j]
+        y[k + OC.v_n + j] = X[r, b + VELOCITY + j]
     dn = X[r, b + S.r_n] - X[r, S.r_n]
     de = X[r, b + S.r_e] - X[r, S.r_e]
     dd = X[r, b + S.r_d] - X[r, S.r_d]
-    Y[k_out, k + OC.alpha] = work[i, W.alpha]
-    Y[k_out, k + OC.flyout] = _angle_from_vertical(dn, de, dd)
-    Y[k_out, k + OC.azimuth] = math.atan2(de, dn)
-    Y[k_out, k + OC.tension] = work[i, W.tension]
-    Y[k_out, k + OC.q] = work[i, W.q]
+    y[k + OC.alpha] = work[i, W.alpha]
+    y[k + OC.flyout] = _angle_from_vertical(dn, de, dd)
+    y[k + OC.azimuth] = math.atan2(de, dn)
+    y[k + OC.tension] = work[i, W.tension]
+    y[k + OC.q] = work[i, W.q]
     distance, angle = _proximity(X, r, i, n, work)
-    Y[k_out, k + OC.prox_distance] = distance
-    Y[k_out, k + OC.prox_angle] = angle
+    y[k + OC.prox_distance] = distance
+    y[k + OC.prox_angle] = angle
     share, stage = 1.0, 1.0   # open from the start, unreefed: full, stage 1
     if has_schedule(chutes, i):
         share, _, stage = drag_area_schedule(t, chutes, i)
-    Y[k_out, k + OC.drag_area] = share * chutes[i, C.CA] * chutes[i, C.area]
-    Y[k_out, k + OC.stage] = stage
-    Y[k_out, k + OC.peak_tension] = max(work[i, W.tension],
+    y[k + OC.drag_area] = share * chutes[i, C.CA] * chutes[i, C.area]
+    y[k + OC.stage] = stage
+    y[k + OC.peak_tension] = max(work[i, W.tension],
                                         max(work[i, W.peak_tension], work[i, W.peak_trial]))
 
 
@@ -227,7 +230,7 @@ def outputs_at(t, x, u, glob, chutes, tables, work, acc, matrix, y):
     work, acc, matrix: scratch from :func:`.workspace.workspace`.
     """
     outputs_row(t, x.reshape((1, x.shape[0])), 0, u, glob, chutes, tables, work, acc, matrix,
-                y.reshape((1, y.shape[0])), 0)
+                y, 0)
 
 
 @kernel

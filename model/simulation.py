@@ -120,7 +120,7 @@ class Simulator:
         table = self._table(steps, step)
         done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step,
                                  self.u, self.glob, self.chutes, self.tables, *self.workspace,
-                                 table[1:, 1:])
+                                 table)
         self.time = start + done * step
         if done:
             self.y[:] = table[done, 1:]
