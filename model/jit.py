@@ -55,7 +55,16 @@ so that a cold cache costs one wait, announced on stderr::
     parafmu: compiling the numerical core (first run, about 45 s)...
     parafmu: ... done in 41.2 s
 
-Nothing is printed when everything is loaded from the cache. With
+Nothing is printed when everything is loaded from the cache. **Processes starting
+together compile once**: the outermost compile of a process holds a lock on its kernels'
+folder (``compile.lock``, :func:`_compile_lock`); another process reaching its own first
+compile meanwhile says so and waits (at most :data:`WAIT_LIMIT`), then loads the kernels
+the first one saved::
+
+    parafmu: another process is compiling the numerical core; waiting for it (at most 900 s)...
+    parafmu: ... it is done (38.2 s): loading its kernels
+
+With
 ``PARAFMU_LAZY_JIT=1`` each kernel is compiled only when first called (each compile
 announced on its own): a process using a few kernels waits only for those.
 
@@ -239,14 +248,16 @@ class _Progress:
 
     @contextlib.contextmanager
     def session(self):
-        self.depth += 1
-        try:
-            yield
-        finally:
-            self.depth -= 1
-            if self.depth == 0 and self.started is not None:
-                _say(f"parafmu: ... done in {time.perf_counter() - self.started:.1f} s")
-                self.started = None
+        """A compile (or cache load); the outermost one holds the compile lock."""
+        with _compile_lock() if self.depth == 0 else contextlib.nullcontext():
+            self.depth += 1
+            try:
+                yield
+            finally:
+                self.depth -= 1
+                if self.depth == 0 and self.started is not None:
+                    _say(f"parafmu: ... done in {time.perf_counter() - self.started:.1f} s")
+                    self.started = None
 
 
 def _say(message: str) -> None:
@@ -258,6 +269,75 @@ def _say(message: str) -> None:
 
 
 _PROGRESS = _Progress()
+
+#: Longest wait [s] for another process compiling the same kernels
+#: (``$PARAFMU_COMPILE_WAIT`` if set); then this one compiles as well (a process that
+#: hangs must not hang every other).
+WAIT_LIMIT = 900.0
+
+
+def _wait_limit() -> float:
+    try:
+        limit = float(os.environ.get("PARAFMU_COMPILE_WAIT", WAIT_LIMIT))
+    except ValueError:
+        return WAIT_LIMIT
+    return limit if limit >= 0.0 else WAIT_LIMIT
+#: How often a waiting process tries the lock [s].
+_POLL = 0.1
+
+
+def _lock_file():
+    """The lock file of the first writable kernels' folder of the cache roots, open; or
+    None: no writable root (the temporary folder is not made for a lock), or no
+    ``fcntl`` (on Windows processes starting together each compile)."""
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:  # pragma: no cover - Windows
+        return None
+    for folder in cache_folders():
+        if folder is not None and _writable(folder):
+            try:
+                return open(folder / "compile.lock", "ab")
+            except OSError:
+                continue
+    return None
+
+
+@contextlib.contextmanager
+def _compile_lock():
+    """Hold the kernels' folder's lock while compiling: processes starting together on
+    an empty cache compile once, the first to take it; the others wait, then load
+    what it saved (numba reads a kernel's index at each load). Released when the
+    process ends, however it ends (an ``flock`` dies with its file)."""
+    handle = _lock_file()
+    if handle is None:
+        yield
+        return
+    import fcntl
+
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            limit = _wait_limit()
+            _say("parafmu: another process is compiling the numerical core; waiting for it "
+                 f"(at most {limit:g} s)...")
+            start = time.perf_counter()
+            while True:
+                time.sleep(_POLL)
+                waited = time.perf_counter() - start
+                try:
+                    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    _say(f"parafmu: ... it is done ({waited:.1f} s): loading its kernels")
+                    break
+                except OSError:
+                    if waited > limit:
+                        _say(f"parafmu: ... still compiling after {waited:.0f} s: "
+                             "compiling here too")
+                        break
+        yield
+    finally:
+        handle.close()
 
 
 def compile_core() -> None:

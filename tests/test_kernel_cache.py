@@ -531,30 +531,79 @@ def test_nothing_writable_compiles_without_cache(child, temp):
 
 
 def test_processes_starting_at_once(child):
-    """Empty writable cache: four processes copy and compile at once (two with each of
-    two signatures of the kernels): all succeed with the same results, and the cache
-    they left serves both signatures."""
+    """Empty writable cache: four processes copy the package and call its kernels at
+    once (two with each of two signatures): all succeed with the same results, and each
+    signature is compiled by one of them only, the other waiting on the compile lock and
+    loading what it saved; the cache they left serves both signatures."""
     source = resources(child)
     env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
     kinds = [("float64",), ("int64",), ("float64",), ("int64",)]
     at = time.time() + 6.0
     procs = [child.start(env, source, kinds=k, at=at) for k in kinds]
     reports = [child.finish(p) for p in procs]
-    assert all(r["ready"] < at for r in reports), "a process was not ready at the start"
-    assert all(r["misses"] > 0 for r in reports), "not compiling at once"
     assert len({r["folder"] for r in reports}) == 1
     for report in reports:
         assert report["result"] == pytest.approx(expected())
     assert reports[0]["result"] == reports[2]["result"]
     assert reports[1]["result"] == reports[3]["result"]
-    after = child.run(env, source, kinds=("float64", "int64"))
-    assert after["result"] == pytest.approx(expected() * 2)
-    # each signature's kernels were saved by one of the racers; a lost index entry
-    # (two racers writing one index) is compiled again, never loaded wrong
-    assert after["hits"] > 0
+    for pair in ((reports[0], reports[2]), (reports[1], reports[3])):   # one signature each
+        compiled = [r for r in pair if r["misses"] > 0]
+        assert len(compiled) == 1, [r["stderr"] for r in pair]
+        loaded = next(r for r in pair if r is not compiled[0])
+        assert loaded["misses"] == 0 and loaded["hits"] > 0
     final = child.run(env, source, kinds=("float64", "int64"))
-    assert final["misses"] == 0 and final["result"] == after["result"]
+    assert final["misses"] == 0 and final["result"] == pytest.approx(expected() * 2)
     assert not list(Path(reports[0]["folder"]).parents[1].glob(".staging-*"))
+
+
+def _held_lock(folder: Path):
+    """The compile lock of the kernels' folder ``folder``, taken by this process."""
+    import fcntl
+
+    folder.mkdir(parents=True, exist_ok=True)
+    handle = open(folder / "compile.lock", "ab")
+    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    return handle
+
+
+def test_compile_waits_for_the_lock_then_compiles(child):
+    """A process whose first compile finds the lock held says so on stderr and waits;
+    released, it takes the lock and compiles (nothing was saved meanwhile)."""
+    source = resources(child)
+    cache = child.writable(child.base / "cache")
+    env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"),
+                    cache)
+    lock = _held_lock(kernels_folder(cache, source))
+    try:
+        proc = child.start(env, source)
+        first = proc.stderr.readline()   # blocks until the child is waiting (or fails)
+        assert "another process is compiling the numerical core; waiting" in first, first
+        assert proc.poll() is None, "the child went on while the lock was held"
+    finally:
+        lock.close()
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    report = json.loads(out.strip().splitlines()[-1])
+    assert "it is done" in err and report["misses"] > 0
+    assert report["result"] == pytest.approx(expected())
+
+
+def test_compile_lock_wait_is_bounded(child):
+    """A lock never released (a hung compiler) holds a process back at most
+    ``$PARAFMU_COMPILE_WAIT`` seconds: it then compiles as well and says so."""
+    source = resources(child)
+    cache = child.writable(child.base / "cache")
+    env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"),
+                    cache)
+    env["PARAFMU_COMPILE_WAIT"] = "0.5"
+    lock = _held_lock(kernels_folder(cache, source))
+    try:
+        report = child.run(env, source)
+    finally:
+        lock.close()
+    assert "waiting for it (at most 0.5 s)" in report["stderr"], report["stderr"]
+    assert "compiling here too" in report["stderr"]
+    assert report["misses"] > 0 and report["result"] == pytest.approx(expected())
 
 
 def test_full_model_read_only_home_with_cache(child):
