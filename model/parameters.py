@@ -88,18 +88,21 @@ class ParameterError(ValueError):
 
 def real(default: float, unit: str, description: str, *, low: float = -math.inf,
          high: float = math.inf, low_open: bool = False, high_open: bool = False,
-         valid: tuple[float, float] = (-math.inf, math.inf), why: str = ""):
+         valid: tuple[float, float] = (-math.inf, math.inf), why: str = "",
+         typical: "str | AirVolume" = ""):
     """Declare a real parameter (SI ``unit``) with its accepted range.
 
     ``low``/``high`` (closed, or open with ``low_open``/``high_open``) bound the
     domain of the equations (a mass > 0); ``valid`` (closed) is the range within
     which the model is valid and its numbers stay finite, ``why`` says why, in words.
-    A value must lie in both.
+    A value must lie in both. ``typical`` is the parameter's typical value for the
+    documentation (``docs/case_keys.py`` tabulates it): a text, or an
+    :class:`AirVolume` for the air-mass volumes.
     """
     return field(default=float(default), metadata=dict(
         kind="real", unit=unit, description=description,
         low=low, high=high, low_open=low_open, high_open=high_open,
-        valid_low=float(valid[0]), valid_high=float(valid[1]), why=why))
+        valid_low=float(valid[0]), valid_high=float(valid[1]), why=why, typical=typical))
 
 
 def choice(default: IntEnum, description: str):
@@ -210,12 +213,54 @@ class _Group:
 # The groups (their names are the FMU prefixes and the case-file sections)
 # ----------------------------------------------------------------------------------
 
+# The air a canopy carries (the scale of the air-mass parameters' typical values).
+#: The inflated canopy's projected diameter over its nominal diameter, D_p / D0.
+PROJECTED_DIAMETER_RATIO = 0.65
+#: The example canopy the air-mass figures are given for: a 116 ft main [m].
+MAIN_D0 = 116.0 * FT
+
+
+def canopy_air_volume(D0: float) -> float:
+    """The air volume [m3] a canopy of nominal diameter ``D0`` [m] holds: a hemisphere of
+    the inflated canopy's projected diameter D_p = 0.65 D0, (pi/12) D_p^3. The typical
+    enclosed and added air volumes are multiples of it (:class:`AirVolume`)."""
+    return math.pi / 12.0 * (PROJECTED_DIAMETER_RATIO * D0) ** 3
+
+
+def canopy_for_air_volume(volume: float) -> float:
+    """The nominal diameter D0 [m] whose :func:`canopy_air_volume` is ``volume`` [m3]."""
+    return (12.0 * volume / math.pi) ** (1.0 / 3.0) / PROJECTED_DIAMETER_RATIO
+
+
+@dataclass(frozen=True)
+class AirVolume:
+    """A typical air volume: ``factor`` times :func:`canopy_air_volume` (pi/12) D_p^3,
+    the factor from ``low`` to ``high`` (equal: one value), as ``source`` says."""
+
+    symbol: str      # the factor's name, e.g. "k_A" ("" for a factor of 1)
+    low: float
+    high: float
+    source: str
+
+    def volumes(self, D0: float) -> tuple[float, float]:
+        """The typical range [m3] for a canopy of nominal diameter ``D0`` [m]."""
+        return self.low * canopy_air_volume(D0), self.high * canopy_air_volume(D0)
+
+
+def _round2(x: float) -> str:
+    """``x`` to two significant figures, with thousands separators: ``3,200``."""
+    return f"{float(f'{x:.2g}'):,.0f}" if x >= 10 else f"{x:.2g}"
+
+
 # Validity ranges shared by several declarations (SI).
 #: Coefficients of the force laws: parachutes have |C| of order 1.
 _COEFFICIENT = (-10.0, 10.0)
 _COEFFICIENT_WHY = "parachute force coefficients are of order 1"
-_AIR_VOLUME_WHY = ("a 116 ft main (D0 35 m) holds about 1e4 m3 of air; 1e7 m3 is a canopy "
-                   "300 m across")
+_AIR_VOLUME_WHY = (f"a 116 ft main (D0 {MAIN_D0:.1f} m) holds about "
+                   f"{_round2(canopy_air_volume(MAIN_D0))} m3 of air, (pi/12) D_p^3 with D_p = "
+                   f"{PROJECTED_DIAMETER_RATIO} D0; 1e7 m3 is the air of a canopy of D0 "
+                   f"{_round2(canopy_for_air_volume(1e7))} m")
+
 #: Speeds of a parachute system and of the air: at most 1 km/s (incompressible flow).
 _SPEED = (-1000.0, 1000.0)
 _SPEED_WHY = "the aerodynamics are those of incompressible flow; parachutes fly below 1 km/s"
@@ -257,25 +302,28 @@ def _reef_stage(k: int) -> dict:
     """The declarations of reefed stage k's fields, by their name after ``reef<k>_``."""
     return {
         "ratio": real(1.0, "1", f"reefed stage {k}: area ratio S/S0 to the full canopy",
-                      low=0.0, low_open=True, high=1.0),
+                      low=0.0, low_open=True, high=1.0, typical="0.05 to 0.4"),
         "CA": real(0.85, "1", f"reefed stage {k}: axial force coefficient C_A of the reefed "
                    "canopy, on its own area S (its drag area is ratio * CA * S0)",
                    valid=(0.0, 10.0),
-                   why="a drag coefficient: parachutes have 0.3 to 1.5"),
+                   why="a drag coefficient: parachutes have 0.3 to 1.5", typical="0.5 to 1"),
         "trigger": choice(DisreefTrigger.LINE_STRETCH,
                           f"reefed stage {k}: what its disreef time counts from"),
         "disreef": real(4.0 * k, "s", f"reefed stage {k}: disreef time, absolute or after line "
                         f"stretch (reef{k}_trigger); line stretch is fill_start, or t = 0 for "
                         "a canopy open from the start",
-                        valid=(-1e6, 1e6), why="a mission's day is 1e5 s"),
+                        valid=(-1e6, 1e6), why="a mission's day is 1e5 s",
+                        typical="a few s to 15 s after line stretch"),
         "fill_time": real(1.0, "s", f"reefed stage {k}: time to fill, after its disreef, to "
                           "the next stage (or the full canopy)",
                           low=0.0, low_open=True, valid=(1e-3, 1e3),
-                          why="canopies fill in a few milliseconds (drogues) to minutes"),
+                          why="canopies fill in a few milliseconds (drogues) to minutes",
+                          typical="0.5 to 3 s"),
         "fill_exponent": real(1.0, "1", f"reefed stage {k}: exponent n of the drag-area growth "
                               "to the next stage after its disreef",
                               low=0.0, low_open=True, valid=(0.1, 12.0),
-                              why="Pflanz's fill curves use n from 1/2 to 6 and more"),
+                              why="Pflanz's fill curves use n from 1/2 to 6 and more",
+                              typical="1 to 2"),
     }
 
 
@@ -353,19 +401,26 @@ class ChuteParameters(_Group):
     fill_time: float = real(1.0, "s", "inflation time t_fill: the drag area grows as "
                             "((t - fill_start)/t_fill)^n to its full value",
                             low=0.0, low_open=True, valid=(1e-3, 1e3),
-                            why="canopies fill in a few milliseconds (drogues) to minutes")
+                            why="canopies fill in a few milliseconds (drogues) to minutes",
+                            typical="tens of ms (drogues) to several s (large mains)")
     fill_exponent: float = real(1.0, "1", "inflation exponent n of the drag-area growth",
                                 low=0.0, low_open=True, valid=(0.1, 12.0),
-                                why="Pflanz's fill curves use n from 1/2 to 6 and more")
+                                why="Pflanz's fill curves use n from 1/2 to 6 and more",
+                                typical="about 1/2 to 6 (Pflanz's fill curves)")
     enclosed_volume: float = real(0.0, "m3", "volume of air carried inside the canopy "
                                   "(inertia rho V, no net weight; 0: none)",
-                                  low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
+                                  low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY,
+                                  typical=AirVolume("", 1.0, 1.0, "the inflated canopy's "
+                                                    "volume, a hemisphere of diameter D_p"))
     added_volume_axial: float = real(0.0, "m3", "added (apparent) air volume along the "
                                      "riser axis: added mass rho V_A (0: none)",
-                                     low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
+                                     low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY,
+                                     typical=AirVolume("k_A", 0.5, 1.5, "solid hemispherical "
+                                                       "canopies"))
     added_volume_normal: float = real(0.0, "m3", "added (apparent) air volume normal to "
                                       "the riser axis: added mass rho V_N (0: none)",
-                                      low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY)
+                                      low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY,
+                                      typical=AirVolume("k_N", 0.2, 1.0, ""))
     reef_stages: int = choice(ReefStages.NONE, "number of reefed stages before the full "
                               f"canopy (0..{MAX_REEF_STAGES}; each stage's reef<k>_* fields)")
     # reef<k>_ratio, _CA, _trigger, _disreef, _fill_time, _fill_exponent for k = 1..3

@@ -10,17 +10,30 @@ import pytest
 
 from parafmu.model import cases
 from parafmu.model.cases import load_case
-from parafmu.model.parameters import GROUPS, TABLES, ChuteParameters
+from parafmu.model.parameters import GROUPS, TABLES, ChuteParameters, canopy_air_volume
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 PAGE = (DOCS / "case-files.md").read_text(encoding="utf-8")
 
 
-def test_generated_tables_are_current():
+@pytest.mark.parametrize("begin, end, body", [("BEGIN", "END", "markdown"),
+                                              ("TYPICAL_BEGIN", "TYPICAL_END", "typical_markdown")])
+def test_generated_tables_are_current(begin, end, body):
     generator = runpy.run_path(str(DOCS / "case_keys.py"), run_name="case_keys")
-    begin, end = generator["BEGIN"], generator["END"]
+    begin, end = generator[begin], generator[end]
     block = PAGE[PAGE.index(begin) + len(begin):PAGE.index(end)]
-    assert block == "\n" + generator["markdown"](), "run: python docs/case_keys.py"
+    assert block == "\n" + generator[body](), "run: python docs/case_keys.py"
+
+
+def test_typical_air_volumes():
+    """The typical-value table's air volumes: (pi/12) D_p^3 with D_p = 0.65 D0 for a
+    116 ft main, about 3,200 m3 (3,178 m3), and the added volumes' factors."""
+    section = _section("## Typical values")
+    d0 = 116 * 0.3048
+    assert canopy_air_volume(d0) == pytest.approx(math.pi / 12 * (0.65 * d0) ** 3, rel=1e-15)
+    assert "| `enclosed_volume` | (π/12)·D_p³" in section and "| 3,200 m3 = 110,000 ft3 |" in section
+    assert "k_A 0.5 to 1.5" in section and "| 1,600 to 4,800 m3" in section
+    assert "k_N 0.2 to 1" in section and "| 640 to 3,200 m3" in section
 
 
 def _section(title: str) -> str:
