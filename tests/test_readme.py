@@ -49,9 +49,33 @@ def test_code_blocks_are_found():
     languages = [language for _, language, _, _ in blocks]
     assert languages.count("python") >= 2 and languages.count("bash") >= 4
     left_out = [code for _, _, code, run in blocks if not run]
-    assert any("pip install -q -e '.[test]' && .venv/bin/python -m pytest -q" in code
+    assert any("scripts/setup.sh && .venv/bin/python -m pytest -q" in code
                for code in left_out), "the fresh-clone commands are left out"
     assert all(run for _, language, _, run in blocks if language == "python")
+
+
+def quick_start() -> list[str]:
+    """The Quick start's commands: the lines of the first block under its heading."""
+    text = README.read_text()
+    section = text[text.index("## Quick start"):]
+    (_, _, code, _), *_ = code_blocks(section)
+    return [line for line in code.splitlines() if line.strip()]
+
+
+def test_quick_start():
+    """Two commands, each readable on one line, both setting up through the script, and
+    the test command is the one CI runs, verbatim."""
+    commands = quick_start()
+    assert len(commands) == 2
+    for command in commands:
+        assert len(command) <= 120, command
+        assert command.startswith("scripts/setup.sh && "), command
+    (test_command,) = [c for c in commands if "pytest" in c]
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert test_command in ci, ".ci/run runs the README's test command"
+    assert 'cd "$(dirname "$0")/.."' in ci
+    setup = ROOT / "scripts" / "setup.sh"
+    assert os.access(setup, os.X_OK) and "set -euo pipefail" in setup.read_text()
 
 
 @pytest.mark.slow
