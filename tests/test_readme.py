@@ -1,14 +1,19 @@
-"""The README's code blocks run as written.
+"""The documentation's code blocks run as written, and its links lead somewhere.
 
-Every ```bash and ```python block of README.md runs, in the README's order, in one
-temporary folder holding the repository's ``cases/``, ``benchmarks/`` and ``identify/`` (the paths
-the README uses, relative to the repository's root): python blocks with this venv's
-Python, bash blocks with ``bash -e`` and the ``.venv/bin/`` commands resolved to this
-venv's. A block whose fence is preceded by a line ``<!-- readme-test: not run (why) -->``
-is left out: the two fresh-clone commands (they make a venv and need root) and the
-minutes-long benchmarks. Each block must exit 0; what a block writes later blocks use
-(``dist/CapsuleParachutes.fmu``), and the first block that fails stops the test with
-its output.
+Every ```bash and ```python block of README.md and of each page in docs/ runs, in the
+page's order, in a temporary folder of the page's own holding the repository's
+``cases/``, ``benchmarks/`` and ``identify/`` (the paths the pages use, relative to the
+repository's root): python blocks with this venv's Python, bash blocks with ``bash -e``
+and the ``.venv/bin/`` commands resolved to this venv's. A block whose fence is
+preceded by a line ``<!-- readme-test: not run (why) -->`` is left out: the two
+fresh-clone commands (they make a venv and need root), the minutes-long benchmarks,
+the tests themselves, a cluster's scheduler and workers. Each block must exit 0; what
+a block writes later blocks of its page use (``dist/CapsuleParachutes.fmu``), and the
+first block that fails stops the page's test with its output.
+
+The Quick start's commands are each one line of at most 120 characters, and the test
+command is the one ``.ci/run`` runs. Every relative link and image of the pages names
+a file of the repository, and every ``#anchor`` a heading of its page.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
 NOT_RUN = re.compile(r"<!--\s*readme-test:\s*not run\b.*-->")
 FENCE = re.compile(r"^```(\w*)\s*$")
 
@@ -47,7 +53,7 @@ def test_code_blocks_are_found():
     """The extraction itself: the README's blocks, and which are left out."""
     blocks = code_blocks(README.read_text())
     languages = [language for _, language, _, _ in blocks]
-    assert languages.count("python") >= 2 and languages.count("bash") >= 4
+    assert languages.count("python") >= 1 and languages.count("bash") >= 5
     left_out = [code for _, _, code, run in blocks if not run]
     assert any("scripts/setup.sh && .venv/bin/python -m pytest -q" in code
                for code in left_out), "the fresh-clone commands are left out"
@@ -78,18 +84,35 @@ def test_quick_start():
     assert os.access(setup, os.X_OK) and "set -euo pipefail" in setup.read_text()
 
 
+def _name(page: Path) -> str:
+    return str(page.relative_to(ROOT))
+
+
+def runnable(page: Path) -> list[tuple[int, str, str]]:
+    """``(line, language, code)`` of the blocks of ``page`` that run."""
+    return [(line, language, code) for line, language, code, run in code_blocks(page.read_text())
+            if run and language in ("bash", "python")]
+
+
+def test_the_pages_have_blocks_that_run():
+    """The README's tour and the topic pages' examples run (the extraction itself)."""
+    counts = {_name(page): len(runnable(page)) for page in PAGES}
+    assert counts["README.md"] >= 6
+    for name in ("docs/fmu.md", "docs/analysis.md", "docs/identification.md",
+                 "docs/montecarlo.md", "docs/design.md"):
+        assert counts[name] >= 1, name
+
+
 @pytest.mark.slow
 @pytest.mark.fmu
 @pytest.mark.masters
-def test_readme_blocks_run(tmp_path):
+@pytest.mark.parametrize("page", [p for p in PAGES if runnable(p)], ids=_name)
+def test_blocks_run(page, tmp_path):
     bindir = Path(sys.executable).parent
     for name in ("cases", "benchmarks", "identify"):
         (tmp_path / name).symlink_to(ROOT / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
-    ran = 0
-    for line, language, code, run in code_blocks(README.read_text()):
-        if not run or language not in ("bash", "python"):
-            continue
+    for line, language, code in runnable(page):
         if language == "bash":
             code = code.replace(".venv/bin/", f"{bindir}/")
             command = ["bash", "-e", "-c", code]
@@ -98,7 +121,38 @@ def test_readme_blocks_run(tmp_path):
         done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True,
                               timeout=900)
         assert done.returncode == 0, (
-            f"README.md line {line} ({language}) exited {done.returncode}:\n{code}\n"
+            f"{_name(page)} line {line} ({language}) exited {done.returncode}:\n{code}\n"
             f"--- stdout\n{done.stdout[-3000:]}\n--- stderr\n{done.stderr[-3000:]}")
-        ran += 1
-    assert ran >= 6
+
+
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def _prose(text: str) -> list[str]:
+    """The lines of ``text`` outside fenced blocks."""
+    lines, inside = [], False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            inside = not inside
+        elif not inside:
+            lines.append(line)
+    return lines
+
+
+def anchors(page: Path) -> set[str]:
+    """The anchors of ``page``'s headings, as GitHub makes them."""
+    return {re.sub(r"[^\w\- ]", "", line.lstrip("#").strip().lower()).replace(" ", "-")
+            for line in _prose(page.read_text()) if re.match(r"#{1,6} ", line)}
+
+
+@pytest.mark.parametrize("page", PAGES, ids=_name)
+def test_links_lead_somewhere(page):
+    for line in _prose(page.read_text()):
+        for target in LINK.findall(line):
+            if re.match(r"[a-z]+:", target):
+                continue
+            path, _, anchor = target.partition("#")
+            linked = (page.parent / path).resolve() if path else page
+            assert linked.exists(), f"{_name(page)}: {target}: no such file"
+            if anchor:
+                assert anchor in anchors(linked), f"{_name(page)}: {target}: no such heading"
