@@ -25,7 +25,7 @@ with rigid 150 ft risers, against −2.20 from the estimate, which leaves out th
 capsule's motion). That rule needs the canopy to swing about the flow direction: at a
 trim angle the cluster's canopies sit in a cone, their tangential (yaw and scissors)
 motions are damped by C_Nα̇ but not restored, and the first mode to go unstable can be
-one of those, far nearer zero (see the README).
+one of those, far nearer zero (see docs/analysis.md).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Do the bounds cover the truth in turbulent drops? The figure of the README's
-"Turbulent drops" bullet, and its numbers.
+"""Do the bounds cover the truth in turbulent drops? The figure of docs/identification.md's
+"Turbulent drops" section, and its numbers.
 
 Thirty drops of the case-6 system with the wind-angle aerodynamics, released from a 13°
 swing at rest, 45 s, through Dryden turbulence of σ_w = 0.1 m/s (each seed its own
