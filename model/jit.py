@@ -58,7 +58,7 @@ so that a cold cache costs one wait, announced on stderr::
 Nothing is printed when everything is loaded from the cache. **Processes starting
 together compile once**: the outermost compile of a process holds a lock on its kernels'
 folder (``compile.lock``, :func:`_compile_lock`); another process reaching its own first
-compile meanwhile says so and waits (at most :data:`WAIT_LIMIT`), then loads the kernels
+compile meanwhile waits (saying so after 2 s; at most :data:`WAIT_LIMIT`), then loads the kernels
 the first one saved::
 
     parafmu: another process is compiling the numerical core; waiting for it (at most 900 s)...
@@ -284,6 +284,9 @@ def _wait_limit() -> float:
     return limit if limit >= 0.0 else WAIT_LIMIT
 #: How often a waiting process tries the lock [s].
 _POLL = 0.1
+#: A wait for the lock shorter than this [s] (another process compiling one small
+#: kernel) is not announced.
+_QUIET = 2.0
 
 
 def _lock_file():
@@ -316,25 +319,25 @@ def _compile_lock():
     import fcntl
 
     try:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            limit = _wait_limit()
-            _say("parafmu: another process is compiling the numerical core; waiting for it "
-                 f"(at most {limit:g} s)...")
-            start = time.perf_counter()
-            while True:
-                time.sleep(_POLL)
+        limit, start, said = _wait_limit(), time.perf_counter(), False
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                if said:
+                    _say(f"parafmu: ... it is done ({time.perf_counter() - start:.1f} s): "
+                         "loading its kernels")
+                break
+            except OSError:
                 waited = time.perf_counter() - start
-                try:
-                    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    _say(f"parafmu: ... it is done ({waited:.1f} s): loading its kernels")
+                if not said and waited >= min(_QUIET, limit):   # a short wait goes unsaid
+                    _say("parafmu: another process is compiling the numerical core; waiting "
+                         f"for it (at most {limit:g} s)...")
+                    said = True
+                elif waited > limit:
+                    _say(f"parafmu: ... still compiling after {waited:.0f} s: "
+                         "compiling here too")
                     break
-                except OSError:
-                    if waited > limit:
-                        _say(f"parafmu: ... still compiling after {waited:.0f} s: "
-                             "compiling here too")
-                        break
+            time.sleep(_POLL)
         yield
     finally:
         handle.close()
