@@ -89,7 +89,9 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
         ax_c.plot(range(len(costs)), costs, "o-")
         ax_c.set_xlabel("iteration")
         ax_c.set_ylabel("cost J = ½ Σ N_s ln R_s")
-        values = np.array([h["values"] for h in est.history])
+        # (iterations, parameters); none for equation error (one linear solve)
+        values = np.array([h["values"] for h in est.history], dtype=float).reshape(
+            len(est.history), len(est.names))
         scale = np.where(est.std > 0, est.std, 1.0)
         for j, n in enumerate(est.names):
             ax_p.plot(range(len(values)), (values[:, j] - est.values[j]) / scale[j], "o-",

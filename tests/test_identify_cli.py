@@ -57,6 +57,18 @@ def test_identify_report_and_table(test_csv, tmp_path, capsys):
     assert "| `chute.CN_alpha` |" in (tmp_path / "rep" / "summary.md").read_text()
 
 
+def test_equation_error_report(test_csv, tmp_path, capsys):
+    """--method ee --report: equation error has no iterations to draw (its history is
+    empty); the report is written all the same."""
+    report = tmp_path / "rep"
+    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                 "--method", "ee", "--report", str(report)]) == 0
+    assert "equation error" in capsys.readouterr().out
+    assert sorted(p.name for p in report.iterdir()) == [
+        "convergence.png", "correlation.png", "histories.png", "residuals.png", "summary.md"]
+    assert "equation-error least squares" in (report / "summary.md").read_text()
+
+
 def _error(capsys, argv) -> str:
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
