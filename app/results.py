@@ -12,13 +12,13 @@ from __future__ import annotations
 import difflib
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..model import report_units
 from ..model.report_units import report_unit
+from ..model.files import atomic_file
 
 #: The unit systems of the results.
 UNIT_SYSTEMS = ("si", "report")
@@ -215,12 +215,6 @@ def write_csv(table, path) -> Path:
     target = check_folder(path, "CSV file")
     units = table.attrs["units"]
     header = [f"{name} [{units[name]}]" for name in table.columns]
-    with tempfile.NamedTemporaryFile("w", dir=target.parent, prefix=f".{target.name}.",
-                                     suffix=".tmp", delete=False, newline="") as tmp:
-        try:
-            table.to_csv(tmp, index=False, header=header)   # shortest round-trip digits
-        except BaseException:
-            os.unlink(tmp.name)
-            raise
-    os.replace(tmp.name, target)
+    with atomic_file(target, "w", newline="") as out:
+        table.to_csv(out, index=False, header=header)   # shortest round-trip digits
     return target

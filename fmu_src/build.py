@@ -18,8 +18,9 @@ from . import packaging
 HERE = Path(__file__).resolve().parent
 MODEL_DIR = HERE.parent / "model"
 MODEL_IDENTIFIER = "CapsuleParachutes"
-#: Model modules the FMU does not need (case files and units need pint).
-HOST_ONLY = {"cases.py", "units.py"}
+#: Model modules the FMU does not need (case files and units need pint; files.py writes
+#: the host's output files).
+HOST_ONLY = {"cases.py", "units.py", "files.py"}
 DESCRIPTION = ("Capsule-parachute descent dynamics (NESC parachute system identification "
                "verification cases); SI units")
 

@@ -14,14 +14,13 @@ SI (NaN where no sample). Units are converted once, here.
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..model.files import atomic_file
 from ..model.outputs import output_names
 from ..model.parameters import MAX_CHUTES
 from ..model.units import UnitError, read
@@ -197,15 +196,9 @@ def write_test(test: TestData, path) -> Path:
     units = signal_units()
     header = ["time [s]"] + [f"{name} [{units[name]}]" for name in test.signals]
     columns = [test.time] + list(test.signals.values())
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.name}.",
-                                     suffix=".tmp", delete=False) as tmp:
-        try:
-            tmp.write(",".join(header) + "\n")
-            for row in zip(*columns):
-                tmp.write(",".join("" if not math.isfinite(v) else repr(float(v)) for v in row)
-                          + "\n")
-        except BaseException:
-            os.unlink(tmp.name)
-            raise
-    os.replace(tmp.name, path)
+    with atomic_file(path, "w") as out:
+        out.write(",".join(header) + "\n")
+        for row in zip(*columns):
+            out.write(",".join("" if not math.isfinite(v) else repr(float(v)) for v in row)
+                      + "\n")
     return path

@@ -13,12 +13,11 @@ The folder is written whole or not at all (a temporary folder, renamed).
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..model.files import atomic_folder
 from .data import TestData
 
 
@@ -49,8 +48,7 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
 
     folder = Path(folder)
     folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
-    try:
+    with atomic_folder(folder) as tmp:
         names = test.names
         rows = len(names)
         fig, axes = plt.subplots(rows, 1, figsize=(9, 1.9 * rows), sharex=True, squeeze=False)
@@ -121,12 +119,6 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
 
         (tmp / "summary.md").write_text(summary_markdown(est, title, method, seconds),
                                         encoding="utf-8")
-        if folder.exists():
-            shutil.rmtree(folder)
-        tmp.rename(folder)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return folder
 
 

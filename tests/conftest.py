@@ -6,6 +6,9 @@ FMUs otherwise), ``masters`` (libcosim, Ecos) and ``slow`` (over about 5 s), set
 the test files. ``-m "not slow and not masters"`` is the quick development selection.
 """
 
+import contextlib
+import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -72,3 +75,18 @@ def wind_drop(stop_time: float):
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
     return example.wind_drop(stop_time)
+
+
+@contextlib.contextmanager
+def umask(mask: int):
+    """Run the block under the process umask ``mask`` (the earlier one restored)."""
+    previous = os.umask(mask)
+    try:
+        yield
+    finally:
+        os.umask(previous)
+
+
+def mode(path) -> int:
+    """The permission bits of ``path``."""
+    return stat.S_IMODE(os.stat(path).st_mode)

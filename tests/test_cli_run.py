@@ -8,6 +8,7 @@ so the capsule falls at V from h0 and touches the ground at t = (h0 - h_ground) 
 
 import csv
 import math
+import os
 import subprocess
 import sys
 
@@ -18,7 +19,7 @@ from parafmu.app.cli import main
 from parafmu.app.runner import IncompleteRun, run_case
 from parafmu.model.outputs import output_names
 
-from conftest import CASES
+from conftest import CASES, mode, umask
 
 # case01 in the report's units: weights [lbf], area [ft2], density [slug/ft3], h0 [ft]
 WEIGHT = 20862.9 + 2 * 328.087
@@ -88,15 +89,34 @@ def test_a_subprocess_run_touches_down_at_sea_level(tmp_path, fmu):
     out_csv = tmp_path / "sea.csv"
     done = subprocess.run([sys.executable, "-m", "parafmu.app.cli", "run",
                            str(descent_case(tmp_path)), "--fmu", str(fmu), "--csv", str(out_csv)],
-                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path,
+                          preexec_fn=lambda: os.umask(0o027))
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
+    assert mode(out_csv) == 0o640          # the child's umask, 027
     header, data = read_csv(out_csv)
     assert data[-1, 0] == pytest.approx(H0 / V_TERMINAL, abs=1e-7)     # 146.22990 s
     assert data[-1, 1] == pytest.approx(0.0, abs=1e-6) and header[1] == "h [m]"
     assert header[header.index("capsule.v_d [m/s]")]
     assert data[-1, header.index("capsule.v_d [m/s]")] == pytest.approx(V_TERMINAL * FT, rel=1e-9)
     assert f"touchdown at t = {H0 / V_TERMINAL:.6f} s" in done.stdout
+
+
+@pytest.mark.parametrize("mask, expected", [(0o022, 0o644), (0o077, 0o600)])
+def test_the_csv_has_the_mode_the_umask_gives(capsys, tmp_path, fmu, mask, expected):
+    """Written to a temporary file and renamed, the CSV is still an ordinary file of
+    the user: 0666 less the umask, new or replacing an earlier one; no temporary left."""
+    target = tmp_path / "out" / "d.csv"
+    target.parent.mkdir()
+    case = descent_case(tmp_path, stop="1 s")
+    with umask(mask):
+        assert run(capsys, "run", case, "--fmu", fmu, "--csv", target)[0] == 0
+        assert mode(target) == expected
+        target.chmod(0o640)
+        assert run(capsys, "run", case, "--fmu", fmu, "--csv", target)[0] == 0
+    assert mode(target) == expected
+    assert [p.name for p in target.parent.iterdir()] == ["d.csv"]
+    assert read_csv(target)[1][-1, 0] == pytest.approx(1.0)
 
 
 def test_report_units_are_the_si_values_converted_exactly(capsys, tmp_path, fmu):

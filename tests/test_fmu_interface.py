@@ -10,7 +10,7 @@ from fmpy.validation import validate_fmu
 from parafmu.model.outputs import output_names
 from parafmu.model.parameters import ChuteParameters, Parameters
 
-from conftest import fmutool_check
+from conftest import fmutool_check, mode
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +22,14 @@ def description(fmu):
 def xml(fmu):
     with zipfile.ZipFile(fmu) as z:
         return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def test_the_fmu_file_has_the_mode_the_umask_gives(fmu):
+    """Packed in a temporary folder and renamed, the FMU is an ordinary file: 0666 less
+    the umask of the session that built it (the tests run under one umask)."""
+    from parafmu.model.files import umask
+    assert mode(fmu) == 0o666 & ~umask()
+    assert sorted(p.name for p in fmu.parent.iterdir()) == [fmu.name]   # no .partial
 
 
 def test_fmpy_validate_reports_no_problems(fmu):

@@ -10,6 +10,8 @@ import pytest
 from parafmu.app.cli import main
 from parafmu.identify import TestData, read_test, write_test
 
+from conftest import mode, umask
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "identify" / "examples" / "drop06_pendulum.toml"
 NOISE = ROOT / "identify" / "examples" / "noise_drop06.toml"
@@ -19,9 +21,15 @@ FREE = "chute.CN_alpha,chute.CN_alphadot,chute.CA"
 @pytest.fixture(scope="module")
 def test_csv(fmu, tmp_path_factory):
     out = tmp_path_factory.mktemp("cli") / "test.csv"
-    assert main(["simulate-test", str(CASE), "--noise", str(NOISE), "--seed", "4",
-                 "--fmu", str(fmu), "--out", str(out)]) == 0
+    with umask(0o022):
+        assert main(["simulate-test", str(CASE), "--noise", str(NOISE), "--seed", "4",
+                     "--fmu", str(fmu), "--out", str(out)]) == 0
     return out
+
+
+def test_simulate_test_csv_is_readable_by_others_under_umask_022(test_csv):
+    assert mode(test_csv) == 0o644
+    assert [p.name for p in test_csv.parent.iterdir()] == ["test.csv"]   # no temporary
 
 
 def test_simulate_test_writes_each_sensor_at_its_rate(test_csv):
@@ -47,26 +55,45 @@ def test_identify_json_has_the_issue_shape(test_csv, capsys):
 
 
 def test_identify_report_and_table(test_csv, tmp_path, capsys):
-    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
-                 "--report", str(tmp_path / "rep")]) == 0
+    with umask(0o022):
+        assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                     "--report", str(tmp_path / "rep")]) == 0
     text = capsys.readouterr().out
     assert "converged in" in text and "chute.CN_alphadot" in text
     names = sorted(p.name for p in (tmp_path / "rep").iterdir())
     assert names == ["convergence.png", "correlation.png", "histories.png", "residuals.png",
                      "summary.md"]
+    # an ordinary folder of the user under umask 022, though written whole to a
+    # temporary folder and renamed
+    assert mode(tmp_path / "rep") == 0o755
+    assert {mode(p) for p in (tmp_path / "rep").iterdir()} == {0o644}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]     # no temporary
     assert "| `chute.CN_alpha` |" in (tmp_path / "rep" / "summary.md").read_text()
 
 
-def test_equation_error_report(test_csv, tmp_path, capsys):
+def test_equation_error_report_and_test_csv_under_umask_077_are_private(fmu, test_csv,
+                                                                        tmp_path, capsys):
     """--method ee --report: equation error has no iterations to draw (its history is
-    empty); the report is written all the same."""
-    report = tmp_path / "rep"
-    assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
-                 "--method", "ee", "--report", str(report)]) == 0
+    empty); the report is written all the same. Under umask 077: simulate-test's CSV
+    0600, the report folder 0700 and its files 0600; an earlier report replaced."""
+    case = tmp_path / "short.toml"
+    case.write_text(CASE.read_text().replace('stop_time = "45 s"', 'stop_time = "2 s"'))
+    out, report = tmp_path / "short.csv", tmp_path / "rep"
+    report.mkdir()
+    (report / "old.md").write_text("an earlier report")
+    with umask(0o077):
+        assert main(["simulate-test", str(case), "--noise", str(NOISE), "--seed", "4",
+                     "--fmu", str(fmu), "--out", str(out)]) == 0
+        assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+                     "--method", "ee", "--report", str(report)]) == 0
     assert "equation error" in capsys.readouterr().out
+    assert mode(out) == 0o600 and read_test(out, 2).time[-1] == pytest.approx(2.0)
+    assert mode(report) == 0o700
     assert sorted(p.name for p in report.iterdir()) == [
         "convergence.png", "correlation.png", "histories.png", "residuals.png", "summary.md"]
+    assert {mode(p) for p in report.iterdir()} == {0o600}
     assert "equation-error least squares" in (report / "summary.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep", "short.csv", "short.toml"]
 
 
 def _error(capsys, argv) -> str:

@@ -39,6 +39,8 @@ from pathlib import Path
 
 import pytest
 
+from parafmu.fmu_src.build import HOST_ONLY  # the model modules the FMU does not carry
+
 pytestmark = pytest.mark.slow  # child processes compiling kernels
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,8 +50,6 @@ AS_ROOT = os.geteuid() == 0
 SETPRIV = shutil.which("setpriv")
 #: As root: the child keeps uid 0 without the capabilities that ignore permission bits.
 NO_OVERRIDE = "--bounding-set=-dac_override,-dac_read_search"
-#: Model modules the FMU does not carry (as fmu_src/build.py).
-HOST_ONLY = {"cases.py", "units.py"}
 #: The small package's kernel sources: jit.py and the two modules importing it
 #: (notes.py imports helpers.py, not jit.py, and no kernel source imports it).
 MINI_KERNEL_SOURCES = ("helpers.py", "jit.py", "kernels.py")

@@ -22,7 +22,7 @@ import pandas as pd
 import pytest
 from scipy import integrate, stats
 
-from conftest import CASES
+from conftest import CASES, mode, umask
 from parafmu.model import load_case
 from parafmu.model.simulation import DomainError, Simulator
 from parafmu.montecarlo import load_dispersions, run_study, write_study
@@ -205,7 +205,11 @@ def test_results_folder_whole_or_untouched(tmp_path, small_case, monkeypatch):
     assert (out / "summary.md").read_text() == "an earlier study"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml", "study"]  # no leftovers
     monkeypatch.undo()
-    write_study(table, d, out)
+    with umask(0o027):
+        written = write_study(table, d, out)
+    # staged in a private temporary folder, the files still have the umask's mode
+    assert sorted(p.name for p in written) == sorted(p.name for p in out.iterdir())
+    assert {mode(p) for p in written} == {0o640}
     back = pd.read_parquet(out / "runs.parquet")
     pd.testing.assert_frame_equal(back, table, check_exact=True)
     import json
