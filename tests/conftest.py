@@ -8,6 +8,7 @@ the test files. ``-m "not slow and not masters"`` is the quick development selec
 
 import contextlib
 import os
+import signal
 import stat
 import subprocess
 import sys
@@ -90,3 +91,28 @@ def umask(mask: int):
 def mode(path) -> int:
     """The permission bits of ``path``."""
     return stat.S_IMODE(os.stat(path).st_mode)
+
+
+#: How long a watchdog lets a block run before calling it hung [s]: a guard against
+#: hangs, never a speed expectation (those are in benchmarks/).
+WATCHDOG_S = 30.0
+
+
+class Hung(BaseException):
+    """A block ran past its watchdog (not an Exception: code under test that catches
+    Exception, as the unit parser does, cannot swallow it)."""
+
+
+@contextlib.contextmanager
+def watchdog(what: str, seconds: float = WATCHDOG_S):
+    """Interrupt the block (with :class:`Hung`) if it runs ``seconds``: the main thread,
+    on POSIX (SIGALRM)."""
+    def interrupt(signum, frame):
+        raise Hung(f"{what}: still running after {seconds:g} s")
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)

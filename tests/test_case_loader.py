@@ -1,13 +1,12 @@
 """Case files: units, overrides, and errors that name the key."""
 
 import math
-import time
 
 import pytest
 
 from parafmu.model.cases import CaseError, case_files, load_case
 
-from conftest import CASES
+from conftest import CASES, watchdog
 
 MINIMAL = """
 [meta]
@@ -111,9 +110,11 @@ profile = [["0 ft", "0 ft/s", "0 ft/s", "0 ft/s"], ["1000 ft", "10 ft/s", "0 ft/
     assert "[aero] table[1]: expected a row of 3 values" in str(info.value)
 
 
-# --- the reproductions of issue 10: each a CaseError naming file and key, quickly -----
+# --- the reproductions of issue 10: each a CaseError naming file and key, never hung --
 
-@pytest.mark.parametrize("text, message", [
+#: The issues' reproductions: each file text and the CaseError it must raise (how fast
+#: they are refused: benchmarks/case_loader_bench.py).
+REPRODUCTIONS = [
     ('[init]\nh = "1e400 ft"', "[init] h = 1e400 ft: not a finite number (too large)"),
     ('[expected.x]\nfigure = "q_start"\nvalue = "1e400 ft"',
      "[expected.x] value = 1e400: not a finite number"),
@@ -165,12 +166,13 @@ profile = [["0 ft", "0 ft/s", "0 ft/s", "0 ft/s"], ["1000 ft", "10 ft/s", "0 ft/
     ('[meta]\nx = 1', "not valid TOML: Cannot declare ('meta',) twice"),
     ('[chute.1]\nmass = "1 lb"\n[chute.1.a]\nb = 1', "[chute.1] a: unknown key"),
     ("x = " + "[" * 3000 + "]" * 3000, "values nested too deeply"),
-])
+]
+
+
+@pytest.mark.parametrize("text, message", REPRODUCTIONS)
 def test_issue_reproductions_are_case_errors(tmp_path, text, message):
-    start = time.perf_counter()
-    with pytest.raises(CaseError) as info:
+    with watchdog("load_case"), pytest.raises(CaseError) as info:   # refused, not hung
         load_case(write(tmp_path, text))
-    assert time.perf_counter() - start < 1.0
     assert message in str(info.value) and str(tmp_path / "case.toml") in str(info.value)
 
 

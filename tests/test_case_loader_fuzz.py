@@ -1,26 +1,23 @@
-"""Case files that are wrong in any way load or raise CaseError, quickly.
+"""Case files that are wrong in any way load or raise CaseError, and never hang.
 
 Seeded random mutations of every shipped case file (byte flips, truncation, key
 deletions and renames, values swapped for other types, strings and units, deep
 nesting); each load must either return a case or raise :class:`CaseError` naming the
-file, within a time bound (a timer interrupts a load that runs away).
+file; a watchdog interrupts a load that runs away (``9**9**9 ft`` evaluated, say).
+How fast the loads are is ``benchmarks/case_loader_bench.py``'s (the same mutations).
 """
 
 import random
 import re
-import signal
-import time
-from contextlib import contextmanager
 
 import pytest
 
 from parafmu.model.cases import CaseError, case_files, load_case
 
-from conftest import CASES
+from conftest import CASES, Hung, watchdog
 
-#: Mutations per shipped file, and the time one load may take.
+#: Mutations per shipped file.
 PER_FILE = 30
-LOAD_BUDGET_S = 1.0
 
 VALUES = [
     "true", "false", "0", "-1", "1e400", "-1e400", "nan", "inf", "-0.0", "3.5",
@@ -86,47 +83,30 @@ def mutate(data: bytes, rng: random.Random) -> bytes:
     return "\n".join(lines).encode("utf-8")
 
 
-class Runaway(Exception):
-    """A load took longer than its budget."""
-
-
-@contextmanager
-def time_limit(seconds: float):
-    """Interrupt the block after ``seconds`` (the main thread, on POSIX)."""
-    def interrupt(signum, frame):
-        raise Runaway(f"a load ran longer than {seconds} s")
-    previous = signal.signal(signal.SIGALRM, interrupt)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+def mutations(rng: random.Random, folder):
+    """``(source, n, data)``: ``PER_FILE`` seeded mutations of each case file of
+    ``folder``, in order."""
+    for source in case_files(folder):
+        original = source.read_bytes()
+        for n in range(PER_FILE):
+            yield source, n, mutate(original, rng)
 
 
 def test_mutated_case_files_load_or_raise_case_error(tmp_path):
-    rng = random.Random(20240610)
     outcomes = {"loaded": 0, "refused": 0}
-    slowest = 0.0
-    for source in case_files(CASES):
-        original = source.read_bytes()
-        for n in range(PER_FILE):
-            data = mutate(original, rng)
-            path = tmp_path / f"{source.stem}_{n}.toml"
-            path.write_bytes(data)
-            start = time.perf_counter()
-            try:
-                with time_limit(4 * LOAD_BUDGET_S):
-                    load_case(path)
-                outcomes["loaded"] += 1
-            except CaseError as exc:
-                assert str(path) in str(exc), exc
-                outcomes["refused"] += 1
-            except Exception as exc:   # anything else is a loader bug: show the input
-                pytest.fail(f"{type(exc).__name__}: {exc}\n--- {path.name} ---\n"
-                            f"{data[:2000]!r}")
-            slowest = max(slowest, time.perf_counter() - start)
-    assert slowest < LOAD_BUDGET_S, slowest
+    for source, n, data in mutations(random.Random(20240610), CASES):
+        path = tmp_path / f"{source.stem}_{n}.toml"
+        path.write_bytes(data)
+        try:
+            with watchdog(f"load_case({path.name})"):
+                load_case(path)
+            outcomes["loaded"] += 1
+        except CaseError as exc:
+            assert str(path) in str(exc), exc
+            outcomes["refused"] += 1
+        except (Exception, Hung) as exc:   # anything else is a loader bug: the input
+            pytest.fail(f"{type(exc).__name__}: {exc}\n--- {path.name} ---\n"
+                        f"{data[:2000]!r}")
     # the mutations exercise both outcomes, and mostly make the file wrong
     assert outcomes["loaded"] >= 10 and outcomes["refused"] >= outcomes["loaded"], outcomes
     assert sum(outcomes.values()) == PER_FILE * len(case_files(CASES))
