@@ -93,16 +93,20 @@ def shares(xs, out):
 '''
 
 CHILD = r'''
-import importlib, importlib.util, json, sys, time
-start = time.time()
+import importlib, importlib.util, json, os, pathlib, sys, time
 config = json.loads(sys.argv[1])
 source = config["source"]
 # numpy and numba imported before the start (they take a second of a shared core): the
 # processes started together then race from the start on what the cache does
 import numpy, numba
-ready = time.time()
-while time.time() < config["at"]:  # processes started together: go at once
-    time.sleep(0.001)
+if config["barrier"]:  # processes started together: each says it is ready, all go at once
+    barrier = pathlib.Path(config["barrier"])
+    (barrier / f"ready-{os.getpid()}").touch()
+    watchdog = time.monotonic() + 120
+    while len(list(barrier.glob("ready-*"))) < config["together"]:
+        if time.monotonic() > watchdog:
+            sys.exit("the other processes were not ready after 120 s")
+        time.sleep(0.001)
 if config["fmu"]:  # as the FMU: core_cache.py by its path, the copy by its path
     spec = importlib.util.spec_from_file_location("_test_core_cache", config["core_cache"])
     core_cache = importlib.util.module_from_spec(spec)
@@ -117,7 +121,6 @@ package = importlib.util.module_from_spec(spec)
 sys.modules[name] = package
 spec.loader.exec_module(package)
 import numpy as np
-imported = time.time()
 if config["full"]:  # every module (every kernel decorated), two kernels compiled
     import pathlib
     for path in sorted(pathlib.Path(folder).glob("*.py")):
@@ -152,8 +155,7 @@ for modname, module in list(sys.modules.items()):
         if stats.cache_hits or stats.cache_misses:
             paths.add(stats.cache_path)
 print(json.dumps(dict(folder=folder, result=result, hits=hits, misses=misses,
-                      paths=sorted(paths), start=start, ready=ready, end=time.time(),
-                      kernels_seconds=time.time() - imported)))
+                      paths=sorted(paths))))
 '''
 
 
@@ -223,8 +225,12 @@ class Child:
         return env
 
     def start(self, env: dict, source: Path, *, fmu: bool = True, full: bool = False,
-              kinds=("float64",), at: float = 0.0, name: str | None = None) -> subprocess.Popen:
-        config = dict(source=str(source), fmu=fmu, full=full, kinds=list(kinds), at=at,
+              kinds=("float64",), barrier: Path | None = None, together: int = 1,
+              name: str | None = None) -> subprocess.Popen:
+        """A child; with ``barrier`` (a writable folder) it waits there, after importing
+        numpy and numba, until ``together`` children are ready, and all go at once."""
+        config = dict(source=str(source), fmu=fmu, full=full, kinds=list(kinds),
+                      barrier=str(barrier) if barrier else "", together=together,
                       core_cache=str(CORE_CACHE), digest=core_digest(source),
                       name=name or f"_parafmu_core_{core_digest(source)[:16]}")
         return subprocess.Popen(self.command(sys.executable, str(self.script),
@@ -537,10 +543,11 @@ def test_processes_starting_at_once(child):
     source = resources(child)
     env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
     kinds = [("float64",), ("int64",), ("float64",), ("int64",)]
-    at = time.time() + 6.0
-    procs = [child.start(env, source, kinds=k, at=at) for k in kinds]
+    barrier = child.writable(child.base / "barrier")
+    procs = [child.start(env, source, kinds=k, barrier=barrier, together=len(kinds))
+             for k in kinds]
     reports = [child.finish(p) for p in procs]
-    assert all(r["ready"] < at for r in reports), "a process was not ready at the start"
+    assert len(list(barrier.glob("ready-*"))) == len(kinds)   # all met at the barrier
     assert all(r["misses"] > 0 for r in reports), "not compiling at once"
     assert len({r["folder"] for r in reports}) == 1
     for report in reports:
@@ -565,20 +572,15 @@ def test_full_model_read_only_home_with_cache(child):
     source = resources(child, full=True)
     home = child.writable(child.base / "home")
     env = child.env(home, child.writable(child.base / "tmp"))
-    started = time.time()
     first = child.run(env, source, full=True)
-    compiled = time.time() - started
     assert first["misses"] > 0 and under(first["folder"], home)
     child.readonly(home)
-    started = time.time()
     second = child.run(env, source, full=True)
-    loaded = time.time() - started
     assert second["misses"] == 0 and second["hits"] > 0, second
     assert second["folder"] == first["folder"]
     assert second["result"] == first["result"]
     assert second["result"][3] == pytest.approx(1.225, rel=1e-3)  # sea-level density
-    print(f"model core: compiled in {compiled:.1f} s, loaded from the read-only "
-          f"home in {loaded:.1f} s")
+    assert second["stderr"] == "", "loaded: nothing compiled, nothing said"
 
 
 HOST = r'''
@@ -647,21 +649,45 @@ print(json.dumps(dict(h=float(r["h"][-1]), misses=misses, hits=hits)))
 '''
 
 
+def session_core_cache(monkeypatch) -> Path:
+    """The folder holding this test session's kernels of the whole core, complete: the
+    package's compile_core run here first (it compiles what the cache lacks, or loads
+    it; nothing when this process has run it already)."""
+    from parafmu.model import jit
+
+    monkeypatch.delenv("PARAFMU_LAZY_JIT", raising=False)
+    jit.compile_core()
+    folders = [jit._fallback_folder(False) if f is None else f for f in jit.cache_folders()]
+    found = [f for f in folders if f is not None and list(f.glob("cstep._step*.nbi"))]
+    assert found, f"no core kernels in {folders}"
+    return found[0]
+
+
 @pytest.mark.slow
-def test_fmu_loads_what_the_package_compiled(fmu, tmp_path):
-    """The whole core, cold: a process of the package compiles it (compile_core, as
-    parafmu build), then an fmpy process runs the FMU, which imports its own copy under
-    its own name: it compiles nothing (no cache miss, no file added, nothing said)."""
+def test_fmu_loads_the_core_cache_the_package_loads_whole(fmu, tmp_path, monkeypatch):
+    """The whole core in one cache for the package and the FMU's copy: a copy of this
+    session's kernel folder, in a fresh cache root, is loaded whole by a process of the
+    package (compile_core, as parafmu build: nothing compiled, nothing added, nothing
+    said), then by an fmpy process running the FMU, which imports its own copy under its
+    own name: it compiles nothing either (no cache miss, no file added, nothing said).
+    Each file serves both copies, whichever wrote it; the cache files are named and
+    their data written apart from the copy's import name (model/jit.py), which
+    test_another_copy_under_another_name_compiles_nothing and
+    test_model_kernels_shared_by_the_package_and_the_fmu_copy check from a cold cache.
+    (Compiling the whole core cold again here would take minutes: a cold cache is
+    compiled once, by the first kernel the test session calls.)"""
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PARAFMU_LAZY_JIT")}
     env.update(PARAFMU_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path))
+    source = session_core_cache(monkeypatch)
+    kernels = tmp_path / "cache" / source.name
+    shutil.copytree(source, kernels, ignore=shutil.ignore_patterns(".*"))
+    files = {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()}
+    assert any(name.startswith("cstep._step") for name in files)   # the FMU's C step
     first = subprocess.run([sys.executable, "-c", PACKAGE_FIRST], capture_output=True,
                            text=True, timeout=1800, env=env, cwd=str(tmp_path))
     assert first.returncode == 0, first.stderr
-    assert "parafmu: compiling the numerical core (first run" in first.stderr, first.stderr
-    assert "parafmu: ... done in" in first.stderr
-    (kernels,) = (tmp_path / "cache").glob("kernels-*")
-    files = {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()}
-    assert any(name.startswith("cstep._step") for name in files)   # the FMU's C step
+    assert "parafmu: compiling" not in first.stderr, first.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()} == files
     second = subprocess.run([sys.executable, "-c", FMU_SECOND, str(fmu)], capture_output=True,
                             text=True, timeout=600, env=env, cwd=str(tmp_path))
     assert second.returncode == 0, second.stderr
@@ -672,3 +698,50 @@ def test_fmu_loads_what_the_package_compiled(fmu, tmp_path):
     # the default system released at rest at 1524 m (5,000 ft): after 1 s it has
     # fallen, less than in free fall (drag and the risers only hold the capsule back)
     assert 1524.0 - 0.5 * 9.80665 < report["h"] < 1524.0, report
+
+
+MINI_PARAMETERS = '''\
+class Parameters:
+    """What compile_core builds its Simulator from."""
+'''
+
+MINI_SIMULATION = '''\
+"""A simulation over the kernels, as compile_core runs the model\'s."""
+import numpy as np
+
+from .kernels import shares, total
+
+
+class Simulator:
+    def __init__(self, params):
+        self.time = 0.0
+
+    def step(self, h):
+        xs = np.arange(6.0)
+        shares(xs, np.empty(6))
+        self.time += h
+
+    def run(self, t, h):
+        while self.time < t:
+            self.step(h)
+'''
+
+
+def test_the_first_compile_says_it_compiles_the_core(child):
+    """A cold cache without PARAFMU_LAZY_JIT: the first kernel called compiles the core
+    first (compile_core: its Simulator's paths), announced once with the estimate, and
+    its end; the next process loads it all, silently."""
+    package = child.writable(mini_package(child.base / "pkg"))
+    (package / "parameters.py").write_text(MINI_PARAMETERS)
+    (package / "simulation.py").write_text(MINI_SIMULATION)
+    env = child.env(child.writable(child.base / "home"), child.writable(child.base / "tmp"))
+    del env["PARAFMU_LAZY_JIT"]
+    first = child.run(env, package, fmu=False)
+    assert first["misses"] > 0 and first["result"] == pytest.approx(expected())
+    lines = first["stderr"].splitlines()
+    assert len(lines) == 2, first["stderr"]
+    assert lines[0].startswith("parafmu: compiling the numerical core (first run, about ")
+    assert lines[1].startswith("parafmu: ... done in ")
+    second = child.run(env, package, fmu=False)
+    assert second["misses"] == 0 and second["hits"] > 0, second
+    assert second["stderr"] == "" and second["result"] == first["result"]
