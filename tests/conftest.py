@@ -6,8 +6,17 @@ FMUs otherwise), ``masters`` (libcosim, Ecos) and ``slow`` (over about 5 s), set
 the test files. ``-m "not slow and not masters"`` is the quick development selection.
 """
 
-import contextlib
 import os
+
+# One OpenBLAS thread (numpy's and scipy's, and the children's, which inherit it): with
+# one per core, the many operations on tiny matrices (scipy's expm of the Dryden
+# filters, 4x4) wait on their threads, the more so on shared cores: 3.3 ms for an expm
+# instead of 0.04 ms, test_bounds_under_turbulence_cover_the_truth 143 s instead of
+# 54 s on 2 shared cores. The results are the same; set before numpy is imported, and
+# a value the caller gave stays.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import contextlib
 import signal
 import stat
 import subprocess
