@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMU is built once per test session from the working tree.
+"""Shared fixtures: each FMU is built once per test session from the working tree
+(``fmu``, ``fmu_factory(n)``, ``wind_fmu``), for every test file.
 
 Markers (pyproject.toml): ``fmu`` (builds or runs an FMU: given here to every test
 using the ``fmu`` or ``fmu_factory`` fixture, and by ``pytestmark`` to tests building
@@ -52,10 +53,20 @@ def fmu(fmu_factory) -> Path:
     return fmu_factory(2)
 
 
+@pytest.fixture(scope="session")
+def wind_fmu(tmp_path_factory) -> Path:
+    """``WindGust.fmu``, built once for the session the documented way
+    (``python -m parafmu.fmu_src.build_wind DIR``)."""
+    out = tmp_path_factory.mktemp("wind")
+    subprocess.run([sys.executable, "-m", "parafmu.fmu_src.build_wind", str(out)],
+                   check=True, capture_output=True, text=True, timeout=300)
+    return out / "WindGust.fmu"
+
+
 def pytest_collection_modifyitems(items):
     """Mark ``fmu`` every test that asks for a built FMU."""
     for item in items:
-        if {"fmu", "fmu_factory"} & set(getattr(item, "fixturenames", ())):
+        if {"fmu", "fmu_factory", "wind_fmu"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.fmu)
 
 

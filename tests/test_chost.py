@@ -18,7 +18,6 @@ import pytest
 from fmpy.fmi2 import FMU2Slave
 
 from parafmu.fmu_src import chost
-from parafmu.fmu_src.build import build_fmu
 from parafmu.fmu_src.chost import build_host, clean_env, run_host
 
 pytestmark = [pytest.mark.fmu,   # FMUs built and run in the C host
@@ -36,18 +35,9 @@ def host(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def wind_fmu(tmp_path_factory) -> Path:
-    """``WindGust.fmu``, built the documented way."""
-    out = tmp_path_factory.mktemp("wind")
-    subprocess.run([sys.executable, "-m", "parafmu.fmu_src.build_wind", str(out)],
-                   check=True, capture_output=True, text=True, timeout=300)
-    return out / "WindGust.fmu"
-
-
-@pytest.fixture(scope="module")
-def capsule_fmu(tmp_path_factory) -> Path:
-    """``CapsuleParachutes.fmu`` with two parachutes, built once for this module."""
-    return build_fmu(tmp_path_factory.mktemp("capsule"), chutes=2, progress=lambda _: None)
+def capsule_fmu(fmu) -> Path:
+    """``CapsuleParachutes.fmu`` with two parachutes (the session's, conftest.py)."""
+    return fmu
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,6 @@ from parafmu.app.masters import (MasterError, build_system, preflight, run_case_
                                  run_case_ecos, run_case_libcosim)
 from parafmu.app.ospsystem import NAMESPACE, run_osp_system, write_osp_system
 from parafmu.app.runner import IncompleteRun, run_case_fmu
-from parafmu.fmu_src.build_wind import build_wind_fmu
 from parafmu.model.parameters import replace_windfield
 
 pytestmark = [pytest.mark.masters, pytest.mark.fmu]
@@ -39,11 +38,6 @@ TOLERANCE = 1e-9
 CASES = ["case01", "case02", "case03", "case04", "case05", "case06a", "case06b", "case06c",
          "case07"]
 RUNNERS = {"libcosim": run_case_libcosim, "ecos": run_case_ecos}
-
-
-@pytest.fixture(scope="session")
-def wind_fmu(tmp_path_factory):
-    return build_wind_fmu(tmp_path_factory.mktemp("wind"))
 
 
 def recorded(names):
