@@ -167,12 +167,18 @@ def test_sweep_follows_each_mode_by_continuity():
     assert followed >= 4           # the pendulum pair (both members) and the heave
 
 
-def test_neutral_cn_alphadot_is_the_first_crossing_and_names_the_mode():
+@pytest.fixture(scope="module")
+def orion_neutral():
+    """find_neutral of the Orion-like three-canopy cluster in its cone (once: 6 s)."""
+    return find_neutral(orion(3), "flyout")
+
+
+def test_neutral_cn_alphadot_is_the_first_crossing_and_names_the_mode(orion_neutral):
     """Orion-like, three canopies in their 12 deg cone: the pendulum pair crosses first,
     near -0.05; between there and 0 every mode is stable, just beyond it is not."""
     p = orion(3)
     x = reference_state(p)
-    neutral = find_neutral(p, "flyout")
+    neutral = orion_neutral
     assert neutral.mode.startswith("pendulum") and neutral.unstable_side == "below"
     assert neutral.value == pytest.approx(-0.0514, abs=1e-3)
     for c in np.linspace(neutral.value + 1e-6, 0.0, 12):
@@ -184,14 +190,14 @@ def test_neutral_cn_alphadot_is_the_first_crossing_and_names_the_mode():
     assert abs(neutral.eigenvalue.real) <= 1e-9
 
 
-def test_rule_of_thumb_holds_at_zero_trim_angle_only():
+def test_rule_of_thumb_holds_at_zero_trim_angle_only(orion_neutral):
     """-2 C_N_alpha L / D0 (= -1.29 here) is the neutral value of a canopy swinging about
     the flow; in the 12 deg cone the first mode to go is far nearer zero."""
     rule = -2 * CN_ALPHA * LENGTH / D0
     level = orion(3, **{f"chute[{i}].alpha_trim": 0.0 for i in (1, 2, 3)})
     at_zero = find_neutral(level, "descent").value
     assert at_zero == pytest.approx(rule, rel=0.07)
-    assert abs(find_neutral(orion(3), "flyout").value) < 0.05 * abs(rule)
+    assert abs(orion_neutral.value) < 0.05 * abs(rule)
 
 
 def test_three_canopy_pendulum_frequency_matches_a_free_decay_of_the_fmu(fmu_factory):
