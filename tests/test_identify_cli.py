@@ -71,8 +71,8 @@ def test_identify_report_and_table(test_csv, tmp_path, capsys):
     assert "| `chute.CN_alpha` |" in (tmp_path / "rep" / "summary.md").read_text()
 
 
-def test_equation_error_report_and_test_csv_under_umask_077_are_private(fmu, test_csv,
-                                                                        tmp_path, capsys):
+def test_equation_error_report_and_test_csv_under_umask_077_are_private(fmu, tmp_path,
+                                                                        capsys):
     """--method ee --report: equation error has no iterations to draw (its history is
     empty); the report is written all the same. Under umask 077: simulate-test's CSV
     0600, the report folder 0700 and its files 0600; an earlier report replaced."""
@@ -84,7 +84,7 @@ def test_equation_error_report_and_test_csv_under_umask_077_are_private(fmu, tes
     with umask(0o077):
         assert main(["simulate-test", str(case), "--noise", str(NOISE), "--seed", "4",
                      "--fmu", str(fmu), "--out", str(out)]) == 0
-        assert main(["identify", str(test_csv), "--case", str(CASE), "--free", FREE,
+        assert main(["identify", str(out), "--case", str(case), "--free", FREE,
                      "--method", "ee", "--report", str(report)]) == 0
     assert "equation error" in capsys.readouterr().out
     assert mode(out) == 0o600 and read_test(out, 2).time[-1] == pytest.approx(2.0)
