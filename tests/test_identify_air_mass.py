@@ -117,6 +117,7 @@ def test_a_flights_own_parameters_get_one_copy_per_test(drops):
         identify_tests([smalls[0], larges[0]], [small_case], ["chute.CA"])
 
 
+@pytest.mark.slow   # two identifications of two tests and a report: 7-9 s
 def test_cli_identifies_several_tests(drops, tmp_path, capsys):
     import json
     import tomllib

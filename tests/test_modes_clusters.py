@@ -173,6 +173,7 @@ def orion_neutral():
     return find_neutral(orion(3), "flyout")
 
 
+@pytest.mark.slow   # with its fixture: find_neutral of the cluster, 6 s
 def test_neutral_cn_alphadot_is_the_first_crossing_and_names_the_mode(orion_neutral):
     """Orion-like, three canopies in their 12 deg cone: the pendulum pair crosses first,
     near -0.05; between there and 0 every mode is stable, just beyond it is not."""
@@ -190,6 +191,7 @@ def test_neutral_cn_alphadot_is_the_first_crossing_and_names_the_mode(orion_neut
     assert abs(neutral.eigenvalue.real) <= 1e-9
 
 
+@pytest.mark.slow   # two find_neutral, 4 s and the fixture's 6 s
 def test_rule_of_thumb_holds_at_zero_trim_angle_only(orion_neutral):
     """-2 C_N_alpha L / D0 (= -1.29 here) is the neutral value of a canopy swinging about
     the flow; in the 12 deg cone the first mode to go is far nearer zero."""
