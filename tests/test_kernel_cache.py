@@ -628,25 +628,39 @@ def test_host_numba_is_left_alone(base):
 
 
 
+#: Printed by both processes: the kernels each loaded from the cache (by module, name and
+#: signature, the same in every copy: dispatchers and the C functions) and its misses.
+LOADED = r'''
+import json, sys
+loaded, misses = set(), 0
+for name, module in list(sys.modules.items()):
+    if not name.startswith(PREFIX):
+        continue
+    for obj in vars(module).values():
+        if hasattr(obj, "stats") and hasattr(obj, "py_func"):
+            misses += sum(obj.stats.cache_misses.values())
+            where = obj.py_func.__module__.rpartition(".")[2] + "." + obj.py_func.__qualname__
+            loaded |= {f"{where}{sig}" for sig in obj.stats.cache_hits}
+    for (fn, signature), cfunc in getattr(module, "_C_FUNCTIONS", {}).items():
+        if cfunc.cache_hits:
+            loaded.add(f"C {fn.__module__.rpartition('.')[2]}.{fn.__qualname__} {signature}")
+report["loaded"], report["misses"] = sorted(loaded), misses
+print(json.dumps(report))
+'''
+
 PACKAGE_FIRST = r'''
 from parafmu.model import jit
 jit.compile_core()   # what parafmu build does
-'''
+PREFIX, report = "parafmu.model.", {}
+''' + LOADED
 
 FMU_SECOND = r'''
-import json, sys, fmpy
+import sys, fmpy
 r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.01)
 imported = sorted(m for m in sys.modules if m.startswith("parafmu."))
 assert not imported, f"the package was imported: {imported}"
-misses = hits = 0
-for name, module in list(sys.modules.items()):
-    if name.startswith("_parafmu_core_"):
-        for obj in vars(module).values():
-            if hasattr(obj, "stats") and hasattr(obj, "py_func"):
-                misses += sum(obj.stats.cache_misses.values())
-                hits += sum(obj.stats.cache_hits.values())
-print(json.dumps(dict(h=float(r["h"][-1]), misses=misses, hits=hits)))
-'''
+PREFIX, report = "_parafmu_core_", {"h": float(r["h"][-1])}
+''' + LOADED
 
 
 def session_core_cache(monkeypatch) -> Path:
@@ -664,17 +678,19 @@ def session_core_cache(monkeypatch) -> Path:
 
 
 @pytest.mark.slow
-def test_fmu_loads_the_core_cache_the_package_loads_whole(fmu, tmp_path, monkeypatch):
-    """The whole core in one cache for the package and the FMU's copy: a copy of this
-    session's kernel folder, in a fresh cache root, is loaded whole by a process of the
-    package (compile_core, as parafmu build: nothing compiled, nothing added, nothing
-    said), then by an fmpy process running the FMU, which imports its own copy under its
-    own name: it compiles nothing either (no cache miss, no file added, nothing said).
-    Each file serves both copies, whichever wrote it; the cache files are named and
-    their data written apart from the copy's import name (model/jit.py), which
+def test_fmu_loads_what_the_package_compiles(fmu, tmp_path, monkeypatch):
+    """The whole core, one cache for the package and the FMU's copy. A copy of this
+    session's kernel folder, in a fresh cache root, is loaded by a process of the
+    package running compile_core (as parafmu build): nothing compiled, nothing added,
+    nothing said; the kernels it loads (by name and signature) are those compile_core
+    compiles and saves on a cold cache. Then an fmpy process runs the FMU, which
+    imports its own copy under its own name: it compiles nothing either (no cache miss,
+    no file added, nothing said), and every kernel it loads is one of those: after
+    parafmu build on a cold cache the FMU's first run compiles nothing. (The cache
+    files are named and written apart from the copy's import name, model/jit.py, which
     test_another_copy_under_another_name_compiles_nothing and
-    test_model_kernels_shared_by_the_package_and_the_fmu_copy check from a cold cache.
-    (Compiling the whole core cold again here would take minutes: a cold cache is
+    test_model_kernels_shared_by_the_package_and_the_fmu_copy check from a cold cache;
+    compiling the whole core cold once more here would take minutes: a cold cache is
     compiled once, by the first kernel the test session calls.)"""
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PARAFMU_LAZY_JIT")}
     env.update(PARAFMU_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path))
@@ -686,14 +702,19 @@ def test_fmu_loads_the_core_cache_the_package_loads_whole(fmu, tmp_path, monkeyp
     first = subprocess.run([sys.executable, "-c", PACKAGE_FIRST], capture_output=True,
                            text=True, timeout=1800, env=env, cwd=str(tmp_path))
     assert first.returncode == 0, first.stderr
+    package = json.loads(first.stdout.strip().splitlines()[-1])
     assert "parafmu: compiling" not in first.stderr, first.stderr
+    assert package["misses"] == 0, package
+    assert any(name.startswith("C cstep._step ") for name in package["loaded"]), package
     assert {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()} == files
     second = subprocess.run([sys.executable, "-c", FMU_SECOND, str(fmu)], capture_output=True,
                             text=True, timeout=600, env=env, cwd=str(tmp_path))
     assert second.returncode == 0, second.stderr
     report = json.loads(second.stdout.strip().splitlines()[-1])
     assert "parafmu: compiling" not in second.stderr, second.stderr
-    assert report["misses"] == 0 and report["hits"] > 0, report
+    assert report["misses"] == 0 and report["loaded"], report
+    assert set(report["loaded"]) <= set(package["loaded"]), (
+        sorted(set(report["loaded"]) - set(package["loaded"])))
     assert {p.name: p.stat().st_mtime_ns for p in kernels.iterdir()} == files
     # the default system released at rest at 1524 m (5,000 ft): after 1 s it has
     # fallen, less than in free fall (drag and the risers only hold the capsule back)
