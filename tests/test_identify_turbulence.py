@@ -4,6 +4,8 @@ bounds widen on the residuals turbulence leaves, and the bounds from the model w
 the turbulence's intensity (process_noise) cover the truth."""
 
 import dataclasses
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +107,20 @@ def test_corrected_bounds_widen_under_turbulence(wind_case, fmu):
     assert np.all(est.std / est.crb > 1.3), est.std / est.crb
 
 
+#: What :func:`_turbulent_drop` works on, set before its processes are forked.
+_DROPS: dict = {}
+
+
+def _turbulent_drop(seed: int):
+    """One turbulent drop of seed ``seed`` identified: (converged, bounds, values, std)."""
+    case, fmu, sensors = _DROPS["case"], _DROPS["fmu"], _DROPS["sensors"]
+    noise_rng, turb_rng = seed_streams(seed)
+    run = truth_run(case, fmu, turbulence_input(case, 0.1, turb_rng))
+    est = identify(add_noise(run, sensors, case.step, noise_rng), case, FREE, start="case",
+                   turbulence=0.1)
+    return est.converged, est.bounds, est.values, est.std
+
+
 @pytest.mark.slow
 def test_bounds_under_turbulence_cover_the_truth(wind_case, fmu):
     """30 turbulent drops (sigma_w = 0.1 m/s) through the FMU, identified with the
@@ -117,14 +133,16 @@ def test_bounds_under_turbulence_cover_the_truth(wind_case, fmu):
                       case.params.chutes[0].CA])
     sensors = read_noise(EXAMPLES / "noise_drop06.toml") + [Sensor("chute[1].tension", 50.0,
                                                                     50.0)]
+    _DROPS.update(case=case, fmu=fmu, sensors=sensors)
+    # two processes (forked: the drop's data are inherited, not sent): the seeds are
+    # independent, and the tests run one at a time on a 2-core machine
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+        drops = list(pool.map(_turbulent_drop, range(30)))
     z = []
-    for seed in range(30):
-        noise_rng, turb_rng = seed_streams(seed)
-        run = truth_run(case, fmu, turbulence_input(case, 0.1, turb_rng))
-        est = identify(add_noise(run, sensors, case.step, noise_rng), case, FREE,
-                       start="case", turbulence=0.1)
-        assert est.converged and "turbulence of sigma_w = 0.1 m/s" in est.bounds
-        z.append((est.values - truth) / est.std)
+    for seed, (converged, bounds, values, std) in enumerate(drops):
+        assert converged and "turbulence of sigma_w = 0.1 m/s" in bounds, seed
+        z.append((values - truth) / std)
     z = np.abs(np.array(z))
     assert np.sum(np.all(z < 3.0, axis=1)) >= 27, z
     rms = np.sqrt(np.mean(z ** 2, axis=0))

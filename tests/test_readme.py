@@ -103,14 +103,12 @@ def test_the_pages_have_blocks_that_run():
         assert counts[name] >= 1, name
 
 
-@pytest.mark.slow
-@pytest.mark.fmu
-@pytest.mark.masters
-@pytest.mark.parametrize("page", [p for p in PAGES if runnable(p)], ids=_name)
-def test_blocks_run(page, tmp_path):
+def run_page(page: Path, folder: Path) -> str | None:
+    """Run ``page``'s blocks in order in ``folder``; None, or what the first failing
+    block printed."""
     bindir = Path(sys.executable).parent
     for name in ("cases", "benchmarks", "identify"):
-        (tmp_path / name).symlink_to(ROOT / name)
+        (folder / name).symlink_to(ROOT / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
     for line, language, code in runnable(page):
         if language == "bash":
@@ -118,11 +116,38 @@ def test_blocks_run(page, tmp_path):
             command = ["bash", "-e", "-c", code]
         else:
             command = [sys.executable, "-c", code]
-        done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True,
+        done = subprocess.run(command, cwd=folder, env=env, capture_output=True, text=True,
                               timeout=900)
-        assert done.returncode == 0, (
-            f"{_name(page)} line {line} ({language}) exited {done.returncode}:\n{code}\n"
-            f"--- stdout\n{done.stdout[-3000:]}\n--- stderr\n{done.stderr[-3000:]}")
+        if done.returncode != 0:
+            return (f"{_name(page)} line {line} ({language}) exited {done.returncode}:\n"
+                    f"{code}\n--- stdout\n{done.stdout[-3000:]}\n--- stderr\n"
+                    f"{done.stderr[-3000:]}")
+    return None
+
+
+@pytest.fixture(scope="module")
+def page_runs(request, tmp_path_factory) -> dict:
+    """Every page this session tests, run two at a time (a page's blocks in order, in a
+    folder of its own): the blocks mostly wait on child processes, and the tests run
+    one at a time on a 2-core machine."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    pages = {item.callspec.params["page"] for item in request.session.items
+             if getattr(item, "originalname", None) == "test_blocks_run"}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = {page: pool.submit(run_page, page,
+                                     tmp_path_factory.mktemp(_name(page).replace("/", "-")))
+                   for page in sorted(pages)}
+        return {page: future.result() for page, future in futures.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.fmu
+@pytest.mark.masters
+@pytest.mark.parametrize("page", [p for p in PAGES if runnable(p)], ids=_name)
+def test_blocks_run(page, page_runs):
+    failure = page_runs[page]
+    assert failure is None, failure
 
 
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
