@@ -178,6 +178,7 @@ def test_bounds_option(test_csv, capsys):
     assert 0.2 < out["estimates"]["chute.CN_alphadot"]["value"] < 0.4
 
 
+@pytest.mark.slow
 def test_turbulence_option_says_which_bounds_it_prints(test_csv, capsys):
     """The case-6 drop identified as if flown through turbulence: its aerodynamics (at
     a fixed q, the angles from the geometry) do not see the air's motion, so the

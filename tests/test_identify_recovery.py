@@ -59,6 +59,7 @@ def test_equation_error_start_values_within_20_percent(drop):
         assert result.normal_r2 > 0.9          # measured 0.96: the swing's force shows
 
 
+@pytest.mark.slow
 def test_over_30_seeds_the_bounds_are_honest_and_unbiased(drop):
     """The sample spread of the estimates lies within 0.5x..2x the mean corrected
     bound, and their mean within 1 % of the truth (measured in 3.5 to 8 s on the
