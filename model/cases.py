@@ -25,6 +25,7 @@ TOML syntax, wrong types and shapes and out-of-range values alike.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -198,9 +199,16 @@ def _strings(where: str, value) -> list:
 
 
 def _unknown(where: str, keys, allowed) -> None:
-    extra = sorted(set(keys) - set(allowed))
+    """Refuse the first key of ``keys`` not in ``allowed``: with the nearest accepted
+    keys when one is close (a typo), else with every accepted key."""
+    extra = sorted(set(keys) - set(allowed), key=str)
     if extra:
-        raise CaseError(f"{where} {extra[0]}: unknown key (accepted: {', '.join(sorted(allowed))})")
+        key = str(extra[0])
+        near = difflib.get_close_matches(key, sorted(allowed), n=2, cutoff=0.6)
+        if near:
+            raise CaseError(f"{where} {key}: unknown key (did you mean "
+                            f"{' or '.join(near)}?; docs/case-files.md lists every key)")
+        raise CaseError(f"{where} {key}: unknown key (accepted: {', '.join(sorted(allowed))})")
 
 
 def _bound_text(reading: Reading, x: float, meta: dict, low: float, high: float,

@@ -90,6 +90,29 @@ def test_bad_case_files_name_the_key(tmp_path, text, message):
     assert "case.toml" in str(info.value)
 
 
+@pytest.mark.parametrize("text, hint", [
+    ("[chute]\naera = \"1 m**2\"", "[chute] aera: unknown key (did you mean area?; "
+                                      "docs/case-files.md lists every key)"),
+    ("[capsule]\nmas = \"1 kg\"", "[capsule] mas: unknown key (did you mean mass?;"),
+    ("[chute]\nriser_stifness = \"1e5 N/m\"", "(did you mean riser_stiffness?;"),
+    ("[atmosphere]\nmodle = \"us1976\"", "[atmosphere] modle: unknown key (did you mean model?;"),
+])
+def test_a_typo_in_a_key_names_the_nearest(tmp_path, text, hint):
+    """A key close to an accepted one is a typo: the error names the nearest keys, not
+    the group's whole list."""
+    with pytest.raises(CaseError) as info:
+        load_case(write(tmp_path, text))
+    assert hint in str(info.value) and "accepted:" not in str(info.value)
+
+
+def test_a_key_near_none_lists_the_accepted_keys(tmp_path):
+    with pytest.raises(CaseError) as info:
+        load_case(write(tmp_path, "[capsule]\nweight = \"1 lbf\""))
+    message = str(info.value)
+    assert "did you mean" not in message
+    assert "[capsule] weight: unknown key (accepted: " in message and "mass" in message
+
+
 def test_expected_tolerance_defaults_to_the_stated_digits(tmp_path):
     c = load_case(write(tmp_path, '[expected.q]\nfigure = "q_start"\nvalue = "1.198 psf"\n'))
     (e,) = c.expected
