@@ -56,7 +56,11 @@ def sweep_values(text: str) -> np.ndarray:
     if count < 1:
         raise ValueError(f"--values {text!r}: COUNT = {parts[2]!r} must be a whole number "
                          f">= 1; {form}")
-    return np.linspace(start, stop, count)
+    values = np.linspace(start, stop, count)
+    # a grid point meant as zero comes out a rounding away from it (-0.2:0.4:13 gives
+    # 2.8e-17): it is zero
+    values[np.abs(values) <= 1e-12 * max(abs(start), abs(stop))] = 0.0
+    return values
 
 
 def add_parsers(sub) -> None:

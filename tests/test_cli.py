@@ -150,6 +150,20 @@ def test_sweep_values_errors_say_the_form(capsys, values, text):
                    "-0.2 to 0.4)")
 
 
+@pytest.mark.parametrize("values, zero_at", [("-0.2:0.4:13", 4), ("-1:1:11", 5),
+                                             ("-0.3:0.1:5", 3)])
+def test_sweep_grid_has_its_zero_exactly(values, zero_at):
+    """A grid through zero holds 0.0 itself, not the rounding linspace leaves there
+    (2.8e-17 for -0.2:0.4:13, printed as such in the sweep table); the other points
+    are linspace's."""
+    from parafmu.linearize.cli import sweep_values
+
+    start, stop, count = (float(v) for v in values.split(":"))
+    grid, plain = sweep_values(values), np.linspace(start, stop, int(count))
+    assert grid[zero_at] == 0.0 and abs(plain[zero_at]) < 1e-15
+    assert np.array_equal(np.delete(grid, zero_at), np.delete(plain, zero_at))
+
+
 def test_a_missing_case_file_is_one_line(capsys, tmp_path):
     err = one_line_error(*run(capsys, "run", str(tmp_path / "nope.toml"))[::2])
     assert err.startswith(f"parafmu run: error: {tmp_path / 'nope.toml'}: ")
