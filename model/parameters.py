@@ -647,6 +647,20 @@ def _check_reefing(prefix: str, chute: "ChuteParameters") -> None:
         raise ParameterError(f"{prefix}.CA", chute.CA,
                              f"> 0 with {prefix}.reef_stages = {chute.reef_stages}: the "
                              "reefed stages' drag areas are shares of the full canopy's C_A S0")
+    # a disreef opens the canopy: (C_A S)_k = reef<k>_ratio * reef<k>_CA * S0 never
+    # shrinks from one stage to the next (equal stages, as the defaults are, are allowed)
+    for k in range(1, chute.reef_stages):
+        ratio, ca = reef_field(k, "ratio"), reef_field(k, "CA")
+        after, after_ca = reef_field(k + 1, "ratio"), reef_field(k + 1, "CA")
+        area = getattr(chute, ratio) * getattr(chute, ca)
+        if getattr(chute, after) * getattr(chute, after_ca) < area:
+            raise ParameterError(
+                f"{prefix}.{after}", getattr(chute, after),
+                f">= {area / getattr(chute, after_ca):.6g} with {prefix}.{ratio} = "
+                f"{getattr(chute, ratio):g}, {prefix}.{ca} = {getattr(chute, ca):g} and "
+                f"{prefix}.{after_ca} = {getattr(chute, after_ca):g}: a disreef opens the "
+                f"canopy, its drag area ratio x C_A x S0 never shrinking from stage {k} to "
+                f"stage {k + 1}")
     stretch = line_stretch(chute)
     # the end of the transition into stage 1: the initial inflation, or line stretch
     end = chute.fill_start + chute.fill_time if chute.fill_start >= 0.0 else stretch

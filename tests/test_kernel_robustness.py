@@ -327,10 +327,11 @@ def test_random_parameter_sets_keep_the_invariant():
                 else result.name
             chute = result.name.partition(".")[0]
             # the checks across values name the value that depends on the others: a
-            # flyout on the equilibrium, a disreef time (or C_A) on a reefing schedule
+            # flyout on the equilibrium, a disreef time (or C_A) on a reefing schedule,
+            # a stage's area ratio on the stage before it
             assert named in values or named in TABLES or result.name in (
                 "init.equilibrium",) or result.name.endswith("init_flyout") or (
-                result.name.endswith(("_disreef", ".CA"))
+                result.name.endswith(("_disreef", ".CA", "_ratio"))
                 and f"{chute}.reef_stages" in values), (values, result)
     # the draws exercise all three outcomes
     assert all(count >= 10 for count in counts.values()), counts

@@ -216,6 +216,11 @@ BAD = [
      "[chute] reef1_disreef = 2.5 s: not accepted: >= 3 [s] (an absolute time): the stages "
      "disreef in order, each once the transition into it has ended (the initial inflation "
      "ends at t = 3 s)"),
+    # stage 2 reefed tighter than stage 1: the "disreef" would shrink the drag area
+    ({"reef_stages": 2, "reef1_ratio": 0.3, "reef2_ratio": 0.1}, "chute[1].reef2_ratio",
+     ">= 0.3 with chute[1].reef1_ratio = 0.3, chute[1].reef1_CA = 0.85 and "
+     "chute[1].reef2_CA = 0.85: a disreef opens the canopy",
+     "[chute] reef2_ratio = 0.1: not accepted: >= 0.3 with reef1_ratio = 0.3"),
     # the reefed drag areas are shares of the full one: it must not be 0
     ({"reef_stages": 1, "CA": 0.0}, "chute[1].CA", "> 0 with chute[1].reef_stages = 1",
      "[chute] CA = 0.0: not accepted: > 0 with reef_stages = 1"),
