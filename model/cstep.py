@@ -1,9 +1,8 @@
 """The communication step as a C function: what the FMU's binary calls in fmi2DoStep.
 
-``step(buffers, dims, t, h) -> int32`` is a numba ``cfunc`` with the step of
-:func:`.integrator.advance` compiled into it (not called: a call would pass its
-thirteen arrays field by field): the binary calls it through its address with no
-Python in between. ``buffers`` holds pointers to the float64 arrays of one
+``step(buffers, dims, t, h) -> int32`` is a numba ``cfunc`` that calls the step of
+:func:`.integrator.advance` (:func:`.integrator.step_into`, the one compiled step):
+the binary calls it through its address with no Python in between. ``buffers`` holds pointers to the float64 arrays of one
 :class:`.simulation.Simulator` (in :data:`BUFFERS` order), ``dims`` their shapes
 (:func:`simulator_buffers` or :func:`pack` writes both). Each call computes exactly the
 step it is asked for. It returns

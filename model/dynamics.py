@@ -407,23 +407,18 @@ def accelerations(glob, chutes, work, acc):
     acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, glob[G.environment_gravity] + p2 / m0
 
 
-@inline
-def evaluate_loads(t, X, r, u, glob, chutes, tables, work, acc, matrix):
-    """Loads, tensions and accelerations at (t, X[r], u), into the scratch arrays (inlined
-    into the integrator's stages, :func:`rhs_row`; compiled on its own for every other
-    caller as :func:`evaluate_row`)."""
+@kernel
+def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
+    """Loads, tensions and accelerations at (t, X[r], u), into the scratch arrays.
+
+    The model's one body, compiled once with the helpers above inlined into it; every
+    caller passes a variable row (``variable(r)``, not a constant: numba compiles a
+    kernel once per constant argument)."""
+    X, u, glob, chutes, tables = borrow(X), borrow(u), borrow(glob), borrow(chutes), borrow(tables)
+    work, acc, matrix = borrow(work), borrow(acc), borrow(matrix)
     canopy_loads(t, X, r, u, glob, chutes, tables, work)
     riser_tensions(X, r, glob, chutes, work, matrix)
     accelerations(glob, chutes, work, acc)
-
-
-@kernel
-def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
-    """:func:`evaluate_loads` compiled once, called with a variable row (``variable(r)``,
-    not a constant: numba compiles a kernel once per constant argument)."""
-    X, u, glob, chutes, tables = borrow(X), borrow(u), borrow(glob), borrow(chutes), borrow(tables)
-    work, acc, matrix = borrow(work), borrow(acc), borrow(matrix)
-    evaluate_loads(t, X, r, u, glob, chutes, tables, work, acc, matrix)
 
 
 @inline
