@@ -26,6 +26,7 @@ from urllib.parse import quote
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from ..model.files import atomic_file
 from .masters import (CAPSULE, MasterError, _libcosim, _libcosim_error, _recorded,
                       build_system, preflight, run_libcosim_execution)
 
@@ -75,9 +76,8 @@ def write_osp_system(path, capsule_fmu, wind_fmu, case) -> Path:
         ET.SubElement(connection, q("Variable"), simulator=sink, name=input_)
     text = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
         indent="  ", encoding="utf-8")
-    partial = path.with_name(f".{path.name}.partial")
-    partial.write_bytes(text)
-    os.replace(partial, path)
+    with atomic_file(path, "wb") as out:
+        out.write(text)
     return path
 
 
