@@ -78,6 +78,10 @@ def add_parsers(sub) -> None:
         p.add_argument("--tolerance", type=float, default=None,
                        help="largest accepted trim residual, relative to each body's "
                             "force scale (default 1e-9)")
+        p.add_argument("--stage", type=int, default=None,
+                       help="the configuration of canopies that inflate or reef: reefed "
+                            "stage K (1 .. the most reef_stages + 1, the last full open); "
+                            "default full open")
         if name == "linearize":
             p.add_argument("--out", help="write A, B, C, D and the signal names (.npz)")
         if name == "sweep":
@@ -126,46 +130,61 @@ def _command(args) -> int:
     from .modes import linearize, modes, modes_table
     from .trim import TOLERANCE, trim
 
+    from .configuration import configured
+
     case = load_case(args.case)
     kind = args.kind or default_kind(case.params)
     tolerance = TOLERANCE if args.tolerance is None else args.tolerance
+    try:
+        configuration = configured(case.params, args.stage)[1]
+    except ValueError as exc:
+        print(f"parafmu {args.command}: --stage: {exc}", file=sys.stderr)
+        return 2
     if args.command == "sweep":
         from .sweep import find_neutral, sweep, sweep_figure
-        table = sweep(case.params, sweep_values(args.values), kind, tolerance=tolerance)
+        table = sweep(case.params, sweep_values(args.values), kind, tolerance=tolerance,
+                      stage=args.stage)
         if args.figure:
             sweep_figure(table, args.figure)
         try:
-            neutral = find_neutral(case.params, kind, tolerance=tolerance)
+            neutral = find_neutral(case.params, kind, tolerance=tolerance, stage=args.stage)
             extra = {"neutral_CN_alphadot": neutral.value, "neutral_mode": neutral.mode,
-                     "unstable": f"{neutral.unstable_side} the neutral value"}
+                     "unstable": f"{neutral.unstable_side} the neutral value",
+                     "design": "stable" if neutral.design_stable else "unstable"}
         except ValueError as exc:
             extra = {"neutral_CN_alphadot": None, "neutral_search": str(exc)}
+        extra["configuration"] = configuration
         _print(table.drop(columns=["pattern"]), args.json, extra)
         return 0
     if args.command == "margins":
         import pandas as pd
         from .margins import margins
-        m = margins(case.params, kind, tolerance=tolerance)
+        m = margins(case.params, kind, tolerance=tolerance, stage=args.stage)
         frame = pd.DataFrame([
-            ("gain margin on aerodynamic stiffness", m.gain_margin, "factor"),
+            ("gain margin (every C_N_alpha and C_N_alphadot scaled)", m.gain_margin,
+             "factor"),
             ("phase margin", m.phase_margin, "deg"),
             ("crossover frequency", m.crossover, "rad/s"),
             ("delay margin (tolerable aerodynamic lag)", m.delay_margin, "s"),
-            ("C_N_alpha limit (swing unstable below)", m.cn_alpha_limit, "1/rad"),
+            ("C_N_alpha limit (a pole unstable below)", m.cn_alpha_limit, "1/rad"),
             ("C_N_alphadot limit (a mode unstable beyond)", m.cn_alphadot_limit, "1")],
             columns=["margin", "value", "unit"])
-        extra = {"case": case.id, "kind": kind}
-        if m.cn_alphadot_mode:
-            extra["C_N_alphadot limit mode"] = m.cn_alphadot_mode
+        extra = {"case": case.id, "kind": kind, "configuration": configuration}
+        for label, mode in (("gain margin mode", m.gain_margin_mode),
+                            ("C_N_alpha limit mode", m.cn_alpha_mode),
+                            ("C_N_alphadot limit mode", m.cn_alphadot_mode)):
+            if mode:
+                extra[label] = mode
         if m.failures:
             extra["not found"] = m.failures
         _print(frame, args.json, extra)
         return 0
-    point = trim(case.params, kind, tolerance=tolerance)
+    point = trim(case.params, kind, tolerance=tolerance, stage=args.stage)
+    said = {"case": case.id, "kind": kind, "configuration": configuration}
     if args.command == "trim":
-        _print(point.table(), args.json, {"case": case.id, "kind": kind})
+        _print(point.table(), args.json, said)
     elif args.command == "modes":
-        _print(modes_table(modes(point)), args.json, {"case": case.id, "kind": kind})
+        _print(modes_table(modes(point)), args.json, said)
     else:
         sys_ = linearize(point)
         if args.out:
@@ -175,6 +194,6 @@ def _command(args) -> int:
         import pandas as pd
         lam = np.linalg.eigvals(sys_.A)
         frame = pd.DataFrame({"eigenvalue": lam})
-        _print(frame, args.json, {"case": case.id, "kind": kind, "states": sys_.nstates,
+        _print(frame, args.json, {**said, "states": sys_.nstates,
                                   "inputs": sys_.ninputs, "outputs": sys_.noutputs})
     return 0

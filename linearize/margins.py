@@ -20,14 +20,24 @@ coefficient fed back is their mean, u = −(1/N)·Σ_i [C_Nα,i·α_i + C_Nα̇,
 (V_i from canopy i's dynamic pressure and density): for a cluster swinging as one it
 is each canopy's own law (for the rigid geometric pendulum G_α = −b/s² with
 b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). ``control.stability_margins``
-of L (its exact frequency response on 10⁻³…10³ rad/s) gives the gain margin on the aerodynamic stiffness, the phase margin and its
-crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates.
-The parameter margins are the values of C_Nα and C_Nα̇ where the full model turns
-unstable: C_Nα where the least-damped swing mode's ζ changes sign (root finding),
-C_Nα̇ where any mode first crosses into the right half-plane
-(:func:`.sweep.find_neutral`, which names it). Each is searched on its own after the
-loop's margins: a search that fails leaves its margin NaN and says why in
-``Margins.failures``, and what was computed before it is kept.
+of L (its exact frequency response on 10⁻³…10³ rad/s) gives the phase margin and its
+crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates. That
+one loop on the canopies' mean C_N stands for a cluster only in the patterns where
+they swing as one: in a cone's m = 1 swing the canopies' angles cancel in the mean,
+and the tangential patterns (yaw, scissors) do not enter it at all. So the margins on
+the aerodynamic gain are parameter margins of the full model, every pole of the
+motion counted (:mod:`.crossing`):
+
+* the **gain margin**: the factor k on every canopy's C_Nα and C_Nα̇ together at
+  which the first pole crosses into the right half-plane (scanned from 1 down to 0
+  and up to 2; ``inf`` when none crosses), with the mode;
+* the **C_Nα limit**: the C_Nα, on every canopy, below which a pole is unstable,
+  scanned down from the design value with trims that exist;
+* the **C_Nα̇ limit**: the neutral C_Nα̇ of :func:`.sweep.find_neutral`, with its mode.
+
+Each search is made on its own after the loop's margins: a search that fails leaves
+its margin NaN and says why in ``Margins.failures``, and what was computed before it
+is kept.
 """
 
 from __future__ import annotations
@@ -37,15 +47,16 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
-from scipy.optimize import brentq
 
 from parafmu.model.choices import AeroAngle
 from parafmu.model import layout
 from parafmu.model.atmosphere import density
 
 from .modes import linearize
-from .sweep import find_neutral, least_damped_swing
+from .crossing import Crossing, NoCrossing, first_crossing
+from .sweep import find_neutral
 from .system import turning_to_inertial
+from .configuration import configured
 from .trim import TOLERANCE, trim
 
 
@@ -54,7 +65,7 @@ class Margins:
     """Margins of the aerodynamic loop (see the module text)."""
 
     loop: object               # control.StateSpace of L(s)
-    gain_margin: float         # factor on the aerodynamic stiffness (inf: none)
+    gain_margin: float         # factor on every C_Nα and C_Nα̇ (inf: none in 0..2)
     phase_margin: float        # deg
     crossover: float           # rad/s, where |L| = 1
     delay_margin: float        # s
@@ -62,6 +73,8 @@ class Margins:
     cn_alphadot_limit: float   # C_Nα̇ at which a mode turns unstable (NaN: not found)
     cn_alphadot_mode: str = ""  # the mode that turns unstable there
     failures: dict = field(default_factory=dict)   # margin name -> why it is NaN
+    gain_margin_mode: str = ""   # the mode that turns unstable at the gain margin
+    cn_alpha_mode: str = ""      # the mode that turns unstable at the C_Nα limit
 
 
 def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
@@ -137,12 +150,36 @@ def _mean_coefficient_gains(params, y, positions) -> np.ndarray:
     return gains
 
 
-def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE) -> Margins:
+def _scaled(params, factor, fields_=("CN_alpha", "CN_alphadot")):
+    """Every canopy's ``fields_`` multiplied by ``factor``."""
+    return params.with_values({f"chute[{i}].{name}": factor * getattr(c, name)
+                               for i, c in enumerate(params.chutes, 1) for name in fields_})
+
+
+def _cn_alpha(params, value):
+    return params.with_values({f"chute[{i}].CN_alpha": float(value)
+                               for i in range(1, params.n_chutes + 1)})
+
+
+#: The aerodynamic gain's scan: down to 0 and up to GAIN_ABOVE, in steps of GAIN_STEP.
+GAIN_STEP, GAIN_ABOVE = 0.05, 2.0
+
+
+def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE,
+            stage=None) -> Margins:
     """Gain, phase and delay margins of the aerodynamic loop, and parameter margins.
 
-    The loop's margins come first (a failed trim there raises); the parameter margins
-    are searched after, each on its own: one that fails is NaN, its reason in
-    ``failures``, and the others are kept.
+    The loop's phase and delay margins come first (a failed trim there raises); the
+    gain margin and the parameter margins are searched after, each on its own
+    (:func:`.crossing.first_crossing`, every pole of the motion, real ones included):
+    one that fails is NaN, its reason in ``failures``, and the others are kept.
+
+    * gain margin: the factor k on every canopy's C_Nα and C_Nα̇ together (scanned
+      from 1 down to 0 and up to 2) at which the first pole crosses, and its mode;
+      ``inf`` when none crosses there;
+    * C_Nα limit: the C_Nα (on every canopy) below which a pole is unstable, scanned
+      down from the design value with trims that exist;
+    * C_Nα̇ limit: :func:`.sweep.find_neutral`.
 
     Parameters
     ----------
@@ -154,46 +191,56 @@ def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE) 
         The horizontal unit vector of the swing's plane (default East).
     tolerance : float
         The trims' relative tolerance.
+    stage : int, optional
+        The configuration of canopies that inflate or reef (default full open).
 
     Returns
     -------
     Margins
         Gain margin (factor), phase margin [deg], crossover [rad/s], delay margin [s],
-        the C_Nα and C_Nα̇ limits and, for any margin not found, why.
+        the C_Nα and C_Nα̇ limits, the mode at each and, for any margin not found, why.
     """
+    params = configured(params, stage)[0]
     loop, _ = loop_transfer_function(params, kind, plane, tolerance)
     omega = np.logspace(-3, 3, 40001)
-    gm, pm, _, wcg, wcp, _ = control.stability_margins(control.frd(loop, omega))
-    gm = float(gm) if gm is not None and np.isfinite(gm) else math.inf
+    _, pm, _, _, wcp, _ = control.stability_margins(control.frd(loop, omega))
     delay = math.radians(pm) / wcp if wcp and np.isfinite(wcp) and wcp > 0 else math.inf
-    failures = {}
-
-    def zeta(value, field_):
-        p = params.with_values({f"chute[{i}].{field_}": value
-                                for i in range(1, params.n_chutes + 1)})
-        return least_damped_swing(p, kind, tolerance).zeta
-
-    cna_limit = math.nan
+    failures, found = {}, {}
+    design_cna = float(np.mean([c.CN_alpha for c in params.chutes]))
+    searches = {
+        "gain_margin": (lambda k: _scaled(params, k), 1.0, 0.0, GAIN_ABOVE, GAIN_STEP,
+                        "the factor on C_N_alpha and C_N_alphadot"),
+        "cn_alpha_limit": (lambda v: _cn_alpha(params, v), design_cna, -abs(design_cna),
+                           design_cna, abs(design_cna) / 20 or 0.01, "C_N_alpha")}
+    for key, (family, start, below, above, step, name) in searches.items():
+        try:
+            found[key] = first_crossing(family, start, below, above, step, kind, tolerance,
+                                        name)
+        except NoCrossing as exc:
+            if key == "gain_margin" and "no trim" not in str(exc) and "unstable" not in str(exc):
+                found[key] = None          # stable for every factor scanned: no margin
+            else:
+                failures[key] = str(exc)
+        except Exception as exc:           # a trim or a search failed: say so, keep the rest
+            failures[key] = f"{type(exc).__name__}: {exc}"
     try:
-        chute = params.chutes[0]
-        low, high = -abs(chute.CN_alpha), abs(chute.CN_alpha)
-        z_low, z_high = zeta(low, "CN_alpha"), zeta(high, "CN_alpha")
-        if z_low * z_high < 0:
-            cna_limit = brentq(lambda v: zeta(v, "CN_alpha"), low, high, xtol=1e-10)
-        else:
-            failures["cn_alpha_limit"] = (
-                f"zeta of the least-damped swing mode keeps its sign for C_N_alpha within "
-                f"±{high:g} ({z_low:.3g} at {low:g}, {z_high:.3g} at {high:g})")
-    except Exception as exc:      # a trim or a search failed: say so, keep the rest
-        failures["cn_alpha_limit"] = f"{type(exc).__name__}: {exc}"
-    cnad_limit, cnad_mode = math.nan, ""
-    try:
-        neutral = find_neutral(params, kind, tolerance=tolerance)
-        cnad_limit, cnad_mode = neutral.value, neutral.mode
+        found["cn_alphadot_limit"] = find_neutral(params, kind, tolerance=tolerance)
     except Exception as exc:
         failures["cn_alphadot_limit"] = f"{type(exc).__name__}: {exc}"
-    return Margins(loop, gm, float(pm), float(wcp), delay, float(cna_limit),
-                   float(cnad_limit), cnad_mode, failures)
+
+    def value(key, missing=math.nan):
+        crossing = found.get(key, missing)
+        return crossing.value if isinstance(crossing, Crossing) else (
+            math.inf if key in found else missing)
+
+    def mode(key):
+        crossing = found.get(key)
+        return crossing.mode if isinstance(crossing, Crossing) else ""
+
+    return Margins(loop, value("gain_margin"), float(pm), float(wcp), delay,
+                   value("cn_alpha_limit"), value("cn_alphadot_limit"),
+                   mode("cn_alphadot_limit"), failures, mode("gain_margin"),
+                   mode("cn_alpha_limit"))
 
 
 def delayed_loop_poles(loop, delay: float, order: int = 8) -> np.ndarray:

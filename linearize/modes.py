@@ -47,14 +47,17 @@ the member ``a``/``b`` of a degenerate pair, 0 < m < N/2):
 
 A class holds as many modes as it has states (the system pendulum, the canopies'
 own swing relative to the flow, their overdamped companions): after the first,
-modes of one name are numbered ``#2``, ``#3`` …, oscillatory before real, slower first.
+modes of one name are numbered ``#2``, ``#3`` …: oscillatory before real, the least
+damped oscillation first (so the plain ``pendulum`` is a cluster's classic swing, the
+one that lasts, and a slower, heavily damped companion is ``#2``), real ones slower
+first.
 
-Left out: the poles slower than 1e-3 rad/s (time constants beyond 1000 s, longer than
-a descent lasts): the zero eigenvalues of the model's symmetries — the common
-translation, the heading of a glide, the azimuths of a cone's canopies (no force
-turns them) — which round-off splits into noise of up to 3e-4 rad/s of either sign,
-and the slow altitude drift of density; and, with rigid risers, the constraint's own stabilisation poles
-at λ = −β (Baumgarte rate), which are numerical, not physical. For each mode: ω_n = |λ|,
+Left out: the zero eigenvalues of the model's symmetries — the common translation, the
+heading, the canopies' tangential patterns no force restores — told apart from the
+motion's poles by their eigenvectors, not their size (:mod:`.poles`: every pole of
+the motion is kept, a slow real one passing through zero included, and the density's
+altitude drift, about −V/(2H), is listed); and, with rigid risers, the constraint's
+own stabilisation poles at λ = −β (Baumgarte rate), which are numerical, not physical. For each mode: ω_n = |λ|,
 ζ = −Re λ/|λ|, damped period 2π/|Im λ|, time to half (Re λ < 0) or double amplitude
 ln 2/|Re λ|. An eigenvalue with |Im λ| ≤ 1e-6·|λ| (or below the round-off
 1e-7·max|λ|) is real — round-off gives real roots an imaginary part of 1e-9 — and has
@@ -70,13 +73,10 @@ import control
 import numpy as np
 
 from parafmu.model import layout
-from parafmu.model.choices import RiserModel
-from parafmu.model.dynamics import CONSTRAINT_RATE
 
+from .poles import physical_poles
 from .system import derivatives, outputs, turning_to_inertial
 
-#: Poles slower than this [rad/s] are left out (see the module text).
-SLOW = 1e-3
 #: |Im λ| ≤ REAL·|λ|: a real eigenvalue.
 REAL = 1e-6
 #: Eigenvalues within DEGENERATE·|λ| of each other form one degenerate set.
@@ -463,11 +463,6 @@ def _split(group, geo, A, tol):
     return [tuple(m) for m in members]
 
 
-def _is_integrator(lam, vector, n):
-    """A pole slower than SLOW: the symmetry's zero eigenvalues and the density drift."""
-    return abs(lam) < SLOW
-
-
 def _normalised(v):
     v = np.asarray(v, dtype=complex)
     k = int(np.argmax(np.abs(v)))
@@ -494,21 +489,17 @@ def modes(trim, linear=None) -> list[Mode]:
     """
     linear = linearize(trim) if linear is None else linear
     n = trim.params.n_chutes
-    A = np.asarray(linear.A)
-    values, vectors = np.linalg.eig(A)
+    # the symmetries' zeros removed by their eigenvectors, every pole of the motion kept
+    values, vectors, A = physical_poles(np.asarray(linear.A), trim.state, trim.params)
     x = turning_to_inertial(trim.state, trim.rate)
     geo = _Geometry(x, trim.params, trim.rate)
     # the round-off of the eigenvalues: relative to each, and to the largest
-    noise = NOISE * np.max(np.abs(values))
+    noise = NOISE * np.max(np.abs(values), initial=0.0)
     kept = []
     for k, lam in enumerate(values):
         real = abs(lam.imag) <= max(REAL * abs(lam), noise)
         if lam.imag < 0 and not real:
             continue   # the conjugate stands for the pair
-        if _is_integrator(lam, vectors[:, k], n):
-            continue
-        if trim.params.riser.model == RiserModel.RIGID and abs(lam + CONSTRAINT_RATE) < 1e-2:
-            continue
         v = vectors[:, k]
         if real:      # the real eigenvector (its largest component made real)
             v = (v / v[int(np.argmax(np.abs(v)))]).real.astype(complex)
@@ -536,13 +527,16 @@ def modes(trim, linear=None) -> list[Mode]:
 
 def _numbered(found):
     """Modes sharing a name (one symmetry class has as many modes as its states allow)
-    numbered ``#2``, ``#3`` … after the first: oscillatory before real, slower first."""
+    numbered ``#2``, ``#3`` … after the first: oscillatory before real, least damped
+    first (the plain name is the class's least-damped oscillation: a cluster's classic
+    swing, not a slower but heavily damped companion), then slower first."""
     from dataclasses import replace
     out, groups = [], {}
     for m in found:
         groups.setdefault(m.name, []).append(m)
     for name, group in groups.items():
-        group.sort(key=lambda m: (not m.oscillatory, m.omega_n))
+        group.sort(key=lambda m: (not m.oscillatory, round(m.zeta, 9) if m.oscillatory
+                                  else 0.0, m.omega_n))
         out += [replace(m, name=f"{name} #{k + 1}") if k else m for k, m in enumerate(group)]
     return out
 

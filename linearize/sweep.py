@@ -8,11 +8,11 @@ for a certain match (the slow modes of a cluster reorganise within 0.1 of C_Nα�
 is halved and followed through the midpoint (:func:`follow`). The rows of one mode
 carry one ``track`` number, and the figure joins a track's points.
 
-:func:`find_neutral` scans C_Nα̇ outward from ``center`` (0 by default) in both
-directions, following every mode, oscillatory or real, and returns the first value at
-which any of them crosses into the right half-plane (Re λ from ≤ 0 to > 0, refined by
-regula falsi on that mode, followed by continuity), with the mode's name; :func:`neutral_cn_alphadot` is
-its value.
+:func:`find_neutral` scans C_Nα̇ outward from the design value in both directions and
+returns the first value at which any pole of the motion, oscillatory or real, crosses
+into the right half-plane (:mod:`.crossing`: the sign change of the largest Re λ,
+refined by Brent's method), with the mode's name; :func:`neutral_cn_alphadot` is its
+value.
 
 With the prescribed (geometric) aerodynamics the only damping of the swing is the
 C_Nα̇ term (2ζω_n = Q·C_Nα̇·D0/(2V∞·m_B·L)), so the neutral value is 0. With the
@@ -30,29 +30,23 @@ one of those, far nearer zero (see docs/analysis.md).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .configuration import configured
+from .crossing import Crossing, first_crossing
 from .modes import DEGENERATE, NOISE, SWING_FAMILY, modes
 from .trim import TOLERANCE, trim
-
-#: A mode counts as unstable when Re λ > UNSTABLE·max(1, |λ|) (round-off of a neutral
-#: mode's real part is far below).
-UNSTABLE = 1e-9
-
 
 def _with_cn_alphadot(params, value):
     return params.with_values({f"chute[{i}].CN_alphadot": float(value)
                                for i in range(1, params.n_chutes + 1)})
 
 
-def least_damped_swing(params, kind="descent", tolerance=TOLERANCE):
+def least_damped_swing(params, kind="descent", tolerance=TOLERANCE, stage=None):
     """The least-damped swing mode (of the canopies' angles: pendulum, breathing,
     scissors, yaw; a real pole counts with ζ = ±1)."""
-    found = [m for m in modes(trim(params, kind, tolerance=tolerance))
+    found = [m for m in modes(trim(params, kind, tolerance=tolerance, stage=stage))
              if m.family == SWING_FAMILY]
     if not found:
         raise ValueError("no swing mode at this trim")
@@ -134,7 +128,7 @@ def follow(at, a, found_a, b, found_b=None, depth=6):
     return found_b, [None if k is None else to_a[k] for k in to_m]
 
 
-def sweep(params, values, kind="descent", tolerance=TOLERANCE):
+def sweep(params, values, kind="descent", tolerance=TOLERANCE, stage=None):
     """The modes for each value of every canopy's C_Nα̇.
 
     Parameters
@@ -147,6 +141,9 @@ def sweep(params, values, kind="descent", tolerance=TOLERANCE):
         The trim at each value (see :func:`parafmu.linearize.trim`).
     tolerance : float
         The trims' relative tolerance.
+    stage : int, optional
+        The configuration of canopies that inflate or reef (see
+        :func:`parafmu.linearize.trim`; default full open).
 
     Returns
     -------
@@ -156,6 +153,8 @@ def sweep(params, values, kind="descent", tolerance=TOLERANCE):
         step is too coarse to be certain), its name, eigenvalue, ω_n [rad/s] and ζ.
     """
     import pandas as pd
+
+    params = configured(params, stage)[0]
 
     def at(value):
         return modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
@@ -183,168 +182,59 @@ def sweep(params, values, kind="descent", tolerance=TOLERANCE):
     return pd.DataFrame(rows)
 
 
-@dataclass(frozen=True)
-class Neutral:
-    """Where a mode first crosses into the right half-plane as C_Nα̇ moves from the
-    centre of the search."""
-
-    value: float          # C_Nα̇ at the crossing
-    mode: str             # the mode's name there
-    eigenvalue: complex   # its eigenvalue there (Re λ = 0)
-    unstable_side: str    # "below" or "above": where the mode is unstable
-
-    def __float__(self):
-        return self.value
+#: The result of :func:`find_neutral` (value, mode, eigenvalue, unstable_side,
+#: design_stable).
+Neutral = Crossing
 
 
-def _limit(m):
-    return UNSTABLE * max(1.0, abs(m.eigenvalue))
+def design_cn_alphadot(params) -> float:
+    """The design value the neutral search starts from: the canopies' C_Nα̇ (their
+    mean if they differ; the sweep sets one value on every canopy)."""
+    return float(np.mean([c.CN_alphadot for c in params.chutes]))
 
 
-def _carry(flags, mapping):
-    """Flags (unstable since the centre) carried along a :func:`follow` mapping; a mode
-    without a counterpart is not flagged."""
-    return [False if i is None else flags[i] for i in mapping]
+def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center=None,
+                 tolerance=TOLERANCE, stage=None) -> Neutral:
+    """The C_Nα̇ nearest the design value at which the stability changes: the first
+    crossing of any pole into the right half-plane (or, from an unstable design, out
+    of it), every canopy's C_Nα̇ set to the value.
 
+    Every pole of the motion counts, real ones included; the symmetries' zeros are
+    told apart by their eigenvectors (:mod:`.poles`); the search scans ``center`` ±
+    ``step``, ± 2·step … up to ± ``limit`` and refines the first sign change of the
+    largest Re λ (:func:`.crossing.first_crossing`), naming the mode that crosses.
 
-def _growth(found, flags):
-    """The largest Re λ − threshold of the modes not flagged, and that mode."""
-    best = None
-    for m, flag in zip(found, flags):
-        if not flag and (best is None or m.eigenvalue.real - _limit(m)
-                         > best.eigenvalue.real - _limit(best)):
-            best = m
-    return (-math.inf, None) if best is None else (best.eigenvalue.real - _limit(best), best)
+    Parameters
+    ----------
+    center : float, optional
+        Where the scan starts; default the design value :func:`design_cn_alphadot`.
+    stage : int, optional
+        The configuration of canopies that inflate or reef (default full open).
 
-
-def find_neutral(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12, center=0.0,
-                 tolerance=TOLERANCE) -> Neutral:
-    """The C_Nα̇ nearest ``center`` at which any mode crosses into the right half-plane.
-
-    Every mode, oscillatory or real, is followed from ``center`` outward (center ±
-    step, ± 2·step … up to ± limit, both sides) by :func:`follow`; those already
-    unstable at the centre are set aside (followed, but not watched). Where a watched
-    mode is stable (or not yet listed) at one scanned value and unstable at the next,
-    regula falsi finds the root of its Re λ, the mode followed by continuity (see
-    :func:`_refine`); the crossing nearest the centre is
-    returned, with the mode's name. A mode neutral at the centre and unstable at the
-    first step gives the centre itself. A mode that turns unstable and stable again
-    within one step is not seen: make ``step`` smaller.
+    Returns
+    -------
+    Neutral
+        ``value``, ``mode``, ``eigenvalue`` (Re λ = 0), ``unstable_side`` ("below" or
+        "above" the value) and ``design_stable``.
 
     Raises
     ------
     ValueError
-        No mode crosses within ±limit (the message says what was seen).
+        No change within ±limit (the message says what was seen, and which trim
+        failed if one stopped the scan).
     """
-    def at(value):
-        return modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
-
-    start = at(center)
-    start_flags = [m.eigenvalue.real > _limit(m) for m in start]
-    sides = {-1: (center, start, start_flags), 1: (center, start, start_flags)}
-    brackets = []
-    for k in range(1, int(round(limit / step)) + 1):
-        for sign in (-1, 1):
-            near_value, near, near_flags = sides[sign]
-            far_value = center + sign * k * step
-            far, mapping = follow(at, near_value, near, far_value)
-            far_flags = _carry(near_flags, mapping)
-            if _growth(near, near_flags)[0] <= 0.0 < _growth(far, far_flags)[0]:
-                brackets.append((near_value, near, near_flags, far_value, far, far_flags,
-                                 mapping))
-            sides[sign] = (far_value, far, far_flags)
-        if brackets:
-            break
-    if not brackets:
-        unstable = [m.name for m, flag in zip(start, start_flags) if flag]
-        raise ValueError(
-            f"no mode crosses into the right half-plane for C_N_alphadot within "
-            f"{center:g} ± {limit:g}" + (f" (unstable throughout: {', '.join(unstable)})"
-                                         if unstable else ""))
-    results = []
-    for near_value, near, near_flags, far_value, far, far_flags, mapping in brackets:
-        for j, (culprit, flag) in enumerate(zip(far, far_flags)):
-            if flag or not culprit.eigenvalue.real > _limit(culprit):
-                continue
-            value, lam = _refine(at, (near_value, near, mapping[j]), (far_value, far, j),
-                                 xtol)
-            # named where it crosses (the listed mode nearest in shape)
-            there = modes(trim(_with_cn_alphadot(params, value), kind, tolerance=tolerance))
-            name = max(there, key=lambda m: abs(np.vdot(culprit.vector, m.vector)) ** 2
-                       - abs(m.eigenvalue - lam)).name if there else culprit.name
-            results.append(Neutral(float(value), name, lam,
-                                   "below" if far_value < near_value else "above"))
-    return min(results, key=lambda r: (abs(r.value - center), -r.eigenvalue.imag))
-
-
-def _refine(at, stable, unstable, xtol, iterations=100):
-    """Where the mode followed from ``stable`` to ``unstable`` has Re λ = 0.
-
-    Each end is (C_Nα̇, its modes, the mode's index in them, or None at the stable end
-    for a mode that appeared within the step). The mode is followed into each trial
-    value by :func:`follow` from the stable end (continuity of eigenvalue and shape,
-    with halving where the match is not certain — a shape alone is not enough: a real
-    mode nearing zero takes the shape of the symmetry's zero eigenvalue beside it, and
-    a symmetric cluster's repeated eigenvalues have any basis of their eigenspace), and
-    the trial values come from the Illinois variant of regula falsi on its Re λ
-    (bisection where the mode is not seen: a real mode too slow to be listed, i.e.
-    within the listing's noise of its crossing, counts as crossed). Returns the value
-    and the mode's eigenvalue there."""
-    (a, modes_a, index_a), (b, modes_b, index_b) = stable, unstable
-    if index_a is None:      # born within the step (from among the too slow to list)
-        # located to the listing's threshold on |λ| only: 20 halvings are plenty
-        return _appearance(at, a, (b, modes_b, index_b), xtol, 20)
-    fa = modes_a[index_a].eigenvalue.real
-    fb = modes_b[index_b].eigenvalue.real
-    if fa >= 0.0:            # neutral to round-off where the scan left it
-        return a, complex(modes_a[index_a].eigenvalue)
-    side = 0
-    for _ in range(iterations):
-        if abs(b - a) <= xtol:
-            break
-        trial = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-        if not min(a, b) < trial < max(a, b):
-            trial = 0.5 * (a + b)
-        found, mapping = follow(at, a, modes_a, trial)
-        seen = [k for k, i in enumerate(mapping) if i == index_a]
-        ft = found[seen[0]].eigenvalue.real if seen else math.inf
-        if ft > 0.0:         # crossed between a and the trial: the trial is the new b
-            b, fb, modes_b, index_b = trial, ft if seen else fb, found, seen[0] if seen else None
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:
-            a, fa, modes_a, index_a = trial, ft, found, seen[0]
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        if not seen:
-            fb = 0.5 * fb    # unseen: fall back toward bisection
-    return 0.5 * (a + b), complex(modes_a[index_a].eigenvalue)
-
-
-def _appearance(at, a, unstable, xtol, iterations):
-    """Bisection for where a mode unstable at b, not listed at a (a real mode too slow
-    to be listed there), is first listed and unstable: it is followed back from b."""
-    b, modes_b, index_b = unstable
-    for _ in range(iterations):
-        if abs(b - a) <= xtol:
-            break
-        trial = 0.5 * (a + b)
-        found, mapping = follow(at, b, modes_b, trial)
-        seen = [k for k, i in enumerate(mapping) if i == index_b]
-        if seen and found[seen[0]].eigenvalue.real > 0.0:
-            b, modes_b, index_b = trial, found, seen[0]
-        else:
-            a = trial
-    return 0.5 * (a + b), complex(modes_b[index_b].eigenvalue)
+    params = configured(params, stage)[0]
+    center = design_cn_alphadot(params) if center is None else float(center)
+    return first_crossing(lambda value: _with_cn_alphadot(params, value), center,
+                          center - limit, center + limit, step, kind, tolerance,
+                          "C_N_alphadot", xtol)
 
 
 def neutral_cn_alphadot(params, kind="descent", limit=5.0, step=0.1, xtol=1e-12,
-                        center=0.0, tolerance=TOLERANCE) -> float:
-    """C_Nα̇ nearest ``center`` at which any mode turns unstable (see
+                        center=None, tolerance=TOLERANCE, stage=None) -> float:
+    """C_Nα̇ nearest the design value at which a mode turns unstable (see
     :func:`find_neutral`, which also names the mode)."""
-    return find_neutral(params, kind, limit, step, xtol, center, tolerance).value
+    return find_neutral(params, kind, limit, step, xtol, center, tolerance, stage).value
 
 
 def sweep_figure(table, path):

@@ -27,6 +27,10 @@ spread evenly in azimuth), and, where no ``init.v_*`` is given, the closed-form
 terminal velocity :func:`terminal_velocity` (Σ q_i S_i C_A,i = weight, q_i at the
 density of canopy i's altitude; along the glide angle α_trim for a glide).
 
+Canopies that inflate or reef are trimmed in one configuration, their drag areas held
+(:mod:`.configuration`): by default the final one, full open; ``stage=k`` for reefed
+stage k.
+
 The residual is the largest |a_b|/S_b (relative to the canopy's own force scale, so
 that a 300 lb canopy carrying 7000 lb is held to the same relative accuracy as the
 capsule); a trim whose residual exceeds ``tolerance`` raises :class:`TrimError`.
@@ -47,6 +51,7 @@ from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
 from parafmu.model.report_units import to_report
 
+from .configuration import configured
 from .system import derivatives, nonlinear_system, output_list, outputs, turning_to_inertial
 
 KINDS = ("descent", "glide", "flyout", "maypole")
@@ -85,6 +90,9 @@ class Trim:
         the weight exactly; every body shares it at the trim); zeros when q is free.
     tolerance : float
         The accepted residual.
+    configuration : str
+        The canopies' configuration, in words (:mod:`.configuration`); ``params`` are
+        those of that configuration, every drag area held.
     """
 
     kind: str
@@ -98,6 +106,7 @@ class Trim:
     scales: np.ndarray = field(default=None, repr=False)
     common_acceleration: np.ndarray = field(default=None, repr=False)
     tolerance: float = TOLERANCE
+    configuration: str = "full open (no inflation or reefing)"
 
     @property
     def q_fixed(self) -> bool:
@@ -151,7 +160,9 @@ class Trim:
         rows.append(("trim residual (relative to the body's forces)", self.residual, "1",
                      self.residual, "1"))
         rows.append(("trim tolerance", self.tolerance, "1", self.tolerance, "1"))
-        return pd.DataFrame(rows, columns=["quantity", "SI", "SI unit", "report", "report unit"])
+        frame = pd.DataFrame(rows, columns=["quantity", "SI", "SI unit", "report", "report unit"])
+        frame.attrs["configuration"] = self.configuration
+        return frame
 
 
 def _axial_coefficient(params, chute) -> float:
@@ -306,7 +317,7 @@ class _Problem:
 
 
 def trim(params, kind: str = "descent", rate: float | None = None,
-         tolerance: float = TOLERANCE) -> Trim:
+         tolerance: float = TOLERANCE, stage: int | None = None) -> Trim:
     """Find the trim of ``kind`` near the parameters' initial state.
 
     Parameters
@@ -326,6 +337,11 @@ def trim(params, kind: str = "descent", rate: float | None = None,
     tolerance : float
         Largest accepted residual, relative to each body's force scale (default
         :data:`TOLERANCE`).
+    stage : int, optional
+        The configuration of canopies that inflate or reef (:mod:`.configuration`):
+        reefed stage k, from 1 to the largest ``reef_stages`` + 1; default the final
+        one, every canopy full open. A case's inflation and disreef times play no part:
+        every drag area is held.
 
     Returns
     -------
@@ -343,6 +359,7 @@ def trim(params, kind: str = "descent", rate: float | None = None,
         raise ValueError(f"kind = {kind!r}: accepted {', '.join(KINDS)}")
     if not tolerance > 0.0:
         raise ValueError(f"tolerance = {tolerance!r}: a positive number")
+    params, configuration = configured(params, stage)
     rate = _orbit_rate(params, kind, rate)
     best = None
     for start in _starting_states(params, kind):
@@ -357,7 +374,7 @@ def trim(params, kind: str = "descent", rate: float | None = None,
     common = acc[0].copy() if problem.q_fixed else np.zeros(3)
     return Trim(kind, params, x, np.zeros(3), rate, float(residual),
                 nonlinear_system(params, rate=rate), acc, problem.scales.copy(), common,
-                float(tolerance))
+                float(tolerance), configuration)
 
 
 def _orbit_rate(params, kind, rate) -> float:

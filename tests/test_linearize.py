@@ -171,7 +171,11 @@ def test_margins_of_the_damped_geometric_pendulum_match_the_closed_form():
     assert m.crossover == pytest.approx(wc, rel=1e-6)
     assert m.phase_margin == pytest.approx(pm, rel=1e-6)
     assert m.delay_margin == pytest.approx(math.radians(pm) / wc, rel=1e-6)
-    assert m.gain_margin == math.inf
+    # the loop itself has no gain margin (|L| never 1 where its phase is -180 deg); the
+    # reported gain margin is the full model's (its scissors mode), checked in
+    # test_modes_clusters against a bisection on the eigenvalues
+    import control
+    assert control.stability_margins(control.frd(m.loop, np.logspace(-3, 3, 4001)))[0] == math.inf
     # with exactly that aerodynamic lag the loop oscillates neutrally at the crossover
     poles = delayed_loop_poles(m.loop, m.delay_margin)
     nearest = poles[np.argmin(np.abs(poles - 1j * wc))]
@@ -209,7 +213,8 @@ def test_fmu_black_box_linearisation_agrees_with_the_model(fmu, name, kind, extr
     assert len(swing) >= 3
     for m in swing:
         nearest = eigenvalues[np.argmin(np.abs(eigenvalues - m.eigenvalue))]
-        assert abs(nearest - m.eigenvalue) <= 1e-4 * abs(m.eigenvalue), m.name
+        # relative, and to 1e-10 for a neutral pole (case 7's undamped yaw, at 0)
+        assert abs(nearest - m.eigenvalue) <= 1e-4 * max(abs(m.eigenvalue), 1e-6), m.name
 
 
 @pytest.mark.parametrize("chutes", [1, 3])

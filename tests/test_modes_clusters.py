@@ -252,13 +252,16 @@ def test_three_canopy_pendulum_frequency_matches_a_free_decay_of_the_fmu(fmu_fac
 
 @pytest.mark.slow
 def test_margins_keep_what_they_computed_when_a_search_fails():
-    """Orion-like cluster: the loop's margins are computed; the C_N_alpha search needs
-    trims at C_N_alpha = -0.5, where the cone has no equilibrium: it fails and says so,
-    the C_N_alphadot limit (the pendulum at -0.051) is still found."""
+    """Orion-like cluster: the loop's margins are computed; the C_N_alpha search, down
+    from 0.5 with trims that exist, is stable to 0.05 and meets no equilibrium of the
+    cone at 0.025: it fails and says so, naming that value; the C_N_alphadot limit (the
+    pendulum at -0.051) is still found."""
     m = margins(orion(3), "flyout")
     assert m.phase_margin > 0 and m.crossover > 0 and m.delay_margin > 0
     assert math.isnan(m.cn_alpha_limit)
     assert "cn_alpha_limit" in m.failures and "trim not found" in m.failures["cn_alpha_limit"]
+    assert "stable at every trimmed value (C_N_alpha 0.5 to 0.05); no trim at C_N_alpha = " \
+        "0.025 (TrimError" in m.failures["cn_alpha_limit"]
     assert m.cn_alphadot_limit == pytest.approx(-0.0514, abs=1e-3)
     assert m.cn_alphadot_mode.startswith("pendulum") and "cn_alphadot_limit" not in m.failures
 

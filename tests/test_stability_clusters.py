@@ -1,0 +1,214 @@
+"""The neutral C_N_alphadot, the C_N_alpha limit and the gain margin of 3- and 4-canopy
+reefed clusters, and the trims of configurations (issue 24 sections 1 and 2).
+
+The system is a user's (11 t capsule under N reefed 35 m ringsails, 42 m elastic
+risers, wind-angle aerodynamics, 12 deg trim angle, C_N_alphadot 0.1), written here.
+The references are written here too: a scan and a bisection on the largest real part
+of the eigenvalues of the project's own linearisation, the symmetries' zeros left out
+by size (|lambda| <= 1e-9: they are 1e-11 and less, and the bisection stops before a
+crossing pole is that slow), and, for the configurations, the closed-form terminal
+speed V = sqrt(2 W / (rho sigma_k C_A,k S0)).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from parafmu.linearize.margins import margins
+from parafmu.linearize.modes import linearize
+from parafmu.linearize.sweep import sweep
+from parafmu.linearize.trim import trim
+from parafmu.model.cases import load_case
+
+from conftest import CASES
+
+CLUSTER = """
+[meta]
+id = "cluster{n}"
+title = "11 t capsule under {n} reefed 35 m ringsail mains from 3000 m"
+[system]
+chutes = {n}
+[capsule]
+mass = "11000 kg"
+[chute]
+mass = "120 kg"
+D0 = "35 m"
+CA = 0.8
+CN_alpha = 0.3
+alpha_trim = "12 deg"
+CN_alphadot = 0.1
+riser_length = "42 m"
+riser_stiffness = "200000 N/m"
+riser_damping = "3000 N*s/m"
+init_flyout = "12 deg"
+fill_start = "0 s"
+fill_time = "2 s"
+fill_exponent = 2
+reef_stages = 2
+reef1_ratio = 0.10
+reef1_CA = 0.8
+reef1_disreef = "8 s"
+reef1_fill_time = "2 s"
+reef2_ratio = 0.30
+reef2_CA = 0.8
+reef2_disreef = "14 s"
+reef2_fill_time = "3 s"
+enclosed_volume = "3080 m^3"
+added_volume_axial = "2150 m^3"
+added_volume_normal = "925 m^3"
+{azimuths}
+[atmosphere]
+model = "us1976"
+[aero]
+angle = "wind"
+[riser]
+model = "elastic"
+[init]
+h = "3000 m"
+v_d = "60 m/s"
+[run]
+stop_time = "700 s"
+step = "0.05 s"
+"""
+
+
+def cluster(tmp_path, n, reefed=True):
+    azimuths = "\n".join(f'[chute.{k + 1}]\ninit_azimuth = "{360 * k / n:g} deg"'
+                         for k in range(1, n))
+    text = CLUSTER.format(n=n, azimuths=azimuths)
+    if not reefed:
+        text = text.replace('fill_start = "0 s"\n', "").replace("reef_stages = 2",
+                                                                 "reef_stages = 0")
+    path = tmp_path / f"cluster{n}{'' if reefed else '_open'}.toml"
+    path.write_text(text)
+    return load_case(path).params
+
+
+def scaled(p, **factors):
+    """Every canopy's fields set (``CN_alphadot=0.05``) or scaled (``gain=0.5``)."""
+    values = {}
+    for i, c in enumerate(p.chutes, 1):
+        if "gain" in factors:
+            values[f"chute[{i}].CN_alpha"] = factors["gain"] * c.CN_alpha
+            values[f"chute[{i}].CN_alphadot"] = factors["gain"] * c.CN_alphadot
+        for name in ("CN_alpha", "CN_alphadot"):
+            if name in factors:
+                values[f"chute[{i}].{name}"] = factors[name]
+    return p.with_values(values)
+
+
+def eigenvalues(p):
+    t = trim(p, "flyout")
+    lam = np.linalg.eigvals(linearize(t).A)
+    return lam[np.abs(lam) > 1e-9]
+
+
+def growth(p):
+    return float(np.max(eigenvalues(p).real))
+
+
+def bisection(family, start, stop, step, iterations=22):
+    """The first value from ``start`` toward ``stop`` where the largest Re lambda turns
+    positive: a scan in ``step``, then bisection."""
+    assert growth(family(start)) < 0
+    a = start
+    while True:
+        b = a + step if stop > start else a - step
+        if growth(family(b)) > 0:
+            break
+        a = b
+        assert (b - stop) * (start - stop) > 0, "no crossing in the range"
+    for _ in range(iterations):
+        mid = 0.5 * (a + b)
+        a, b = (a, mid) if growth(family(mid)) > 0 else (mid, b)
+    return 0.5 * (a + b)
+
+
+@pytest.fixture(scope="module", params=[3, 4])
+def system(request, tmp_path_factory):
+    """(N, the open cluster's parameters, its margins) — margins once per system."""
+    p = cluster(tmp_path_factory.mktemp("c"), request.param, reefed=False)
+    return request.param, p, margins(p, "flyout")
+
+
+@pytest.mark.slow   # per system: margins 10 s, three reference bisections 10 s
+def test_parameter_margins_of_clusters_match_a_bisection_on_the_eigenvalues(system):
+    n, p, m = system
+    # the neutral C_N_alphadot, from the design value 0.1 down: the spin (yaw, with
+    # scissors m=2 for four canopies), a real pole, crosses first
+    neutral = bisection(lambda c: scaled(p, CN_alphadot=c), 0.1, -1.0, 0.02)
+    assert m.cn_alphadot_limit == pytest.approx(neutral, abs=1e-6)
+    assert m.cn_alphadot_mode.startswith("yaw")
+    assert ("scissors m=2" in m.cn_alphadot_mode) == (n == 4)
+    below = eigenvalues(scaled(p, CN_alphadot=neutral - 1e-3))
+    assert np.any((below.real > 0) & (below.imag == 0))       # a real pole crossed
+    # the C_N_alpha limit (C_N_alpha on every canopy, from 0.3 down)
+    limit = bisection(lambda c: scaled(p, CN_alpha=c), 0.3, 0.0, 0.015)
+    assert m.cn_alpha_limit == pytest.approx(limit, abs=1e-6)
+    # the gain margin: every C_N_alpha and C_N_alphadot times the factor
+    factor = bisection(lambda k: scaled(p, gain=k), 1.0, 0.0, 0.05)
+    assert m.gain_margin == pytest.approx(factor, rel=1e-5)   # the issue asks 2 %
+    assert 0.5 < factor < 0.9 and m.gain_margin_mode.startswith("yaw")
+
+
+def test_four_canopy_neutral_value_and_its_crossing(tmp_path):
+    """The issue's reproduction: near +0.064 (the spin), not -0.13 (the pendulum),
+    the margin C_N_alpha limit near 0.031; the design value 0.1 is stable."""
+    from parafmu.linearize.sweep import find_neutral
+    p = cluster(tmp_path, 4, reefed=False)
+    found = find_neutral(p, "flyout")
+    assert found.value == pytest.approx(0.0638, abs=5e-4)
+    assert found.mode == "yaw and scissors m=2" and found.unstable_side == "below"
+    assert found.design_stable and found.eigenvalue.imag == 0.0
+
+
+@pytest.mark.slow   # eleven trims with their halvings, 6 s
+def test_sweep_follows_the_real_pole_through_its_crossing(tmp_path):
+    """One track carries the spin from +0.0279 at 0 (unstable) to stable at 0.1."""
+    table = sweep(cluster(tmp_path, 4, reefed=False), np.linspace(0.0, 0.1, 11), "flyout")
+    yaw = table[table["mode"] == "yaw"]
+    assert yaw["track"].nunique() == 1 and len(yaw) == 11
+    lam = np.array(yaw["eigenvalue"].tolist())
+    assert lam[0].real == pytest.approx(0.02793, abs=1e-4) and lam[-1].real < 0
+    assert np.all(lam.imag == 0.0)
+
+
+# -- section 2: trims of a stated configuration -----------------------------------------
+
+def test_reefed_cluster_trims_full_open_as_the_unreefed_one(tmp_path):
+    reefed, open_ = trim(cluster(tmp_path, 4), "flyout"), trim(cluster(tmp_path, 4, False), "flyout")
+    speed = lambda t: float(np.linalg.norm(t.state[3:6]))
+    assert speed(reefed) == pytest.approx(speed(open_), rel=1e-9)
+    assert np.max(np.abs(reefed.state - open_.state)) <= 1e-9 * 42.0
+    assert reefed.configuration.startswith("full open")
+
+
+@pytest.mark.parametrize("stage, sigma, ca", [(1, 0.25, 0.5), (2, 0.5, 0.75), (3, 1.0, 1.0)])
+def test_a_stage_trims_to_its_closed_form_terminal_speed(stage, sigma, ca):
+    """One canopy reefed in two stages, constant density, vertical: the speed at which
+    the stage's drag sigma_k C_A,k S0 carries the weight."""
+    p = load_case(CASES / "case01_constant_density.toml").params
+    p = p.with_values({"chute[2].CA": 0.0, "chute[1].CA": 1.0, "chute[1].fill_start": 0.0,
+                       "chute[1].reef_stages": 2,
+                       "chute[1].reef1_ratio": 0.25, "chute[1].reef1_CA": 0.5,
+                       "chute[1].reef2_ratio": 0.5, "chute[1].reef2_CA": 0.75})
+    t = trim(p, "descent", stage=stage)
+    weight = p.total_mass * p.environment.gravity
+    drag_area = sigma * ca * p.chutes[0].reference_area
+    speed = math.sqrt(2 * weight / (p.atmosphere.rho0 * drag_area))
+    assert t.state[5] == pytest.approx(speed, rel=1e-9)
+    assert (f"stage {stage}" in t.configuration) if stage < 3 else \
+        t.configuration.startswith("full open")
+
+
+def test_trim_of_an_inflating_case_and_a_stage_out_of_range(capsys):
+    from parafmu.app.cli import main
+    case12 = str(CASES / "case12_three_mains_reefed.toml")
+    assert main(["trim", case12, "--json"]) == 0
+    assert '"configuration": "full open' in capsys.readouterr().out
+    assert main(["trim", case12, "--stage", "1"]) == 0
+    assert "configuration: reefed stage 1" in capsys.readouterr().out
+    assert main(["trim", case12, "--stage", "9"]) == 2
+    err = capsys.readouterr().err
+    assert "--stage" in err and "from 1 to" in err and len(err.strip().splitlines()) == 1
