@@ -35,6 +35,8 @@ def _run(args) -> int:
                          read_description, run_case)
 
     case = load_case(args.case)
+    for notice in case.notices:      # what the loader chose where the file is silent
+        print(f"{case.id}: {notice}")
     # everything the run needs is checked before it starts (and before a build)
     csv = results.check_folder(args.csv or f"{case.id}.csv", "--csv")
     plot = None

@@ -28,7 +28,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .parameters import (GEOMETRY_RTOL, GROUPS, MAX_CHUTES, RULES, TABLE_VALID, TABLES,
@@ -78,6 +78,9 @@ class Case:
     step: float
     reference: dict = field(default_factory=dict)
     expected: tuple = ()
+    #: What the loader chose where the file is silent, in words (``parafmu run`` says
+    #: them): flown-out canopies spread evenly in azimuth when no canopy states one.
+    notices: tuple = ()
 
     @property
     def id(self) -> str:
@@ -236,6 +239,7 @@ class _Loader:
     def __init__(self, path: Path):
         self.path = path
         self.sources: dict[str, tuple[str, object]] = {}   # FMU name → (key, raw)
+        self.notices: list[str] = []
 
     def fail(self, message: str):
         raise CaseError(f"{self.path}: {message}")
@@ -311,10 +315,11 @@ class _Loader:
         per_chute = {k: chute_table.pop(k) for k in list(chute_table)
                      if isinstance(chute_table[k], dict)}
         common = self.group("[chute]", chute_table, ChuteParameters, "chute[*]")
-        chutes = []
+        chutes, owns = [], []
         for i in range(1, n + 1):
             own = self.group(f"[chute.{i}]", per_chute.pop(str(i), {}), ChuteParameters,
                              f"chute[{i}]")
+            owns.append(own)
             for key in common:
                 self.sources.setdefault(f"chute[{i}].{key}", self.sources[f"chute[*].{key}"])
             values = {**common, **own}
@@ -324,6 +329,16 @@ class _Loader:
             chutes.append(ChuteParameters(**values))
         if per_chute:
             self.fail(f"[chute.{sorted(per_chute)[0]}]: no such parachute (the case has {n})")
+        stated = "init_azimuth" in common or any("init_azimuth" in own for own in owns)
+        if n > 1 and not stated and any(c.init_flyout > 0.0 for c in chutes):
+            # N canopies flown out, all at azimuth 0, would start on one point and fly
+            # as one gliding body: spread evenly unless the file says where they are
+            # (on the vertical, unflown, the azimuth moves nothing)
+            chutes = [replace(c, init_azimuth=2.0 * math.pi * k / n)
+                      for k, c in enumerate(chutes)]
+            self.notices.append(
+                f"no canopy states init_azimuth: the {n} canopies are spread evenly, "
+                f"360/{n} = {360.0 / n:g} deg apart (chute[k] at (k - 1) x {360.0 / n:g} deg)")
         return chutes
 
     def geometry(self, i: int, values: dict) -> None:
@@ -372,8 +387,8 @@ class _Loader:
         """A parameter error in the case file's words: its key and the value written."""
         name = exc.name
         accepted = exc.accepted
-        for prefix in [f"chute[{i}]." for i in range(1, MAX_CHUTES + 1)]:
-            accepted = accepted.replace(prefix, "")
+        if name.startswith("chute["):   # said in that canopy's own section: its keys bare
+            accepted = accepted.replace(name[:name.index("]") + 2], "")
         if name not in self.sources and name.endswith(".area"):   # the size from D0
             name = name[:-len("area")] + "D0"
         if name in self.sources:
@@ -407,7 +422,8 @@ class _Loader:
         reference = self.reference(data)
         expected = tuple(self.expected(name, entry) for name, entry in
                          _table(f"{self.path}: [expected]", data.get("expected", {})).items())
-        return Case(self.path, meta, params, stop_time, step, reference, expected)
+        return Case(self.path, meta, params, stop_time, step, reference, expected,
+                    tuple(self.notices))
 
     def run(self, data: dict) -> tuple[float, float]:
         if "run" not in data:

@@ -738,6 +738,17 @@ class Parameters:
             value = _value(self, rule.name)
             if rule.applies(self) and not rule.valid[0] <= value <= rule.valid[1]:
                 raise ParameterError(rule.name, value, rule.accepted(self))
+        if self.init.equilibrium:
+            for i, chute in enumerate(self.chutes, start=1):
+                if chute.fill_start >= 0.0:
+                    # before line stretch the canopy has no drag area: nothing holds it
+                    # anywhere, so no start is an equilibrium (the solve would do nothing)
+                    raise ParameterError(
+                        "init.equilibrium", True,
+                        f"false with chute[{i}].fill_start = {chute.fill_start:g} [s] >= 0: "
+                        "that canopy inflates from zero drag area, so the system has no "
+                        "equilibrium at the start (to start in equilibrium, open it from the "
+                        "start: fill_start < 0, in reefed stage 1 if it has reef_stages)")
         if self.ground.altitude >= self.init.h:   # the run would end before it starts
             raise ParameterError("ground.altitude", self.ground.altitude,
                                  f"a finite number below init.h = {self.init.h:g} [m]: the "

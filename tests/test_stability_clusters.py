@@ -212,3 +212,49 @@ def test_trim_of_an_inflating_case_and_a_stage_out_of_range(capsys):
     assert main(["trim", case12, "--stage", "9"]) == 2
     err = capsys.readouterr().err
     assert "--stage" in err and "from 1 to" in err and len(err.strip().splitlines()) == 1
+
+
+# -- section 5: inputs a user did not mean ------------------------------------------------
+
+def test_flown_out_canopies_with_no_azimuth_are_spread_evenly(tmp_path, capsys):
+    text = CLUSTER.format(n=4, azimuths="")
+    path = tmp_path / "spread.toml"
+    path.write_text(text)
+    case = load_case(path)
+    assert [c.init_azimuth for c in case.params.chutes] == pytest.approx(
+        [0.0, math.pi / 2, math.pi, 3 * math.pi / 2], abs=1e-15)
+    (notice,) = case.notices
+    assert "spread evenly, 360/4 = 90 deg apart" in notice
+    # so the cluster trims as the hand calculation says at 3000 m (9.0712 m/s,
+    # straight down), not as one gliding body
+    point = trim(case.params, "flyout")
+    assert np.linalg.norm(point.state[3:6]) == pytest.approx(9.0712, rel=2e-4)
+    assert np.hypot(*point.state[3:5]) < 1e-9
+    # one azimuth stated anywhere: the file says where they are; unflown: nothing moves
+    path.write_text(text.replace("[atmosphere]", '[chute.2]\ninit_azimuth = "0 deg"\n[atmosphere]'))
+    assert load_case(path).notices == () and all(
+        c.init_azimuth == 0.0 for c in load_case(path).params.chutes)
+    path.write_text(text.replace('init_flyout = "12 deg"\n', ""))
+    assert load_case(path).notices == ()
+
+
+def test_equilibrium_start_of_an_inflating_canopy_is_refused(tmp_path):
+    from parafmu.model.cases import CaseError
+    from parafmu.model.parameters import ParameterError
+    text = CLUSTER.format(n=2, azimuths='[chute.2]\ninit_azimuth = "180 deg"')
+    path = tmp_path / "eq.toml"
+    path.write_text(text.replace('v_d = "60 m/s"', 'v_d = "60 m/s"\nequilibrium = true'))
+    with pytest.raises(CaseError, match=r"\[init\] equilibrium = true: not accepted: false "
+                       r"with chute\[1\]\.fill_start = 0 \[s\] >= 0: that canopy inflates"):
+        load_case(path)
+    p = cluster(tmp_path, 2)
+    with pytest.raises(ParameterError, match=r"init.equilibrium = True is not accepted"):
+        p.with_values({"init.equilibrium": True})
+    # open from the start (reefed stage 1 at t = 0): solved in that stage
+    from parafmu.model.initial import initial_state
+    from parafmu.model.dynamics import f
+    opened = p.with_values({f"chute[{i}].fill_start": -1.0 for i in (1, 2)}
+                           | {"init.equilibrium": True})
+    x = initial_state(opened)
+    a = f(0.0, x, np.zeros(3), opened).reshape(3, 2, 3)[:, 1]
+    assert np.max(np.abs(a[1:] - a[0])) < 1e-8      # every canopy with the capsule
