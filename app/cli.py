@@ -39,9 +39,14 @@ def _run(args) -> int:
         print(f"{case.id}: {notice}")
     # everything the run needs is checked before it starts (and before a build)
     csv = results.check_folder(args.csv or f"{case.id}.csv", "--csv")
-    plot = None
+    plot = window = None
     if args.plot is not None:
         plot = results.check_folder(args.plot or f"{case.id}.png", "--plot")
+    if args.window is not None:
+        if plot is None:
+            raise ValueError("--window T0:T1 is the plot's time window: give --plot too")
+        from .run_plot import time_window
+        window = time_window(args.window, case.stop_time)
     results.output_every(args.interval, case.step)
     fmu = Path(args.fmu) if args.fmu else default_fmu(case.params.n_chutes)
     description = read_description(fmu)
@@ -57,7 +62,8 @@ def _run(args) -> int:
 
     try:
         table, failure = run_case(case, fmu, units=args.units, interval=args.interval,
-                                  log=show if args.verbose else None), None
+                                  log=show if args.verbose else None,
+                                  angles=args.angles), None
     except IncompleteRun as exc:
         table, failure = exc.frame, exc
     if table is not None:
@@ -70,7 +76,7 @@ def _run(args) -> int:
               f"written to {written}")
         if plot is not None:
             from .run_plot import plot_histories
-            plot_histories(table, plot, f"{case.id}: {case.title}")
+            plot_histories(table, plot, f"{case.id}: {case.title}", window=window)
             print(f"{case.id}: histories drawn in {plot}")
     if failure is not None:
         hint = "" if args.verbose else " (--verbose shows the FMU's log)"
@@ -150,6 +156,10 @@ def main(argv=None) -> int:
     p.add_argument("--units", choices=("si", "report"), default="si",
                    help="units of the results: si (m, m/s, N, Pa, kg/m3, rad; the "
                         "default) or report (ft, ft/s, lbf, psf, slug/ft3, deg)")
+    p.add_argument("--angles", choices=("rad", "deg"), default=None,
+                   help="units of the angles and their rates: rad or deg (default: rad "
+                        "with --units si, deg with --units report), e.g. --angles deg "
+                        "for degrees beside metres")
     p.add_argument("--columns", metavar="A,B,...",
                    help="outputs to write, by the FMU's names, e.g. h,capsule.v_d,"
                         "chute[1].flyout (default all; time is always first)")
@@ -159,6 +169,9 @@ def main(argv=None) -> int:
     p.add_argument("--plot", nargs="?", const="", metavar="FILE.png",
                    help="draw altitude, descent rate, flyout angles and riser tensions "
                         "(default file CASEID.png)")
+    p.add_argument("--window", metavar="T0:T1",
+                   help="the plot's time window [s], e.g. --window 0:12 for an opening "
+                        "(default the whole run)")
     p.add_argument("--verbose", action="store_true", help="show the FMU's log")
     p.set_defaults(func=_run)
     p = sub.add_parser("verify", help="run every case through the FMU, compare with the "

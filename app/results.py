@@ -131,16 +131,25 @@ def frame(times, rows, units: dict, params, touched_down: bool):
     return table
 
 
-def in_units(table, system: str):
-    """A copy of the results ``table`` in ``system`` (``"si"`` or ``"report"``)."""
+#: Units of angles: the SI angle units and their degree units.
+ANGLE_SYSTEMS = ("rad", "deg")
+_ANGLE_UNITS = ("rad", "rad/s", "1/rad")
+
+
+def in_units(table, system: str, angles: str | None = None):
+    """A copy of the results ``table`` in ``system`` (``"si"`` or ``"report"``), its
+    angles in ``angles`` (``"rad"`` or ``"deg"``; default the system's own: rad in SI,
+    deg in the report's units), so that degrees go with SI lengths too."""
     if system not in UNIT_SYSTEMS:
         raise ValueError(f"units = {system!r}: accepted one of {', '.join(UNIT_SYSTEMS)}")
+    if angles is not None and angles not in ANGLE_SYSTEMS:
+        raise ValueError(f"angles = {angles!r}: accepted one of {', '.join(ANGLE_SYSTEMS)}")
+    angles = angles or ("rad" if system == "si" else "deg")
     out = table.copy()
     out.attrs = {**table.attrs, "units": dict(table.attrs["units"])}
-    if system == "si":
-        return out
     for name, unit in table.attrs["units"].items():
-        if unit in REPORT_UNITS:
+        convert = (angles == "deg") if unit in _ANGLE_UNITS else system == "report"
+        if unit in REPORT_UNITS and convert:
             out[name], out.attrs["units"][name] = report_units.to_report(table[name], unit)
     if table.attrs.get("touchdown"):
         out.attrs["touchdown"] = touchdown(out)

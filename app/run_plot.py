@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 #: (title, y-axis label, columns: a name, or a pattern over the canopies ``{i}``)
@@ -13,15 +14,43 @@ PANELS = (
 )
 
 
-def plot_histories(table, path, title: str = "") -> Path:
+def time_window(text: str, stop_time: float) -> tuple[float, float]:
+    """The (T0, T1) [s] of ``--window T0:T1``.
+
+    Raises
+    ------
+    ValueError
+        Not two numbers with 0 <= T0 < T1 <= ``stop_time`` (the message says the form).
+    """
+    form = (f"accepted T0:T1 in seconds with 0 <= T0 < T1 <= {stop_time:g} (the case's "
+            "stop time), e.g. --window 0:12")
+    parts = text.split(":")
+    try:
+        t0, t1 = (float(part) for part in parts) if len(parts) == 2 else (math.nan,) * 2
+    except ValueError:
+        t0 = t1 = math.nan
+    if not (0.0 <= t0 < t1 <= stop_time):
+        raise ValueError(f"--window {text!r}: {form}")
+    return t0, t1
+
+
+def plot_histories(table, path, title: str = "", window=None) -> Path:
     """Draw altitude, descent rate, each canopy's flyout angle and riser tension
     against time from a results ``table`` (see :mod:`.results`) into ``path`` (PNG).
 
-    The units are the table's (``table.attrs["units"]``); a touchdown is marked."""
+    The units are the table's (``table.attrs["units"]``); a touchdown is marked.
+    ``window`` = (T0, T1) [s] draws only that time (an opening of 2 s in a 300 s run)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if window is not None:
+        inside = (table["time"] >= window[0]) & (table["time"] <= window[1])
+        attrs, table = table.attrs, table[inside]
+        table.attrs = attrs
+        if table.empty:
+            raise ValueError(f"--window {window[0]:g}:{window[1]:g}: no results in that "
+                             "time (the run ended before it)")
     units = table.attrs["units"]
     n = table.attrs["n_chutes"]
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
@@ -39,8 +68,10 @@ def plot_histories(table, path, title: str = "") -> Path:
             ax.legend(fontsize="small")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
+        if window is not None:
+            ax.set_xlim(*window)
     td = table.attrs.get("touchdown")
-    if td:
+    if td and (window is None or window[0] <= td["time"] <= window[1]):
         for ax in axes.flat:
             ax.axvline(td["time"], color="0.4", linestyle=":", linewidth=1)
         axes.flat[0].text(0.97, 0.95, f"touchdown at {td['time']:.2f} s", ha="right",

@@ -156,7 +156,7 @@ def read_description(fmu):
 
 
 def run_case(case, fmu=None, *, units: str = "si", columns=None, interval=None,
-             log=None):
+             log=None, angles: str | None = None):
     """Run a case through the FMU; the results as a pandas DataFrame.
 
     The run ends at the case's stop time, or when the capsule reaches the ground
@@ -173,6 +173,9 @@ def run_case(case, fmu=None, *, units: str = "si", columns=None, interval=None,
     units : {"si", "report"}
         SI (m, m/s, N, Pa, kg/m3, rad), or the report's units (ft, ft/s, lbf, psf,
         slug/ft3, deg).
+    angles : {"rad", "deg"}, optional
+        The angles' units (and their rates'), default the units' own: rad in SI, deg
+        in the report's; ``"deg"`` with SI gives degrees beside metres.
     columns : list of str, optional
         Outputs to keep (default all), by the FMU's names (``h``, ``chute[1].flyout``).
     interval : float, optional
@@ -205,6 +208,9 @@ def run_case(case, fmu=None, *, units: str = "si", columns=None, interval=None,
         case = load_case(case)
     if units not in results.UNIT_SYSTEMS:
         raise ValueError(f"units = {units!r}: accepted one of {', '.join(results.UNIT_SYSTEMS)}")
+    if angles is not None and angles not in results.ANGLE_SYSTEMS:
+        raise ValueError(f"angles = {angles!r}: accepted one of "
+                         f"{', '.join(results.ANGLE_SYSTEMS)}")
     every = results.output_every(interval, case.step)
     fmu = Path(fmu) if fmu is not None else default_fmu(case.params.n_chutes,
                                                         progress=lambda _: None)
@@ -224,7 +230,7 @@ def run_case(case, fmu=None, *, units: str = "si", columns=None, interval=None,
     times, rows, end, note = _step_through(case, fmu, description, [n for n, _ in outputs],
                                      every, receive, verbose=log is not None)
     frame = results.frame(times, rows, dict(outputs), case.params, end == "ground")
-    frame = results.select(results.in_units(frame, units), keep)
+    frame = results.select(results.in_units(frame, units, angles), keep)
     frame.attrs["end"] = end
     if end in ("stop_time", "ground"):
         return frame

@@ -38,6 +38,11 @@ the member ``a``/``b`` of a degenerate pair, 0 < m < N/2):
   rotation); ``scissors m=2 (a)`` …: tangential, m ≥ 2 — neighbouring canopies
   closing on one another;
 * ``riser stretch`` (``riser stretch m=1 (a)`` …): mostly along the risers;
+* ``lateral drift (North)`` / ``(East)``: m = 1 like a pendulum, but the capsule and
+  the canopies slide horizontally together (their relative horizontal velocity less
+  than half their common one), the canopies leaning into the flow —
+  a wind-angle cluster's slow, heavily damped companions of its swing (the 66 s mode
+  of ζ 0.84, and a real one), where the pendulum swings the capsule against them;
 * ``heave``: the centre of mass's Down velocity dominates the relative motion (or is
   at least a third of it when that is along the risers); ``drift (North)`` /
   ``(East)``: the centre of mass moving horizontally with no relative motion to
@@ -376,6 +381,12 @@ def _name(family, m, component, vector, geo, pair):
             return "riser stretch", "along the risers, m=0: every riser together"
         return (f"riser stretch m={m}{suffix}",
                 f"along the risers, m={m} over the cluster{member}")
+    if m == 1 and _sliding(vector, n):
+        plane = _plane(vector, geo)
+        return (f"lateral drift ({plane})",
+                f"the whole system sliding {plane}, the canopies leaning with it: capsule "
+                "and canopies moving together (relative motion under half the common), "
+                "where a pendulum swings the capsule against them")
     if geo.layout == "vertical":
         if m == 1:
             plane = _plane(vector, geo)
@@ -402,6 +413,16 @@ def _name(family, m, component, vector, geo, pair):
         return "yaw", "tangential m=0: the cluster turning about the vertical"
     return (f"scissors m={m}{suffix}",
             f"tangential m={m}: neighbouring canopies closing on one another{member}")
+
+
+def _sliding(vector, n) -> bool:
+    """Whether capsule and canopies slide horizontally together: the canopies' mean
+    horizontal velocity relative to the capsule's less than half their common one
+    (a pendulum moves them against each other, about a point between or above)."""
+    v = np.asarray(vector).reshape(n + 1, 2, 3)[:, 1, :2]
+    capsule, canopies = v[0], v[1:].mean(axis=0)
+    common = np.linalg.norm(capsule + canopies) / 2.0
+    return common > 0.0 and np.linalg.norm(canopies - capsule) < 0.5 * common
 
 
 def _basis(vectors, scale):

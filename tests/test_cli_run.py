@@ -222,3 +222,38 @@ def test_report_units_are_the_fmus_display_units(fmu):
         name, size = REPORT_UNITS[unit]
         assert displays[unit].name == name
         assert displays[unit].factor * size == pytest.approx(1.0, rel=1e-14)
+
+
+def test_degrees_beside_metres_and_a_plot_window(capsys, tmp_path, monkeypatch):
+    """--angles deg: the angles (and their rates) in degrees, the lengths still in m;
+    --window T0:T1: the plot draws that time only (issue 24, section 6)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    drawn = {}
+    save = Figure.savefig
+
+    def capture(fig, *args, **kwargs):
+        drawn["xlim"] = fig.axes[0].get_xlim()
+        drawn["x"] = np.concatenate([line.get_xdata() for line in fig.axes[0].lines])
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", capture)
+    path = descent_case(tmp_path, stop="20 s")
+    si, deg = tmp_path / "si.csv", tmp_path / "deg.csv"
+    assert run(capsys, "run", path, "--csv", si)[0] == 0
+    code, out, _ = run(capsys, "run", path, "--csv", deg, "--angles", "deg", "--plot",
+                       tmp_path / "p.png", "--window", "2:5")
+    assert code == 0
+    (names_si, values_si), (names_deg, values_deg) = read_csv(si), read_csv(deg)
+    assert "h [m]" in names_deg and "chute[1].flyout [deg]" in names_deg
+    assert "chute[1].flyout [rad]" in names_si
+    k_si, k_deg = names_si.index("chute[1].flyout [rad]"), names_deg.index("chute[1].flyout [deg]")
+    np.testing.assert_allclose(values_deg[:, k_deg], np.degrees(values_si[:, k_si]),
+                               rtol=1e-12, atol=1e-300)
+    h = names_si.index("h [m]")
+    np.testing.assert_array_equal(values_deg[:, names_deg.index("h [m]")], values_si[:, h])
+    assert drawn["xlim"] == (2.0, 5.0) and drawn["x"].min() >= 2.0 and drawn["x"].max() <= 5.0
+    for bad in ("5:2", "0:21", "a:3", "3"):
+        code, _, err = run(capsys, "run", path, "--plot", tmp_path / "q.png", "--window", bad)
+        assert code == 2 and "--window" in err and "0 <= T0 < T1 <= 20" in err

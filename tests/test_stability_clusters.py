@@ -189,7 +189,8 @@ def test_a_stage_trims_to_its_closed_form_terminal_speed(stage, sigma, ca):
     """One canopy reefed in two stages, constant density, vertical: the speed at which
     the stage's drag sigma_k C_A,k S0 carries the weight."""
     p = load_case(CASES / "case01_constant_density.toml").params
-    p = p.with_values({"chute[2].CA": 0.0, "chute[1].CA": 1.0, "chute[1].fill_start": 0.0,
+    p = p.with_values({"init.equilibrium": False,   # an inflating canopy has none
+                       "chute[2].CA": 0.0, "chute[1].CA": 1.0, "chute[1].fill_start": 0.0,
                        "chute[1].reef_stages": 2,
                        "chute[1].reef1_ratio": 0.25, "chute[1].reef1_CA": 0.5,
                        "chute[1].reef2_ratio": 0.5, "chute[1].reef2_CA": 0.75})
@@ -258,3 +259,18 @@ def test_equilibrium_start_of_an_inflating_canopy_is_refused(tmp_path):
     x = initial_state(opened)
     a = f(0.0, x, np.zeros(3), opened).reshape(3, 2, 3)[:, 1]
     assert np.max(np.abs(a[1:] - a[0])) < 1e-8      # every canopy with the capsule
+
+
+def test_the_plain_pendulum_is_the_clusters_swing(tmp_path):
+    """Section 6: the classic swing (0.5224 rad/s, 12.06 s, zeta 0.076) has the plain
+    name; its slow, heavily damped companions, the capsule moving with the canopies,
+    are the lateral drift."""
+    from parafmu.linearize.modes import modes
+    found = {m.name: m for m in modes(trim(cluster(tmp_path, 4, reefed=False), "flyout"))}
+    swing = found["pendulum (North-Down)"]
+    assert swing.omega_n == pytest.approx(0.5224, abs=1e-4)
+    assert swing.damped_period == pytest.approx(12.06, abs=0.01)
+    assert swing.zeta == pytest.approx(0.0758, abs=1e-4)
+    assert found["lateral drift (North)"].zeta == pytest.approx(0.839, abs=1e-3)
+    assert not found["lateral drift (North) #2"].oscillatory
+    assert not any(name.startswith("pendulum") and "#" in name for name in found)
