@@ -41,20 +41,59 @@ along a riser the flow meets almost side-on (at α = 79° a drop at 50 m/s acros
 The C_Nα̇ term is non-dimensionalised with ℓ_ref/(2V), ℓ_ref = D0 by default and
 V = √(2q/ρ); the appendix does not state this choice, it is recorded in the cases.
 
+What C_Nα̇ multiplies (``aero.alphadot``; the report's law says α̇ and does not say
+which rate that is measured from). Both are vectors normal to the axis, so that the
+term is continuous through α = 0 where n is not:
+
+``axis_rate`` (0, the default)
+    The rate of the riser axis, the flow direction held fixed:
+    F_α̇ = −q·S·C_Nα̇·(ℓ_ref/2V)·ė. In a planar swing of riser angle θ this is θ̇, not
+    the angle of attack's rate: a canopy moving sideways through the air at ẋ turns the
+    flow it meets as well (its angle from the vertical ẋ/V, V the descent speed), so
+    α = θ + ẋ/V and α̇ = θ̇ + ẍ/V; the ẍ/V part is left out. The right-hand side stays
+    explicit.
+``angle_rate`` (1)
+    The rate of the angle of attack: the axis's rate relative to the flow's. The flow
+    direction w = −v/|v| (v the canopy's velocity relative to the air) turns at
+    ω_w = v × v̇/|v|², v̇ = a − Ẇ (a the canopy's acceleration, Ẇ = (∂W/∂h)·ḣ the air's
+    along its path, from the altitude profile); the axis turns relative to it at
+    ė − ω_w × e, and
+
+        F_α̇ = −q·S·C_Nα̇·(ℓ_ref/2V)·(ė − ω_w × e),
+        ω_w × e = P·v̇/|v|²,   P·x = (v·e)·x − (e·x)·v.
+
+    In a planar motion |ė − ω_w × e| is exactly |α̇|, at any angle (the axis's and the
+    flow's angles in the plane differ by α). The term is linear in the canopy's
+    acceleration, F_α̇ = F_known + κ·P·a with κ = q·S·C_Nα̇·(ℓ_ref/2V)/|v|², and
+    :mod:`.dynamics` moves κ·P·a to the left-hand side, beside the canopy's inertia:
+    an exact, implicit formulation (no lag, no iteration) in which the C_Nα̇ term acts
+    as an added mass κ·|v|·cos α = ρ·S·ℓ_ref·C_Nα̇·cos α/4 (the wind definition)
+    normal to the riser and nothing along it (off the flow, the axial acceleration
+    adds κ·|v|·sin α·(e·a) to the normal force). The flow's turning counts in full up to
+    α = 60° (:data:`TURNING_FULL`) and is faded out by a smoothstep to nothing at 90°,
+    the axis rate alone from there (air from behind): past 90° that inertia would be
+    negative, and for a light canopy its total would vanish (a 120 kg, 35 m canopy
+    with C_Nα̇ = 0.1 near α = 99°) — a singular system. A negative C_Nα̇ lowers the
+    inertia ahead of 90° as well; where the canopy's own normal inertia m + m_N plus
+    κ·|v|·cos α reaches zero the accelerations are NaN and the run stops (a
+    non-finite state). The wind input and the step shear are held: their jumps turn
+    the flow through the static law only. With the ``geometric`` angle the flow's
+    direction is the fixed vertical, α̇ = −ė·n exactly: ``angle_rate`` is
+    ``axis_rate``.
+
 Angle-of-attack definitions (``aero.angle``):
 
 ``wind`` (0, physical)
     The flow seen by the canopy is w = −(v_canopy − W)/|v_canopy − W|. α is the total
     angle between e and w, n the unit component of w normal to e, and
-    q = ½ρ|v_canopy − W|². The α̇ term is the kinematic rate of the axis relative to a
-    flow direction held fixed, as a vector: C_Nα̇·(ℓ_ref/2V)·(−ė). The flow
-    direction's own rate would need the canopy's acceleration, an algebraic loop; this
-    choice keeps the right-hand side explicit. At α = 0 with α_trim ≠ 0 the normal
+    q = ½ρ|v_canopy − W|². The α̇ term is a vector, C_Nα̇·(ℓ_ref/2V)·(−ė) with the axis
+    rate ė (``aero.alphadot = "axis_rate"``) or −(ė − ω_w × e) with the axis's rate
+    relative to the flow's (``"angle_rate"``; above). At α = 0 with α_trim ≠ 0 the normal
     direction is undefined and the static normal force is taken as zero.
 ``geometric`` (1, prescribed, Appendix K)
     α is the riser's angle from the vertical, n lies in the vertical plane through
     the riser and points toward the vertical, α̇ = −ė·n exactly (no loop: α depends on
-    positions only). q = q_fixed when it is set (V∞ = √(2q∞/ρ)).
+    positions only; both ``aero.alphadot`` values are this). q = q_fixed when it is set (V∞ = √(2q∞/ρ)).
 ``small_angle`` (2, linearised, Appendices D–E)
     The flow is split into its axial part w_a = w·e·|v_rel| and normal part; α = tan α
     = |w⟂|/|w·e|, and q = ½ρ·w_a² (the normal flow adds nothing to q). With the axis
@@ -68,6 +107,10 @@ from .choices import AeroAngle
 from .jit import inline
 
 _TINY = 1e-12
+#: ``aero.alphadot = "angle_rate"``: the flow's turning counts in full in α̇ up to this
+#: angle of attack [rad], then fades out by a smoothstep to nothing at 90° (see the
+#: module text).
+TURNING_FULL = math.radians(60.0)
 
 
 @inline
@@ -167,3 +210,17 @@ def beyond_linear(c_axial, c_normal, alpha, c_drag, limit):
     s = x * x * (3.0 - 2.0 * x)
     return ((1.0 - s) * c_axial + s * c_drag * math.cos(alpha),
             (1.0 - s) * c_normal + s * c_drag * math.sin(alpha))
+
+
+@inline
+def turning_share(sin_a, behind):
+    """The share of the flow's turning in α̇ (``angle_rate``) at the angle whose sine is
+    ``sin_a``: 1 up to :data:`TURNING_FULL`, a smoothstep down to 0 at 90°, 0 with the
+    air from ``behind``."""
+    if behind:
+        return 0.0
+    alpha = math.asin(min(sin_a, 1.0))
+    if alpha <= TURNING_FULL:
+        return 1.0
+    x = (alpha - TURNING_FULL) / (0.5 * math.pi - TURNING_FULL)
+    return 1.0 - x * x * (3.0 - 2.0 * x)

@@ -26,6 +26,13 @@ class AeroAngle(IntEnum):
     SMALL_ANGLE = 2   #: the wind definition, linearised in the angle
 
 
+class AlphaDot(IntEnum):
+    """``aero.alphadot``: the rate the C_N_alphadot term multiplies (:mod:`.aerodynamics`)."""
+
+    AXIS_RATE = 0     #: the riser axis's own rate, the flow direction held fixed
+    ANGLE_RATE = 1    #: the angle of attack's rate: the axis's rate relative to the flow's
+
+
 class RiserModel(IntEnum):
     """``riser.model``: how the risers carry load (:mod:`.dynamics`)."""
 

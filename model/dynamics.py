@@ -27,6 +27,17 @@ m_i·I + M_i and the extra force M_i·ẇ − Ṁ_i·v + F_couple,i (the capsule
 The riser models below then use the canopy's inertia along its riser, m_i + m_A,i,
 where they divide by m_i, and the fixed system moves with (Σ m_b·I + Σ M_i)·a = Σ F.
 
+With ``aero.alphadot = "angle_rate"`` canopy i's C_Nα̇ force holds κ_i·P_i·a_i, the
+flow's turning, linear in the canopy's acceleration (:mod:`.aerodynamics`); it is
+moved to the left-hand side, the canopy's inertia becoming
+
+    A_i = m_i·I + M_i − κ_i·P_i,   −κ_i·P_i·x = κ_i·(−(v_i·e_i)·x + (e_i·x)·v_i),
+
+solved in closed form (:func:`_turning_inverse`). Since e_iᵀ·P_i = 0, e_iᵀ·A_i =
+(m_i + m_A,i)·e_iᵀ: along its riser the canopy's inertia is unchanged, and so are the
+riser models' equations below; the fixed system moves with
+(Σ m_b·I + Σ (M_i − κ_i·P_i))·a = Σ F.
+
 Riser models (``riser.model``):
 
 ``elastic`` (1)
@@ -46,11 +57,11 @@ import math
 
 import numpy as np
 
-from .aerodynamics import beyond_linear, damping_factor, flow, force
+from .aerodynamics import beyond_linear, damping_factor, flow, force, turning_share
 from .air_mass import (air_force, air_masses, apply_inverse, has_air_mass, solve3,
                        volume_scale)
 from .atmosphere import density, density_slope
-from .choices import AeroAngle, RiserModel
+from .choices import AeroAngle, AlphaDot, RiserModel
 from .jit import inline, kernel, variable
 from .layout import VELOCITY, S, body, state_size
 from .parameters import C, G
@@ -118,6 +129,10 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     q_fixed = glob[G.aero_q_fixed]
     gravity = glob[G.environment_gravity]
     linear_limit = glob[G.aero_linear_limit]
+    # aero.alphadot = angle_rate: the flow's turning joins the C_Nα̇ term (not with the
+    # geometric angle, whose flow direction, the vertical, does not turn)
+    turning_flow = (int(glob[G.aero_alphadot]) == AlphaDot.ANGLE_RATE
+                    and angle != AeroAngle.GEOMETRIC)
     table_rows = count_rows(tables, AERO)
     profile_rows = count_rows(tables, PROFILE)
     base_n, base_e, base_d = wind_base(t, u, glob)
@@ -148,6 +163,8 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
         moving, alpha, q, sin_a, p0, p1, p2, behind = flow(e0, e1, e2, cn - an, ce - ae,
                                                            cd - ad, rho, angle, q_fixed)
         f0, f1, f2 = 0.0, 0.0, 0.0
+        if turning_flow:
+            work[i, W.turn_gain] = 0.0
         if moving:
             c_axial, c_normal = _static_coefficients(chutes, i, tables, table_rows, alpha)
             if behind:  # the air meets the canopy from behind: the axial force opposes it
@@ -161,6 +178,10 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
                 qs *= share
             f0, f1, f2 = force(e0, e1, e2, r0, r1, r2, sin_a, p0, p1, p2, qs,
                                c_axial, c_normal, damping, angle)
+            if turning_flow and damping != 0.0:
+                f0, f1, f2 = _flow_turning(work, i, tables, profile_rows, altitude, cd,
+                                           cn - an, ce - ae, cd - ad, e0, e1, e2, qs * damping,
+                                           sin_a, behind, f0, f1, f2)
         if has_air_mass(chutes, i):
             f0, f1, f2 = _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b,
                                         altitude, rho, cn - an, ce - ae, cd - ad, cd,
@@ -193,6 +214,74 @@ def _add_air_force(work, i, chutes, tables, profile_rows, model, rho_b, altitude
     work[i, W.air_axial], work[i, W.air_normal] = m_axial, m_normal
     work[i, W.couple_n], work[i, W.couple_e], work[i, W.couple_d] = c0, c1, c2
     return f0 + a0, f1 + a1, f2 + a2
+
+
+@kernel
+def _flow_turning(work, i, tables, profile_rows, altitude, sink, v0, v1, v2, e0, e1, e2,
+                  turning, sin_a, behind, f0, f1, f2):
+    """``aero.alphadot = angle_rate``: the C_Nα̇ force (f0, f1, f2), its axis-rate part
+    −q·S·C_Nα̇·(ℓ_ref/2V)·ė in, plus the flow's turning that the state gives, −κ·P·Ẇ;
+    κ and v into work[i] for the share κ·P·a that :func:`accelerations` takes to the
+    left-hand side (see the module text and :mod:`.aerodynamics`). ``turning`` is
+    q·S·C_Nα̇·(ℓ_ref/2V) [N·s], v (v0..v2) the canopy's velocity relative to the air,
+    ``sink`` its inertial v_d."""
+    gain = turning * turning_share(sin_a, behind) / (v0 * v0 + v1 * v1 + v2 * v2)
+    work[i, W.turn_gain] = gain
+    work[i, W.flow_n], work[i, W.flow_e], work[i, W.flow_d] = v0, v1, v2
+    if gain != 0.0 and profile_rows > 0:   # the air's acceleration along the path
+        climb = -sink
+        dw0, dw1, dw2 = wind_profile_slope(altitude, tables, profile_rows)
+        dw0, dw1, dw2 = dw0 * climb, dw1 * climb, dw2 * climb
+        along = v0 * e0 + v1 * e1 + v2 * e2
+        along_dw = e0 * dw0 + e1 * dw1 + e2 * dw2
+        f0 -= gain * (along * dw0 - along_dw * v0)
+        f1 -= gain * (along * dw1 - along_dw * v1)
+        f2 -= gain * (along * dw2 - along_dw * v2)
+    return f0, f1, f2
+
+
+@inline
+def _turning(glob, work, i):
+    """Whether canopy i's C_Nα̇ term has a share in its acceleration (``angle_rate``)."""
+    return int(glob[G.aero_alphadot]) == AlphaDot.ANGLE_RATE and work[i, W.turn_gain] != 0.0
+
+
+@inline
+def _any_turning(glob, chutes, work):
+    """Whether any canopy's C_Nα̇ term has a share in its acceleration."""
+    if int(glob[G.aero_alphadot]) != AlphaDot.ANGLE_RATE:
+        return False
+    for i in range(chutes.shape[0]):
+        if work[i, W.turn_gain] != 0.0:
+            return True
+    return False
+
+
+@kernel
+def _turning_inverse(chutes, i, work, x0, x1, x2):
+    """A⁻¹·x for canopy i's inertia with the C_Nα̇ term's share (``angle_rate``),
+    A = m·I + M − κ·P = c·I + u·eᵀ, c = m + m_N − κ·(v·e), u = (m_A − m_N)·e + κ·v
+    (m_A = m_N = 0 without air mass): Sherman–Morrison, c + e·u = m + m_A,
+
+        A⁻¹·x = (x − u·(e·x)/(m + m_A))/c
+
+    (eᵀ·A = (m + m_A)·eᵀ: along its riser the canopy's inertia, the one the riser
+    models use, is unchanged). NaN when c ≤ 0: no inertia left normal to the riser (a
+    negative C_Nα̇, see :mod:`.aerodynamics`)."""
+    mass = chutes[i, C.mass]
+    m_axial, m_normal = 0.0, 0.0
+    if has_air_mass(chutes, i):
+        m_axial, m_normal = work[i, W.air_axial], work[i, W.air_normal]
+    e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
+    v0, v1, v2 = work[i, W.flow_n], work[i, W.flow_e], work[i, W.flow_d]
+    gain = work[i, W.turn_gain]
+    c = mass + m_normal - gain * (v0 * e0 + v1 * e1 + v2 * e2)
+    if not c > 0.0:
+        return math.nan, math.nan, math.nan
+    beta = m_axial - m_normal
+    s = (e0 * x0 + e1 * x1 + e2 * x2) / (mass + m_axial)
+    return ((x0 - (beta * e0 + gain * v0) * s) / c, (x1 - (beta * e1 + gain * v1) * s) / c,
+            (x2 - (beta * e2 + gain * v2) * s) / c)
 
 
 @inline
@@ -324,7 +413,46 @@ def _locked_acceleration(glob, chutes, work):
         a01 += beta * e0 * e1
         a02 += beta * e0 * e2
         a12 += beta * e1 * e2
+    if _any_turning(glob, chutes, work):
+        return _locked_turning_acceleration(chutes, work, a00, a01, a02, a11, a12, a22,
+                                            b0 - s0, b1 - s1, b2 - s2)
     return solve3(a00, a01, a02, a11, a12, a22, b0 - s0, b1 - s1, b2 - s2)
+
+
+@kernel
+def _locked_turning_acceleration(chutes, work, a00, a01, a02, a11, a12, a22, b0, b1, b2):
+    """The fixed system's acceleration with the canopies' C_Nα̇ shares (``angle_rate``):
+    the symmetric mass matrix (a00 … a22, its upper triangle) plus Σ_i −κ_i·P_i =
+    Σ_i κ_i·(−(v_i·e_i)·I + v_i·e_iᵀ), not symmetric, solved by Cramer's rule."""
+    m00, m01, m02 = a00, a01, a02
+    m10, m11, m12 = a01, a11, a12
+    m20, m21, m22 = a02, a12, a22
+    for i in range(chutes.shape[0]):
+        gain = work[i, W.turn_gain]
+        if gain == 0.0:
+            continue
+        e0, e1, e2 = work[i, W.axis_n], work[i, W.axis_e], work[i, W.axis_d]
+        v0, v1, v2 = work[i, W.flow_n], work[i, W.flow_e], work[i, W.flow_d]
+        diagonal = -gain * (v0 * e0 + v1 * e1 + v2 * e2)
+        m00 += diagonal + gain * v0 * e0
+        m01 += gain * v0 * e1
+        m02 += gain * v0 * e2
+        m10 += gain * v1 * e0
+        m11 += diagonal + gain * v1 * e1
+        m12 += gain * v1 * e2
+        m20 += gain * v2 * e0
+        m21 += gain * v2 * e1
+        m22 += diagonal + gain * v2 * e2
+    det = (m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20)
+           + m02 * (m10 * m21 - m11 * m20))
+    if not det > 0.0:   # no inertia left (a negative C_Nα̇): see _turning_inverse
+        return math.nan, math.nan, math.nan
+    return ((b0 * (m11 * m22 - m12 * m21) - m01 * (b1 * m22 - m12 * b2)
+             + m02 * (b1 * m21 - m11 * b2)) / det,
+            (m00 * (b1 * m22 - m12 * b2) - b0 * (m10 * m22 - m12 * m20)
+             + m02 * (m10 * b2 - b1 * m20)) / det,
+            (m00 * (m11 * b2 - b1 * m21) - m01 * (m10 * b2 - b1 * m20)
+             + b0 * (m10 * m21 - m11 * m20)) / det)
 
 
 @kernel
@@ -347,7 +475,7 @@ def locked_tensions(glob, chutes, work):
     body moves with the centre of mass (see the module text)."""
     n = chutes.shape[0]
     total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work)
-    if _couple_sum(chutes, work)[3]:
+    if _couple_sum(chutes, work)[3] or _any_turning(glob, chutes, work):
         _locked_air_tensions(glob, chutes, work)
         return
     for i in range(n):
@@ -377,7 +505,7 @@ def accelerations(glob, chutes, work, acc):
     m0 = glob[G.capsule_mass]
     s0, s1, s2, any_air = _couple_sum(chutes, work)
     if int(glob[G.riser_model]) == RiserModel.LOCKED:
-        if any_air:
+        if any_air or _any_turning(glob, chutes, work):
             a0, a1, a2 = _locked_acceleration(glob, chutes, work)
         else:
             total, a0, a1, a2 = _total_force(glob, chutes, work)
@@ -393,6 +521,11 @@ def accelerations(glob, chutes, work, acc):
         p0 += t0
         p1 += t1
         p2 += t2
+        if _turning(glob, work, i):   # (m_i·I + M − κ·P)·a = F − T·e
+            acc[i + 1, 0], acc[i + 1, 1], acc[i + 1, 2] = _turning_inverse(
+                chutes, i, work, work[i, W.force_n] - t0, work[i, W.force_e] - t1,
+                work[i, W.force_d] - t2)
+            continue
         if has_air_mass(chutes, i):   # (m_i·I + M)·a = F − T·e
             acc[i + 1, 0], acc[i + 1, 1], acc[i + 1, 2] = apply_inverse(
                 chutes[i, C.mass], work[i, W.air_axial], work[i, W.air_normal], e0, e1, e2,

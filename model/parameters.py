@@ -24,8 +24,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .choices import (MAX_REEF_STAGES, AeroAngle, AtmosphereModel, DisreefTrigger,
-                      ReefStages, RiserModel, names)
+from .choices import (MAX_REEF_STAGES, AeroAngle, AlphaDot, AtmosphereModel,
+                      DisreefTrigger, ReefStages, RiserModel, names)
 # gravity and the report's units (for the defaults) are declared in .report_units
 from .report_units import FT, G0, LBF, LBM, SLUG, SLUG_PER_FT3  # noqa: F401
 
@@ -480,6 +480,11 @@ class AeroParameters(_Group):
                                valid=(math.radians(1.0), math.radians(60.0)),
                                why="from 1 deg to 60 deg (the resultant then from 180 deg): "
                                    "a parachute's linear range is some 10 to 20 deg")
+    alphadot: int = choice(AlphaDot.AXIS_RATE,
+                           "the rate the C_N_alphadot term multiplies: axis_rate, the riser "
+                           "axis's own rate (the flow direction held fixed); angle_rate, the "
+                           "angle of attack's rate, the axis's rate relative to the flow "
+                           "direction's (the same with the geometric angle)")
     table: tuple = field(default=(), metadata=dict(
         description="canopy aerodynamics for all canopies: (alpha [rad], C_A, C_N) rows, "
                     "alpha increasing; when given it replaces C_A and the static part of "

@@ -8,7 +8,9 @@ an array view, costs more than a canopy's whole force computation):
     canopy (aerodynamics + weight), the riser axis e and its rate ė, the riser
     length, the angle of attack, dynamic pressure, density, riser tension, the
     air velocity at the canopy, and (a canopy with air mass only: see
-    :mod:`.air_mass`) its air masses along and normal to the axis and the couple;
+    :mod:`.air_mass`) its air masses along and normal to the axis and the couple,
+    and (``aero.alphadot = "angle_rate"`` only: see :mod:`.dynamics`) the gain of the
+    flow's turning in the C_Nα̇ term and the canopy's velocity relative to the air;
     and, not scratch but the run's memory (kept by :mod:`.integrator`), each riser's
     peak tension so far (``peak_tension``) and the peak including the step under way
     (``peak_trial``, equal to it between steps).
@@ -34,7 +36,7 @@ W = IntEnum("W", {name: k for k, name in enumerate((
     "force_n", "force_e", "force_d", "axis_n", "axis_e", "axis_d",
     "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension",
     "wind_n", "wind_e", "wind_d", "air_axial", "air_normal", "couple_n", "couple_e",
-    "couple_d", "peak_tension", "peak_trial"))})
+    "couple_d", "turn_gain", "flow_n", "flow_e", "flow_d", "peak_tension", "peak_trial"))})
 
 
 def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
