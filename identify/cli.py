@@ -126,18 +126,19 @@ def _identify(args) -> int:
     if args.json:
         print(json.dumps(est.as_dict(), indent=2))
     else:
-        print(table_text(est, label, args.method, seconds))
+        print(table_text(est, label, args.method, seconds, cases[0].params))
     if report is not None:
         from .report import write_report
         written = write_report(est, joined(tests) if several else tests[0], report,
-                               title=f"{label}: {cases[0].title}", method=args.method,
-                               seconds=seconds)
+                               title=f"{label}: {cases[0].title}", params=cases[0].params,
+                               method=args.method, seconds=seconds)
         print(f"report written to {written}", file=sys.stderr if args.json else sys.stdout)
     return 0 if est.converged else 1
 
 
-def table_text(est, case_id: str, method: str, seconds: float) -> str:
-    """The printed summary of an estimate: parameters, correlations, residuals."""
+def table_text(est, case_id: str, method: str, seconds: float, params=None) -> str:
+    """The printed summary of an estimate: parameters, correlations, residuals, and
+    (``params`` given: the model identified) what its C_N_alphadot multiplies."""
     how = ("output error" if method == "oe" else "equation error")
     state = (f"converged in {est.iterations} iterations" if est.converged
              else f"NOT converged: {est.reason}")
@@ -156,6 +157,9 @@ def table_text(est, case_id: str, method: str, seconds: float) -> str:
     lines += ["", "residual RMS (SI)"]
     for n, r in est.residual_rms.items():
         lines.append(f"  {n:<16} {r:.4g}")
+    if params is not None:
+        from .report import alphadot_text
+        lines += ["", f"C_N_alphadot: {alphadot_text(params)}"]
     return "\n".join(lines)
 
 

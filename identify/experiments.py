@@ -20,12 +20,15 @@ air (``windfield.*``, its profile cells ``windfield.profile[k].e``, ``atmosphere
 and the sensor biases (``bias.*``) belong to one flight and get one copy per test,
 named ``NAME@k``. Each test has its own case (its initial state, its atmosphere), whose
 values start its parameters; a shared parameter starts from the first test's case.
+The cases share what C_Nα̇ multiplies (``aero.alphadot``): one shared C_Nα̇ cannot
+belong to two definitions.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..model.choices import AlphaDot
 from .free import Free, FreeVectors, resolve
 from .response import Predicted, Problem
 
@@ -123,13 +126,20 @@ def experiments(tests, cases, names, bounds=None, executor="serial",
     Raises
     ------
     ValueError
-        Not one case per test, an unknown free parameter, or bounds of a per-test
-        parameter written with its copy's name.
+        Not one case per test, cases of different ``aero.alphadot``, an unknown free
+        parameter, or bounds of a per-test parameter written with its copy's name.
     """
     from .data import check_signals
     if len(cases) != len(tests):
         raise ValueError(f"{len(tests)} tests and {len(cases)} cases: give one case for "
                          "all tests or one per test")
+    options = [case.params.aero.alphadot for case in cases]
+    if len(set(options)) > 1:
+        k = next(k for k, option in enumerate(options) if option != options[0])
+        raise ValueError(
+            f"the cases of tests 1 and {k + 1} differ in aero.alphadot "
+            f"({AlphaDot(options[0]).name.lower()}, {AlphaDot(options[k]).name.lower()}): "
+            "the tests share the system's C_N_alphadot, which belongs to one definition")
     names = [n.strip() for n in names if n.strip()]
     problems = []
     for test, case in zip(tests, cases):

@@ -17,9 +17,13 @@ per q S,
     m_i [(a_i − g) − ((a_i − g)·e_i) e_i] / (q_i S_i)
         = (C_N0 − C_Nα α_trim) n + C_Nα (α n) + C_Nα̇ (ℓ/2V) (−ė),
 
-with α n = (α/sin α)·(sin α n) continuous, and −ė for α̇ n (exact for a planar swing,
-where ė ∥ n; the model's wind definition uses −ė itself): ordinary least squares
-over the three components of every sample. The n regressor (only when C_N0 or α_trim
+with α n = (α/sin α)·(sin α n) continuous, and for α̇ n the model's own vector
+(``aero.alphadot``; exact for a planar swing): −ė, the riser axis's rate
+(``axis_rate``), or −(ė − ω_w × e), the axis's rate relative to the flow's, with
+ω_w × e = [(v·e)·a − (e·a)·v]/|v|² from the canopy's velocity v relative to the air
+and its acceleration a (``angle_rate``; the wind field held, as below; faded out from
+60° to 90° of α as the model fades it), so that the estimate is the C_Nα̇ of the
+case's definition: ordinary least squares over the three components of every sample. The n regressor (only when C_N0 or α_trim
 is asked for) uses the samples with sin α > 0.02. The whole system's momentum, projected on
 the riser axis of alike canopies (one shared e), gives the axial coefficient:
 
@@ -55,8 +59,9 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.signal import savgol_filter
 
+from ..model.aerodynamics import TURNING_FULL
 from ..model.atmosphere import density
-from ..model.choices import AeroAngle
+from ..model.choices import AeroAngle, AlphaDot
 from ..model.simulation import Simulator
 from .data import TestData
 
@@ -159,7 +164,8 @@ def equation_error(test: TestData, params, names=SUPPORTED) -> EquationErrorResu
         specific = a - g
         normal_force = chute.mass * (specific - np.sum(specific * e, axis=1)[:, None] * e)
         scale = (q * chute.reference_area)[:, None]
-        columns = [alpha_n, -edot * (lref / (2 * speed))[:, None]]
+        rate = _alphadot(params, e, edot, v, a, p)
+        columns = [alpha_n, -rate * (lref / (2 * speed))[:, None]]
         if offset:
             columns.insert(0, np.where(sin_a[:, None] > OFFSET_MIN_SIN, n, np.nan))
         rows.append(np.column_stack([c.reshape(-1) for c in columns]))
@@ -310,6 +316,26 @@ def _load_acceleration(test: TestData, t):
                                           _smooth(*test.samples(f"capsule.v_{c}"), 1))
                                 for c in "ned"])
     return None
+
+
+def _alphadot(params, e, edot, v, a, p):
+    """The α̇ vector of the model's C_Nα̇ term at each sample (see the module text):
+    the axis rate ė, or with ``angle_rate`` (not the geometric angle, whose flow
+    direction does not turn) ė − ω_w × e. ``p`` is sin α·n from :func:`_flow`."""
+    if (params.aero.alphadot != AlphaDot.ANGLE_RATE
+            or params.aero.angle == AeroAngle.GEOMETRIC):
+        return edot
+    w = params.windfield
+    v_rel = v - np.array([w.n, w.e, w.d])
+    along = np.sum(v_rel * e, axis=1)
+    turning = (along[:, None] * a - np.sum(e * a, axis=1)[:, None] * v_rel) / np.sum(
+        v_rel ** 2, axis=1)[:, None]
+    # the model's fade: in full to TURNING_FULL, a smoothstep to nothing at 90 deg, and
+    # nothing with the air from behind (along > 0: v_rel along e)
+    alpha = np.arcsin(np.minimum(np.linalg.norm(p, axis=1), 1.0))
+    x = np.clip((alpha - TURNING_FULL) / (0.5 * np.pi - TURNING_FULL), 0.0, 1.0)
+    share = np.where(along > 0.0, 0.0, 1.0 - x * x * (3.0 - 2.0 * x))
+    return edot - share[:, None] * turning
 
 
 def _flow(params, e, v, h):

@@ -6,7 +6,9 @@
 * ``convergence.png``: the cost and each parameter's value, relative to its final
   value in units of its bound, per iteration;
 * ``correlation.png``: the parameter correlation matrix;
-* ``summary.md``: the table of estimates, bounds, correlations and residuals.
+* ``summary.md``: the table of estimates, bounds, correlations and residuals, and the
+  model's definitions the coefficients belong to: the angle of attack
+  (``aero.angle``) and what C_Nα̇ multiplies (``aero.alphadot``, :func:`alphadot_text`).
 
 The folder is written whole or not at all (a temporary folder, renamed).
 """
@@ -17,11 +19,32 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.choices import AeroAngle, AlphaDot
 from ..model.files import atomic_folder
 from .data import TestData
 
 
-def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
+def alphadot_text(params) -> str:
+    """What the model's C_Nα̇ multiplies, in words: the definition an estimate of
+    ``chute.CN_alphadot`` belongs to (``aero.angle`` and ``aero.alphadot`` of
+    ``params``; see :mod:`parafmu.model.aerodynamics`)."""
+    angle = AeroAngle(params.aero.angle).name.lower()
+    option = AlphaDot(params.aero.alphadot).name.lower()
+    where = f'aero.angle = "{angle}", aero.alphadot = "{option}"'
+    if params.aero.angle == AeroAngle.GEOMETRIC:
+        return (f"{where}: C_N_alphadot multiplies the rate of the riser's angle from the "
+                "vertical (the geometric angle's flow direction does not turn: both "
+                "aero.alphadot values are this one)")
+    if params.aero.alphadot == AlphaDot.AXIS_RATE:
+        return (f"{where}: C_N_alphadot multiplies the riser axis's rate, the flow "
+                "direction held fixed (in a swing θ̇, not the angle of attack's rate "
+                "θ̇ + ẍ/V); it is not a value for aero.alphadot = \"angle_rate\"")
+    return (f"{where}: C_N_alphadot multiplies the angle of attack's rate, the riser "
+            "axis's rate relative to the flow direction's (in a swing θ̇ + ẍ/V); "
+            "it is not a value for aero.alphadot = \"axis_rate\"")
+
+
+def write_report(est, test: TestData, folder, *, title: str, params, method: str = "oe",
                  seconds: float = 0.0) -> Path:
     """Write the report of ``est`` on ``test`` into ``folder`` (replaced if there).
 
@@ -32,6 +55,9 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
     folder : path
     title : str
         Heading of the summary.
+    params : Parameters
+        The model identified (the case's): the summary names the definitions its
+        coefficients belong to.
     method : str
         ``oe`` or ``ee`` (named in the summary).
     seconds : float
@@ -117,13 +143,13 @@ def write_report(est, test: TestData, folder, *, title: str, method: str = "oe",
         fig.savefig(tmp / "correlation.png", dpi=110)
         plt.close(fig)
 
-        (tmp / "summary.md").write_text(summary_markdown(est, title, method, seconds),
+        (tmp / "summary.md").write_text(summary_markdown(est, title, method, seconds, params),
                                         encoding="utf-8")
     return folder
 
 
-def summary_markdown(est, title: str, method: str, seconds: float) -> str:
-    """The Markdown summary of an estimate."""
+def summary_markdown(est, title: str, method: str, seconds: float, params) -> str:
+    """The Markdown summary of an estimate of the model ``params``."""
     how = "output-error maximum likelihood" if method == "oe" else "equation-error least squares"
     state = (f"converged in {est.iterations} iterations" if est.converged
              else f"**not converged**: {est.reason}")
@@ -134,7 +160,10 @@ def summary_markdown(est, title: str, method: str, seconds: float) -> str:
         rel = f"{100 * s / abs(v):.3f}" if v else "–"
         lines.append(f"| `{n}` | {v:.6g} | {s:.3g} | {rel} | {c:.3g} | {u} |")
     lines += ["", f"std: {est.bounds} (Morelli & Klein); CRB (white): the uncorrected "
-              "bound.", "", "## Correlation", "",
+              "bound.", "", "## Model", "",
+              "The coefficients belong to the model's definitions. C_Nα̇: "
+              f"{alphadot_text(params)}.",
+              "", "## Correlation", "",
               "| | " + " | ".join(f"`{n}`" for n in est.names) + " |",
               "|---|" + "---:|" * len(est.names)]
     for n, row in zip(est.names, est.correlation):

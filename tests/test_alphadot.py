@@ -51,6 +51,10 @@ from ambiance import Atmosphere
 from fmpy import extract, read_model_description
 
 from parafmu.app.runner import Instance, start_values
+from parafmu.identify import TestData, identify
+from parafmu.identify.experiments import experiments
+from parafmu.identify.least_squares import equation_error
+from parafmu.identify.report import summary_markdown
 from parafmu.linearize.modes import linearize, modes
 from parafmu.model.outputs import output_names
 from parafmu.linearize.trim import trim
@@ -392,3 +396,69 @@ def test_the_fmu_takes_the_option(fmu):
         assert np.array_equal(np.array(rows), direct)
         runs.append(direct)
     assert not np.array_equal(runs[0], runs[1])
+
+
+# -- identification: the estimate belongs to the case's definition --------------------
+
+def swing_test(tmp_path, alphadot):
+    """A kicked swing of a heavy canopy without air mass (what equation error models),
+    sampled every 0.02 s without noise: its kinematics and the model."""
+    p = merged(tmp_path, alphadot, **{
+        "atmosphere.model": "constant", "atmosphere.rho0": 0.905, "riser.model": "rigid",
+        "chute[1].mass": 15000.0, "chute[1].enclosed_volume": 0.0,
+        "chute[1].added_volume_axial": 0.0, "chute[1].added_volume_normal": 0.0,
+        "chute[1].CN_alphadot": 0.3, "chute[1].init_flyout_rate": 0.05,
+        "init.equilibrium": True, "init.v_d": 9.0})
+    r = Simulator(p).run(60.0, 0.02)
+    names = [f"capsule.{k}_{c}" for k in "rva" for c in "ned"] + [
+        f"chute[1].r_{c}" for c in "ned"]
+    return p, TestData(r["time"], {n: r[n] for n in names}, f"{alphadot} swing")
+
+
+@pytest.mark.parametrize("truth", ["axis_rate", "angle_rate"])
+def test_equation_error_estimates_the_cases_own_coefficient(tmp_path, truth):
+    """Equation error regresses on the α̇ of the case's definition: it recovers the
+    truth (measured within 0.1 %); the other definition's regression does not (12 %
+    and 30 % off) and fits worse."""
+    p, test = swing_test(tmp_path, truth)
+    free = ["chute.CN_alpha", "chute.CN_alphadot"]
+    right = equation_error(test, p, free)
+    other = "angle_rate" if truth == "axis_rate" else "axis_rate"
+    wrong = equation_error(test, p.with_values({"aero.alphadot": other}), free)
+    assert right.values["chute.CN_alpha"] == pytest.approx(0.3, rel=0.01)
+    assert right.values["chute.CN_alphadot"] == pytest.approx(0.3, rel=0.01)
+    assert abs(wrong.values["chute.CN_alphadot"] / 0.3 - 1.0) > 0.05
+    assert right.normal_r2 > 0.999 > wrong.normal_r2
+
+
+@pytest.mark.parametrize("alphadot, says", [
+    ("axis_rate", 'aero.alphadot = "axis_rate": C_N_alphadot multiplies the riser axis\'s '
+                  "rate, the flow direction held fixed"),
+    ("angle_rate", 'aero.alphadot = "angle_rate": C_N_alphadot multiplies the angle of '
+                   "attack's rate, the riser axis's rate relative to the flow direction's")])
+def test_the_report_says_which_definition_its_coefficient_belongs_to(tmp_path, alphadot,
+                                                                    says):
+    p, test = swing_test(tmp_path, alphadot)
+    case = replace(load_case(tmp_path / "cluster4_merged.toml"), params=p, stop_time=60.0,
+                   step=0.02)
+    est = identify(test, case, ["chute.CN_alpha", "chute.CN_alphadot"], method="ee")
+    assert est.values[1] == pytest.approx(0.3, rel=0.01)
+    text = summary_markdown(est, "swing", "ee", 0.1, p)
+    model = text[text.index("## Model"):text.index("## Correlation")]
+    assert says in model and 'aero.angle = "wind"' in model
+
+
+def test_geometric_report_names_the_one_rate(tmp_path):
+    from parafmu.identify.report import alphadot_text
+    for option in ("axis_rate", "angle_rate"):
+        p = merged(tmp_path, option, **{"aero.angle": "geometric"})
+        assert "the rate of the riser's angle from the vertical" in alphadot_text(p)
+
+
+def test_tests_of_different_definitions_are_not_identified_together(tmp_path):
+    p_axis, test = swing_test(tmp_path, "axis_rate")
+    case = replace(load_case(tmp_path / "cluster4_merged.toml"), stop_time=60.0, step=0.02)
+    axis = replace(case, params=p_axis)
+    angle = replace(case, params=p_axis.with_values({"aero.alphadot": 1}))
+    with pytest.raises(ValueError, match="differ in aero.alphadot .axis_rate, angle_rate."):
+        experiments([test, test], [axis, angle], ["chute.CN_alphadot"])

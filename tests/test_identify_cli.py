@@ -68,7 +68,11 @@ def test_identify_report_and_table(test_csv, tmp_path, capsys):
     assert mode(tmp_path / "rep") == 0o755
     assert {mode(p) for p in (tmp_path / "rep").iterdir()} == {0o644}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]     # no temporary
-    assert "| `chute.CN_alpha` |" in (tmp_path / "rep" / "summary.md").read_text()
+    summary = (tmp_path / "rep" / "summary.md").read_text()
+    assert "| `chute.CN_alpha` |" in summary
+    # which definition the C_N_alphadot belongs to (the case's: the geometric angle)
+    says = 'aero.angle = "geometric", aero.alphadot = "axis_rate": C_N_alphadot multiplies'
+    assert f"C_N_alphadot: {says}" in text and f"C_Nα̇: {says}" in summary
 
 
 def test_equation_error_report_and_test_csv_under_umask_077_are_private(fmu, tmp_path,
