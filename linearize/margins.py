@@ -7,7 +7,10 @@ positive toward h) closes through the normal-force law
 
 α the signed angle of attack in that plane (θ itself for the geometric definition;
 θ minus the flow's angle from the vertical for the wind definition) and θ̇ the
-kinematic axis rate. Breaking the loop there leaves the *plant*: the model with the
+kinematic axis rate (``aero.alphadot = "axis_rate"``; with ``"angle_rate"`` the rate of
+α itself, θ̇ less the flow angle's rate, which the plant's acceleration gives: an
+output with a direct term from u, the C_Nα̇ term's added inertia). Breaking the loop
+there leaves the *plant*: the model with the
 normal-force law frozen at its trim value (C_Nα = C_Nα̇ = 0, C_N0 = C_N at the trim),
 driven by a normal-force coefficient u common to every canopy (force −q·S·u·∂e/∂θ on
 each, restoring for u > 0), with outputs α and θ̇. With G_α, G_θ̇ its transfer
@@ -39,7 +42,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
-from parafmu.model.choices import AeroAngle
+from parafmu.model.choices import AeroAngle, AlphaDot
 from parafmu.model import layout
 from parafmu.model.atmosphere import density
 
@@ -109,17 +112,29 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
                 out += [theta - math.atan2(-v[i] @ plane, v[i][2]), theta_dot]
         return np.array(out)
 
+    def flow_angles(x):
+        """The flow's angle from the vertical in the plane at each canopy."""
+        v = layout.velocities(x)
+        return np.array([math.atan2(-v[i] @ plane, v[i][2]) for i in range(1, n + 1)])
+
     C = np.zeros((2 * n, A.shape[0]))
+    flow = np.zeros((n, A.shape[0]))
     for k in range(A.shape[0]):
         step = 1e-6 * max(1.0, abs(x0[k]))
         up_x, down_x = x0.copy(), x0.copy()
         up_x[k] += step
         down_x[k] -= step
         C[:, k] = (signals(up_x) - signals(down_x)) / (2 * step)
+        flow[:, k] = (flow_angles(up_x) - flow_angles(down_x)) / (2 * step)
+    D = np.zeros((2 * n, 1))
+    if params.aero.alphadot == AlphaDot.ANGLE_RATE and params.aero.angle != AeroAngle.GEOMETRIC:
+        # α̇ = θ̇ − (flow angle)˙, the flow angle's rate through the plant's ẋ = A·x + B·u
+        C[1::2] -= flow @ A
+        D[1::2] -= flow @ B
     gains = _mean_coefficient_gains(params, y, r0)
     # kept as a state space: its frequency response is exact, where a transfer
     # function of this order would drown in cancelling near-zero coefficients
-    return control.ss(A, B, -gains @ C, 0.0), point
+    return control.ss(A, B, -gains @ C, -gains @ D), point
 
 
 def _mean_coefficient_gains(params, y, positions) -> np.ndarray:

@@ -44,22 +44,23 @@ this closed form's without the density's change along the path (r = 0).
 import math
 from dataclasses import replace
 
+import control
 import numpy as np
 import pytest
 from ambiance import Atmosphere
-
 from fmpy import extract, read_model_description
 
 from parafmu.app.runner import Instance, start_values
 from parafmu.identify import TestData, identify
 from parafmu.identify.experiments import experiments
 from parafmu.identify.least_squares import equation_error
-from parafmu.identify.report import summary_markdown
+from parafmu.identify.report import alphadot_text, summary_markdown
+from parafmu.linearize.margins import loop_transfer_function
 from parafmu.linearize.modes import linearize, modes
-from parafmu.model.outputs import output_names
 from parafmu.linearize.trim import trim
 from parafmu.model.cases import CaseError, load_case
 from parafmu.model.choices import AlphaDot
+from parafmu.model.outputs import output_names
 from parafmu.model.parameters import ParameterError, Parameters
 from parafmu.model.simulation import Simulator
 
@@ -280,6 +281,23 @@ def test_canopies_on_one_riser_swing_as_their_merged_canopy(tmp_path, alphadot):
         assert m.zeta == pytest.approx(zeta, rel=1e-9)
 
 
+@pytest.mark.parametrize("alphadot", ["axis_rate", "angle_rate"])
+def test_the_margins_loop_closes_on_the_models_swing(tmp_path, alphadot):
+    """The margins' loop, broken at the normal force (C_Nα̇ on θ̇, or with angle_rate on
+    α̇ = θ̇ − the flow angle's rate: a direct term), closed by unity feedback, has the
+    model's swing poles (a canopy without air mass: the loop's input acts through the
+    canopy's mass)."""
+    p = merged(tmp_path, alphadot, **{
+        "atmosphere.model": "constant", "atmosphere.rho0": 0.905, "riser.model": "rigid",
+        "chute[1].mass": 15000.0, "chute[1].enclosed_volume": 0.0,
+        "chute[1].added_volume_axial": 0.0, "chute[1].added_volume_normal": 0.0})
+    loop, _ = loop_transfer_function(p)
+    assert (loop.D[0, 0] != 0.0) == (alphadot == "angle_rate")
+    (closed,) = [z for z in control.poles(control.feedback(loop, 1)) if z.imag > 0.1]
+    full = [z for z in np.linalg.eigvals(linearize(trim(p, "descent")).A) if z.imag > 0.1]
+    assert len(full) == 2 and all(abs(z - closed) < 1e-6 * abs(closed) for z in full)
+
+
 @pytest.mark.parametrize("cn_alphadot", [0.0, 0.3, 1.0])
 def test_the_options_differ_by_the_flow_turning_alone(tmp_path, cn_alphadot):
     """Without C_Nα̇ the options are one model, bit for bit; with it, angle_rate
@@ -449,7 +467,6 @@ def test_the_report_says_which_definition_its_coefficient_belongs_to(tmp_path, a
 
 
 def test_geometric_report_names_the_one_rate(tmp_path):
-    from parafmu.identify.report import alphadot_text
     for option in ("axis_rate", "angle_rate"):
         p = merged(tmp_path, option, **{"aero.angle": "geometric"})
         assert "the rate of the riser's angle from the vertical" in alphadot_text(p)
