@@ -124,7 +124,7 @@ def _command(args) -> int:
     from parafmu.model.cases import load_case
 
     from .modes import linearize, modes, modes_table
-    from .trim import TOLERANCE, trim
+    from .trim import TOLERANCE, TrimError, trim
 
     case = load_case(args.case)
     kind = args.kind or default_kind(case.params)
@@ -138,7 +138,7 @@ def _command(args) -> int:
             neutral = find_neutral(case.params, kind, tolerance=tolerance)
             extra = {"neutral_CN_alphadot": neutral.value, "neutral_mode": neutral.mode,
                      "unstable": f"{neutral.unstable_side} the neutral value"}
-        except ValueError as exc:
+        except (ValueError, TrimError) as exc:   # none within the scan, or a trim fails
             extra = {"neutral_CN_alphadot": None, "neutral_search": str(exc)}
         _print(table.drop(columns=["pattern"]), args.json, extra)
         return 0

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from parafmu.model import layout
-from parafmu.model.choices import RiserModel
+from parafmu.model.choices import AeroAngle, AlphaDot, RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
 from parafmu.model.report_units import to_report
@@ -402,7 +402,31 @@ def _not_found(kind, problem, residual, acc, worst, tolerance) -> "TrimError":
         f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
         f"largest at the {body}, {left:.3g} m/s2"
         + (" relative to the capsule" if problem.q_fixed else "")
-        + f") after the solve (tolerance {tolerance:g})")
+        + f") after the solve (tolerance {tolerance:g})"
+        + ("" if np.isfinite(residual) else _singular_hint(problem.params)))
+
+
+def _singular_hint(params) -> str:
+    """Why the accelerations may be NaN: with ``aero.alphadot = angle_rate`` a negative
+    C_N_alphadot takes up to ρ·S·ℓ_ref·|C_N_alphadot|/4 from a canopy's inertia across
+    its riser (:mod:`parafmu.model.aerodynamics`; ρ here at the capsule's altitude)."""
+    if params.aero.alphadot != AlphaDot.ANGLE_RATE or params.aero.angle == AeroAngle.GEOMETRIC:
+        return ""
+    atm = params.atmosphere
+    rho = density(atm.model, params.init.h, atm.rho0, atm.A, atm.B)
+    for i, chute in enumerate(params.chutes, 1):
+        if chute.CN_alphadot >= 0.0:
+            continue
+        taken = rho * chute.reference_area * chute.damping_length * -chute.CN_alphadot / 4
+        own = chute.mass + rho * (chute.enclosed_volume + chute.added_volume_normal)
+        if taken >= own:
+            return (f"; with aero.alphadot = angle_rate, chute[{i}].CN_alphadot = "
+                    f"{chute.CN_alphadot:g} takes up to {taken:.4g} kg from the canopy's "
+                    f"inertia across its riser, which has {own:.4g} kg (mass and normal air "
+                    "mass): the model is singular there (C_N_alphadot above "
+                    f"{-4 * own / (rho * chute.reference_area * chute.damping_length):.3g} "
+                    "keeps it regular at any angle)")
+    return ""
 
 
 def _solve(problem, tolerance):

@@ -57,7 +57,7 @@ from parafmu.identify.least_squares import equation_error
 from parafmu.identify.report import alphadot_text, summary_markdown
 from parafmu.linearize.margins import loop_transfer_function
 from parafmu.linearize.modes import linearize, modes
-from parafmu.linearize.trim import trim
+from parafmu.linearize.trim import TrimError, trim
 from parafmu.model.cases import CaseError, load_case
 from parafmu.model.choices import AlphaDot
 from parafmu.model.outputs import output_names
@@ -350,6 +350,25 @@ def test_locked_system_drift_against_its_closed_form(tmp_path, air):
         eigenvalues = np.linalg.eigvals(linearize(trim(p, "descent")).A)
         nearest = eigenvalues[np.argmin(np.abs(eigenvalues - pole))]
         assert nearest.real == pytest.approx(pole, rel=1e-9) and abs(nearest.imag) < 1e-9
+
+
+def test_a_negative_coefficient_past_the_canopys_inertia_is_singular_and_said_so():
+    """angle_rate with C_Nα̇ < 0 lowers the canopy's inertia across its riser by up to
+    ρ·S·ℓ_ref·|C_Nα̇|/4: the report's light canopies (148.8 kg, no air mass) lose it all
+    below C_Nα̇ = −0.0162; the trim says so. The axis rate has no such limit."""
+    values = {"riser.model": "rigid", "chute[1].CN_alphadot": -0.2,
+              "chute[2].CN_alphadot": -0.2}
+    trim(Parameters().with_values(values), "descent")
+    with pytest.raises(TrimError) as info:
+        trim(Parameters().with_values({**values, "aero.alphadot": "angle_rate"}), "descent")
+    message = str(info.value)
+    assert "residual nan" in message
+    assert ("chute[1].CN_alphadot = -0.2 takes up to 1832 kg from the canopy's inertia "
+            "across its riser, which has 148.8 kg") in message
+    assert "C_N_alphadot above -0.0162 keeps it regular" in message
+    trim(Parameters().with_values({**values, "aero.alphadot": "angle_rate",
+                                   "chute[1].CN_alphadot": -0.015,
+                                   "chute[2].CN_alphadot": -0.015}), "descent")
 
 
 # -- the parameter ------------------------------------------------------------------------
