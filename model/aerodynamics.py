@@ -73,12 +73,13 @@ term is continuous through α = 0 where n is not:
     α = 60° (:data:`TURNING_FULL`) and is faded out by a smoothstep to nothing at 90°,
     the axis rate alone from there (air from behind): past 90° that inertia would be
     negative, and for a light canopy its total would vanish (a 120 kg, 35 m canopy
-    with C_Nα̇ = 0.1 near α = 99°) — a singular system. A negative C_Nα̇ lowers the
-    inertia ahead of 90° as well; where the canopy's own normal inertia m + m_N plus
-    κ·|v|·cos α reaches zero the accelerations are NaN and the run stops (a
-    non-finite state). The wind input and the step shear are held: their jumps turn
-    the flow through the static law only. With the ``geometric`` angle the flow's
-    direction is the fixed vertical, α̇ = −ė·n exactly: ``angle_rate`` is
+    without air mass, C_Nα̇ = 0.1, at 3000 m: near α = 99°) — a singular system. A
+    negative C_Nα̇ lowers the inertia ahead of 90° as well; where the canopy's own
+    normal inertia m + m_N plus κ·|v|·cos α reaches zero the accelerations are NaN and
+    the run stops (a non-finite state); it never does for
+    C_Nα̇ > −4·(m + m_N)/(ρ·S·ℓ_ref). The wind input and the step shear are held: their
+    jumps turn the flow through the static law only. With the ``geometric`` angle the
+    flow's direction is the fixed vertical, α̇ = −ė·n exactly: ``angle_rate`` is
     ``axis_rate``.
 
 Angle-of-attack definitions (``aero.angle``):
@@ -88,12 +89,13 @@ Angle-of-attack definitions (``aero.angle``):
     angle between e and w, n the unit component of w normal to e, and
     q = ½ρ|v_canopy − W|². The α̇ term is a vector, C_Nα̇·(ℓ_ref/2V)·(−ė) with the axis
     rate ė (``aero.alphadot = "axis_rate"``) or −(ė − ω_w × e) with the axis's rate
-    relative to the flow's (``"angle_rate"``; above). At α = 0 with α_trim ≠ 0 the normal
-    direction is undefined and the static normal force is taken as zero.
+    relative to the flow's (``"angle_rate"``; above). At α = 0 with α_trim ≠ 0 the
+    normal direction is undefined and the static normal force is taken as zero.
 ``geometric`` (1, prescribed, Appendix K)
     α is the riser's angle from the vertical, n lies in the vertical plane through
     the riser and points toward the vertical, α̇ = −ė·n exactly (no loop: α depends on
-    positions only; both ``aero.alphadot`` values are this). q = q_fixed when it is set (V∞ = √(2q∞/ρ)).
+    positions only; both ``aero.alphadot`` values are this). q = q_fixed when it is
+    set (V∞ = √(2q∞/ρ)).
 ``small_angle`` (2, linearised, Appendices D–E)
     The flow is split into its axial part w_a = w·e·|v_rel| and normal part; α = tan α
     = |w⟂|/|w·e|, and q = ½ρ·w_a² (the normal flow adds nothing to q). With the axis
