@@ -128,7 +128,7 @@ def _command(args) -> int:
     from parafmu.model.cases import load_case
 
     from .modes import linearize, modes, modes_table
-    from .trim import TOLERANCE, trim
+    from .trim import TOLERANCE, TrimError, trim
 
     from .configuration import configured
 
@@ -151,7 +151,7 @@ def _command(args) -> int:
             extra = {"neutral_CN_alphadot": neutral.value, "neutral_mode": neutral.mode,
                      "unstable": f"{neutral.unstable_side} the neutral value",
                      "design": "stable" if neutral.design_stable else "unstable"}
-        except ValueError as exc:
+        except (ValueError, TrimError) as exc:   # none within the scan, or a trim fails
             extra = {"neutral_CN_alphadot": None, "neutral_search": str(exc)}
         extra["configuration"] = configuration
         _print(table.drop(columns=["pattern"]), args.json, extra)
