@@ -552,8 +552,9 @@ class GroundParameters(_Group):
 class SolverParameters(_Group):
     """Fixed-step integrator."""
 
-    max_step: float = real(0.01, "s", "largest internal (RK4) step", low=0.0, low_open=True,
-                           high=1.0)
+    max_step: float = real(0.01, "s", "largest internal (RK4) step; smaller where stiff "
+                           "elastic risers need it to stay stable (see riser_stable_step)",
+                           low=0.0, low_open=True, high=1.0)
 
 
 #: The groups of global parameters, by their FMU / case-file prefix.
@@ -802,6 +803,18 @@ class Parameters:
                 yield from _named(prefix, getattr(self, prefix))
 
     @cached_property
+    def riser_stable_step(self) -> float:
+        """The largest RK4 step [s] that keeps the elastic risers' modes stable (inf for
+        rigid or locked risers): see :func:`riser_rates`."""
+        return riser_stable_step(self)
+
+    @property
+    def internal_step(self) -> float:
+        """The largest RK4 step the integrator takes [s]: ``solver.max_step``, or
+        :attr:`riser_stable_step` where that is smaller."""
+        return min(self.solver.max_step, self.riser_stable_step)
+
+    @cached_property
     def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The arrays the numerical core reads: see :func:`pack`."""
         return pack(self)
@@ -850,6 +863,70 @@ def _check_table(name: str, rows) -> tuple:
 
 
 # ----------------------------------------------------------------------------------
+# The step the elastic risers need
+# ----------------------------------------------------------------------------------
+
+#: RK4's region of absolute stability, |1 + z + z^2/2 + z^3/6 + z^4/24| <= 1, holds every
+#: z = lambda h of the closed left half-plane with |z| <= 2.6157: its boundary comes
+#: closest to 0 there at arg z = 122.5 deg (2 sqrt 2 = 2.828 on the imaginary axis,
+#: 2.785 on the negative real axis).
+RK4_STABILITY_RADIUS = 2.6157
+#: The largest |lambda| h the integrator lets the risers' fastest mode reach: 2.0, a
+#: safety factor of 0.76 on :data:`RK4_STABILITY_RADIUS`, for what the bound of
+#: :func:`riser_rates` leaves out (the aerodynamic damping, the stiffness T / l of a
+#: riser's tension across it).
+RISER_STEP_RATE = 2.0
+
+
+def riser_rates(params: "Parameters") -> tuple[float, float, int]:
+    """Bounds on the rates of the elastic risers' fastest mode: (omega_max [rad/s],
+    gamma_max [1/s], the canopy (from 0) whose riser sets the larger).
+
+    Linearised about a taut state, the bodies' positions x move with
+    M x'' + C x' + K x = 0, K = B^T diag(k) B and C = B^T diag(c) B, where B x are the
+    risers' stretches (row i: e_i on canopy i, -e_i on the capsule) and M the masses;
+    the nonzero eigenvalues of M^-1 K are those of diag(k) B M^-1 B^T, with
+    B M^-1 B^T = diag(1/m_i) + E / m_0, E_ij = e_i . e_j. Every eigenvalue lambda of the
+    damped system lies in the closed left half-plane with |lambda| <= max(omega_max,
+    gamma_max), omega_max^2 and gamma_max bounding the eigenvalues of M^-1 K and M^-1 C
+    (from v* (lambda^2 M + lambda C + K) v = 0: a complex root has |lambda|^2 =
+    v*Kv / v*Mv, a real one |lambda| <= v*Cv / v*Mv). Gershgorin's bound on the
+    symmetric diag(sqrt k) (diag(1/m_i) + E / m_0) diag(sqrt k), with |e_i . e_j| <= 1:
+
+        omega_max^2 = max_i [k_i / m_i + sqrt(k_i) * sum_j sqrt(k_j) / m_0]
+        gamma_max   = max_i [c_i / m_i + sqrt(c_i) * sum_j sqrt(c_j) / m_0]
+
+    For one canopy, omega_max = sqrt(k / mu) with the reduced mass mu = m_1 m_0 /
+    (m_1 + m_0), and gamma_max = c / mu; for N equal canopies in line, the cluster
+    bouncing together on the capsule, omega_max^2 = k (1/m + N/m_0) exactly. m_i is the
+    canopy's own mass, without its air (:mod:`.air_mass`): the smallest inertia it has
+    along its riser, before it inflates (the air's scale is then 0), so the bound holds
+    over the whole run. 0, 0 for rigid or locked risers.
+    """
+    if params.riser.model != RiserModel.ELASTIC:
+        return 0.0, 0.0, 0
+    m0 = params.capsule.mass
+    stiff = [math.sqrt(c.riser_stiffness) for c in params.chutes]
+    damp = [math.sqrt(c.riser_damping) for c in params.chutes]
+    sum_stiff, sum_damp = sum(stiff), sum(damp)
+    omega2 = [c.riser_stiffness / c.mass + k * sum_stiff / m0
+              for c, k in zip(params.chutes, stiff)]
+    gamma = [c.riser_damping / c.mass + d * sum_damp / m0 for c, d in zip(params.chutes, damp)]
+    omega, rate = math.sqrt(max(omega2)), max(gamma)
+    which = omega2.index(max(omega2)) if omega >= rate else gamma.index(rate)
+    return omega, rate, which
+
+
+def riser_stable_step(params: "Parameters") -> float:
+    """The largest RK4 step [s] for which the elastic risers' modes are stable with the
+    margin :data:`RISER_STEP_RATE`: RISER_STEP_RATE / max(omega_max, gamma_max) of
+    :func:`riser_rates` (inf for rigid or locked risers)."""
+    omega, gamma, _ = riser_rates(params)
+    fastest = max(omega, gamma)
+    return RISER_STEP_RATE / fastest if fastest > 0.0 else math.inf
+
+
+# ----------------------------------------------------------------------------------
 # Packing for the numerical core
 # ----------------------------------------------------------------------------------
 
@@ -872,7 +949,10 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Returns
     -------
     glob : ndarray, shape (len(G),)
-        Global scalars, indexed by :data:`G` (enumerations and flags as floats).
+        Global scalars, indexed by :data:`G` (enumerations and flags as floats);
+        ``solver_max_step`` is the step the integrator takes at most,
+        :attr:`Parameters.internal_step` (``solver.max_step``, or the elastic risers'
+        stable step where that is smaller).
     chutes : ndarray, shape (N, len(C))
         Per-chute scalars, indexed by :data:`C`; ``area``, ``D0`` and
         ``ref_length`` are the derived values (see :class:`ChuteParameters`).
@@ -880,6 +960,7 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         The wind profile and the aerodynamic table, NaN-padded (see :mod:`.tables`).
     """
     glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
+    glob[G.solver_max_step] = params.internal_step   # what the risers need, if smaller
     chutes = np.array([[float(getattr(c, n)) for n, _, _ in ChuteParameters.declared()]
                        for c in params.chutes])
     for row, chute in zip(chutes, params.chutes):   # the derived geometry

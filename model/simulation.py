@@ -100,7 +100,7 @@ class Simulator:
         DomainError
             The step would leave the domain; the state and time are left unchanged.
         """
-        status = advance(self.time, self.x, dt, self.params.solver.max_step, self.u,
+        status = advance(self.time, self.x, dt, self.params.internal_step, self.u,
                          self.glob, self.chutes, self.tables, *self.workspace, self.y)
         if status != OK:
             raise _refused(self.time, dt, status)
@@ -118,7 +118,7 @@ class Simulator:
         steps = int(round((stop_time - self.time) / step))
         start = self.time
         table = self._table(steps, step)
-        done, status = run_steps(start, self.x, step, steps, self.params.solver.max_step,
+        done, status = run_steps(start, self.x, step, steps, self.params.internal_step,
                                  self.u, self.glob, self.chutes, self.tables, *self.workspace,
                                  table)
         self.time = start + done * step
@@ -173,7 +173,7 @@ class Simulator:
                              f"{wind.shape}")
         table = self._table(len(wind), step)
         done, status = 0, OK
-        max_step = self.params.solver.max_step
+        max_step = self.params.internal_step
         for k in range(len(wind)):   # about 5 us a step: the step's own microsecond and
             self.u[:] = wind[k]      # the compiled function's dispatch
             status = advance(table[k, 0], self.x, table[k + 1, 0] - table[k, 0], max_step,
