@@ -60,6 +60,11 @@ def _run(args) -> int:
         print(f"FMU {STATUS_NAMES[status] if status < 5 else status}: {message}",
               file=sys.stderr)
 
+    from ..model.simulation import substep_note
+    note = substep_note(case.params, case.step)   # stiff risers: smaller RK4 steps
+    if note:
+        print(f"{case.id}: {note}")
+
     try:
         table, failure = run_case(case, fmu, units=args.units, interval=args.interval,
                                   log=show if args.verbose else None,

@@ -218,8 +218,13 @@ class CapsuleParachutesSlave(Fmi2Slave):
     def calculate_values(self):
         self._attach(self._build(self.start_time))
 
-    #: the outputs at the start, from the values set (a refused one raises SlaveError)
-    exit_initialization_mode = calculate_values
+    def exit_initialization_mode(self):
+        """The outputs at the start, from the values set (a refused one raises
+        SlaveError); logged: the smaller RK4 steps stiff elastic risers need, if any."""
+        self.calculate_values()
+        note = self._sim_mod.substep_note(self._sim.params)
+        if note:
+            self.log(f"solver: {note}")
 
     def reset(self):
         super().reset()
@@ -235,11 +240,14 @@ class CapsuleParachutesSlave(Fmi2Slave):
                      f"[m/s]", Status.DISCARD)
             return Status.DISCARD
         if code == cstep.TOO_MANY_SUBSTEPS:
-            max_step = sim.params.solver.max_step
+            max_step, internal = sim.params.solver.max_step, sim.params.internal_step
+            of = (f"solver.max_step = {max_step:g} s" if internal >= max_step else
+                  f"{internal:.4g} s, the elastic risers' stable step (solver.max_step = "
+                  f"{max_step:g} s)")
             raise SlaveError(
                 f"{where}: communicationStepSize = {step_size!r} s needs "
-                f"{step_size / max_step:.3g} integrator steps of solver.max_step = "
-                f"{max_step:g} s; accepted at most {cstep.MAX_SUBSTEPS:g} per step")
+                f"{step_size / internal:.3g} integrator steps of {of}; accepted at most "
+                f"{cstep.MAX_SUBSTEPS:g} per step")
         self.log(f"{where}: {self._reasons.get(code, f'failure code {code}')}; the state is left at "
                  f"the start of the step", Status.DISCARD)
         return Status.DISCARD
@@ -249,7 +257,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         sim, cstep = self._sim, self._cstep
         if not np.all(np.isfinite(sim.u)):
             return self.step_refused(cstep.BAD_INPUT, current_time, step_size)
-        if step_size / sim.params.solver.max_step > cstep.MAX_SUBSTEPS:
+        if step_size / sim.params.internal_step > cstep.MAX_SUBSTEPS:
             return self.step_refused(cstep.TOO_MANY_SUBSTEPS, current_time, step_size)
         sim.time = float(current_time)
         try:

@@ -12,7 +12,8 @@ step it is asked for. It returns
   the outputs are those of the start of the step;
 * :data:`BAD_INPUT`: a wind input is not finite (nothing done);
 * :data:`TOO_MANY_SUBSTEPS`: the step needs more than :data:`MAX_SUBSTEPS` RK4 steps
-  of ``solver.max_step`` (nothing done).
+  of ``glob[G.solver_max_step]`` (``solver.max_step``, or the elastic risers' stable
+  step where smaller: :attr:`.parameters.Parameters.internal_step`; nothing done).
 
 Without numba (``PARAFMU_NO_JIT``) there is no C function: :func:`step_function`
 returns None and the FMU steps through Python (:meth:`.simulation.Simulator.step`).

@@ -8,12 +8,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .initial import initial_state
 from .integrator import GROUND, NON_FINITE, OK, advance, run_steps, stepper_workspace
 from .outputs import compute_outputs, output_names
-from .parameters import Parameters
+from .parameters import RISER_STEP_RATE, Parameters, riser_rates
 from .workspace import W
 
 
@@ -209,3 +211,39 @@ def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
         more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
         return f"non-finite outputs: {shown}{more}"
     return None
+
+
+def substeps(span: float, max_step: float) -> int:
+    """The number of equal RK4 substeps of at most ``max_step`` [s] that the integrator
+    takes over ``span`` [s] (:func:`.integrator._substeps`)."""
+    return max(1, int(math.ceil(span / max_step * (1.0 - 1e-12))))
+
+
+def substep_note(params: Parameters, step: float | None = None) -> str | None:
+    """What the run's log says when the elastic risers make the integrator take more
+    substeps than ``solver.max_step`` gives (:attr:`.Parameters.internal_step`), or None.
+
+    With a communication ``step`` [s]: the substeps per step, against those of
+    ``solver.max_step`` alone (None when they are as many); without one (an FMU, which
+    learns its steps from the host), the step the integrator takes at most."""
+    max_step, internal = params.solver.max_step, params.internal_step
+    if internal >= max_step or (step is not None
+                                and substeps(step, internal) == substeps(step, max_step)):
+        return None
+    omega, gamma, i = riser_rates(params)
+    chute = params.chutes[i]
+    prefix = f"chute[{i + 1}]"
+    if omega >= gamma:
+        cause = f"{prefix}.riser_stiffness = {chute.riser_stiffness:g} N/m"
+    else:
+        cause = f"{prefix}.riser_damping = {chute.riser_damping:g} N*s/m"
+    text = (f"{cause} on a {chute.mass:g} kg canopy (its air left out) and a "
+            f"{params.capsule.mass:g} kg capsule: the risers' fastest mode, |lambda| <= "
+            f"{max(omega, gamma):.4g} 1/s, is stable with RK4 steps of at most "
+            f"{internal:.4g} s (|lambda| h <= {RISER_STEP_RATE:g}), less than "
+            f"solver.max_step = {max_step:g} s: ")
+    if step is None:
+        return text + "a communication step of h takes ceil(h / {:.4g} s) RK4 substeps".format(
+            internal)
+    return text + (f"{substeps(step, internal)} RK4 substeps per communication step of "
+                   f"{step:g} s, where solver.max_step alone gives {substeps(step, max_step)}")
