@@ -750,6 +750,7 @@ class Parameters:
                         "that canopy inflates from zero drag area, so the system has no "
                         "equilibrium at the start (to start in equilibrium, open it from the "
                         "start: fill_start < 0, in reefed stage 1 if it has reef_stages)")
+        _check_riser_step(self)   # the smallest RK4 step the risers may ask for
         if self.ground.altitude >= self.init.h:   # the run would end before it starts
             raise ParameterError("ground.altitude", self.ground.altitude,
                                  f"a finite number below init.h = {self.init.h:g} [m]: the "
@@ -905,25 +906,89 @@ def riser_rates(params: "Parameters") -> tuple[float, float, int]:
     """
     if params.riser.model != RiserModel.ELASTIC:
         return 0.0, 0.0, 0
-    m0 = params.capsule.mass
-    stiff = [math.sqrt(c.riser_stiffness) for c in params.chutes]
-    damp = [math.sqrt(c.riser_damping) for c in params.chutes]
-    sum_stiff, sum_damp = sum(stiff), sum(damp)
-    omega2 = [c.riser_stiffness / c.mass + k * sum_stiff / m0
-              for c, k in zip(params.chutes, stiff)]
-    gamma = [c.riser_damping / c.mass + d * sum_damp / m0 for c, d in zip(params.chutes, damp)]
+    return _rates(params.capsule.mass, [c.mass for c in params.chutes],
+                  [c.riser_stiffness for c in params.chutes],
+                  [c.riser_damping for c in params.chutes])
+
+
+def _rates(m0, masses, stiffness, damping) -> tuple[float, float, int]:
+    """:func:`riser_rates` of a capsule of mass m0 [kg] and canopies of these masses
+    [kg], riser stiffnesses [N/m] and dampings [N*s/m]."""
+    roots_k = [math.sqrt(k) for k in stiffness]
+    roots_c = [math.sqrt(c) for c in damping]
+    sum_k, sum_c = sum(roots_k), sum(roots_c)
+    omega2 = [k / m + r * sum_k / m0 for k, m, r in zip(stiffness, masses, roots_k)]
+    gamma = [c / m + r * sum_c / m0 for c, m, r in zip(damping, masses, roots_c)]
     omega, rate = math.sqrt(max(omega2)), max(gamma)
     which = omega2.index(max(omega2)) if omega >= rate else gamma.index(rate)
     return omega, rate, which
+
+
+def _step_of(omega: float, gamma: float) -> float:
+    fastest = max(omega, gamma)
+    return RISER_STEP_RATE / fastest if fastest > 0.0 else math.inf
 
 
 def riser_stable_step(params: "Parameters") -> float:
     """The largest RK4 step [s] for which the elastic risers' modes are stable with the
     margin :data:`RISER_STEP_RATE`: RISER_STEP_RATE / max(omega_max, gamma_max) of
     :func:`riser_rates` (inf for rigid or locked risers)."""
-    omega, gamma, _ = riser_rates(params)
-    fastest = max(omega, gamma)
-    return RISER_STEP_RATE / fastest if fastest > 0.0 else math.inf
+    return _step_of(*riser_rates(params)[:2])
+
+
+#: The smallest RK4 step the elastic risers may ask for [s]: a million substeps per
+#: second of descent. No accepted riser stiffness needs it (1e10 N/m on a 10 g canopy
+#: asks for 2e-6 s); a damping rate c / m of 2e6 1/s and more (1e8 N*s/m on a 50 kg
+#: canopy, 2e4 on 10 g) is refused.
+MIN_RISER_STEP = 1e-6
+
+
+def _floor_down(x: float) -> float:
+    """x rounded down to 4 significant figures (a bound that is shown and accepted)."""
+    if x <= 0.0:
+        return x
+    unit = 10.0 ** (math.floor(math.log10(x)) - 3)
+    return math.floor(x / unit) * unit
+
+
+def _check_riser_step(params: "Parameters") -> None:
+    """Elastic risers whose fastest mode RK4 can follow with steps of at least
+    :data:`MIN_RISER_STEP`: else the riser value that sets it is refused, with the
+    largest value accepted, the others as they are."""
+    step = riser_stable_step(params)
+    if step >= MIN_RISER_STEP:
+        return
+    omega, gamma, i = riser_rates(params)
+    key, unit = (("riser_stiffness", "N/m") if omega >= gamma else ("riser_damping", "N.s/m"))
+    m0, chutes = params.capsule.mass, params.chutes
+    values = {name: [getattr(c, name) for c in chutes]
+              for name in ("mass", "riser_stiffness", "riser_damping")}
+
+    def accepted(value):
+        trial = dict(values, **{key: values[key][:i] + [value] + values[key][i + 1:]})
+        return _step_of(*_rates(m0, trial["mass"], trial["riser_stiffness"],
+                                trial["riser_damping"])[:2]) >= MIN_RISER_STEP
+
+    meta = {f.name: f.metadata for f in fields(ChuteParameters)}[key]
+    low, high = max(meta["low"], meta["valid_low"]), values[key][i]
+    largest = None
+    if accepted(low):
+        for _ in range(200):   # bisection: accepted(low), not accepted(high)
+            middle = math.sqrt(low * high) if low > 0.0 else 0.5 * (low + high)
+            if middle in (low, high):
+                break
+            low, high = (middle, high) if accepted(middle) else (low, middle)
+        largest = _floor_down(low)
+    prefix = f"chute[{i + 1}]"
+    bound = (f"at most {largest:.4g} [{unit}] with the other values as they are" if largest
+             is not None else "smaller, and the other risers' too (no value of this one "
+             "alone will do), or heavier bodies")
+    raise ParameterError(
+        f"{prefix}.{key}", values[key][i],
+        f"{bound}: with {prefix}.mass = {chutes[i].mass:g} kg and capsule.mass = {m0:g} kg "
+        f"the risers' fastest mode, |lambda| <= {max(omega, gamma):.4g} 1/s, needs RK4 "
+        f"steps of {step:.3g} s, below the {MIN_RISER_STEP:g} s the integrator takes at "
+        "least (a million substeps per second of descent)")
 
 
 # ----------------------------------------------------------------------------------
