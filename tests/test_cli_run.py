@@ -180,10 +180,13 @@ def test_run_case_returns_a_dataframe_with_units(tmp_path, fmu):
 
 
 def unstable_case(tmp_path):
-    """A riser so stiff that RK4 with 1 s steps explodes (k = 1e10 N/m on a 149 kg
-    canopy: omega h = 8e3 > 2.8): the FMU refuses the second step, far above ground."""
+    """A canopy too light for its drag: 1 kg, inflating from t = 1 s to the default
+    981 m2, its drag rate rho S C_A V / m about 9e3 1/s at the 10 m/s of a second's
+    fall, beyond RK4's 2.8 at the 2 ms steps its riser needs (the riser's damping, c / m
+    = 1000 1/s, sets those: a stiff riser no longer makes an unstable case): the FMU
+    refuses the second step, far above ground."""
     path = tmp_path / "unstable.toml"
-    path.write_text('[meta]\nid = "unstable"\n[chute]\nriser_stiffness = "1e10 N/m"\n'
+    path.write_text('[meta]\nid = "unstable"\n[chute]\nmass = "1 kg"\nfill_start = "1 s"\n'
                     '[solver]\nmax_step = "1 s"\n[run]\nstop_time = "20 s"\nstep = "1 s"\n')
     return path
 
