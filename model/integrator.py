@@ -1,6 +1,8 @@
 """Fixed-step classical Runge–Kutta (RK4) over one communication step.
 
-A communication step dt is split into ⌈dt/max_step⌉ equal substeps; a step that spans
+A communication step dt is split into ⌈dt/max_step⌉ equal substeps (the callers pass
+:attr:`.parameters.Parameters.internal_step`, ``glob[G.solver_max_step]``:
+``solver.max_step``, or the elastic risers' stable step where smaller); a step that spans
 the wind-shear time, or a change of law of a canopy's drag-area schedule (line
 stretch, the end of a fill, a disreef), is first split there, so the integrator never
 steps across a discontinuity of the right-hand side or of its rate. The input u is

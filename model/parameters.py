@@ -552,8 +552,8 @@ class GroundParameters(_Group):
 class SolverParameters(_Group):
     """Fixed-step integrator."""
 
-    max_step: float = real(0.01, "s", "largest internal (RK4) step; smaller where stiff "
-                           "elastic risers need it to stay stable (see riser_stable_step)",
+    max_step: float = real(0.01, "s", "largest internal (RK4) step (the integrator takes "
+                           "smaller ones where stiff elastic risers need them to stay stable)",
                            low=0.0, low_open=True, high=1.0)
 
 
