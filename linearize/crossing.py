@@ -78,8 +78,12 @@ def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance,
         No change within the range, or a trim that does not exist stopped the scan
         first (the message names the value and the trim's error).
     """
-    def at(value):
-        return poles_at(family(value), kind, tolerance)
+    known = {}
+
+    def at(value):        # each value trimmed once (the refinement asks for some again)
+        if value not in known:
+            known[value] = poles_at(family(value), kind, tolerance)
+        return known[value]
 
     g0, lam0, _ = at(start)
     stable0 = g0 <= 0.0

@@ -22,9 +22,8 @@ functions the loop transfer function is
 coefficient fed back is their mean, u = −(1/N)·Σ_i [C_Nα,i·α_i + C_Nα̇,i·(ℓ_ref,i/2V_i)·θ̇_i]
 (V_i from canopy i's dynamic pressure and density): for a cluster swinging as one it
 is each canopy's own law (for the rigid geometric pendulum G_α = −b/s² with
-b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). ``control.stability_margins``
-of L (its exact frequency response on 10⁻³…10³ rad/s) gives the phase margin and its
-crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates. That
+b = Q/(m_B·L), L = b·(C_Nα + C_Nα̇·(ℓ_ref/2V)·s)/s²). :func:`phase_margin` of L (its
+exact frequency response on 10⁻³…10³ rad/s) gives the phase margin and its crossover; the delay margin, PM/ω_c, is the aerodynamic lag the loop tolerates. That
 one loop on the canopies' mean C_N stands for a cluster only in the patterns where
 they swing as one: in a cone's m = 1 swing the canopies' angles cancel in the mean,
 and the tangential patterns (yaw, scissors) do not enter it at all. So the margins on
@@ -217,8 +216,7 @@ def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE,
     """
     params = configured(params, stage)[0]
     loop, _ = loop_transfer_function(params, kind, plane, tolerance)
-    omega = np.logspace(-3, 3, 40001)
-    _, pm, _, _, wcp, _ = control.stability_margins(control.frd(loop, omega))
+    pm, wcp = phase_margin(loop)
     delay = math.radians(pm) / wcp if wcp and np.isfinite(wcp) and wcp > 0 else math.inf
     failures, found = {}, {}
     design_cna = float(np.mean([c.CN_alpha for c in params.chutes]))
@@ -256,6 +254,39 @@ def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE,
                    value("cn_alpha_limit"), value("cn_alphadot_limit"),
                    mode("cn_alphadot_limit"), failures, mode("gain_margin"),
                    mode("cn_alpha_limit"))
+
+
+def frequency_response(loop, omega) -> np.ndarray:
+    """L(jω) of a SISO state space at every ω [rad/s]: C·(jωI − A)⁻¹·B + D, exactly
+    (one LU solve per frequency, batched)."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    shifted = 1j * omega[:, None, None] * np.eye(A.shape[0]) - A
+    x = np.linalg.solve(shifted, np.broadcast_to(B.astype(complex), (len(omega),) + B.shape))
+    return (C @ x)[:, 0, 0] + D[0, 0]
+
+
+def phase_margin(loop, low=1e-3, high=1e3, points=6001) -> tuple[float, float]:
+    """The phase margin [deg] and its crossover [rad/s] of the loop L (unity negative
+    feedback): at each ω in [low, high] where |L(jω)| = 1 (located on a logarithmic grid
+    of ``points``, then refined by Brent's method on the exact response), PM =
+    arg L(jω) + 180° wrapped to [−180°, 180°); the crossover of the smallest |PM| is
+    returned, (inf, nan) without one — python-control's ``stability_margins``
+    convention, on the exact response rather than an interpolated one."""
+    from scipy.optimize import brentq
+
+    omega = np.logspace(math.log10(low), math.log10(high), points)
+    excess = np.abs(frequency_response(loop, omega)) - 1.0
+    crossings = np.nonzero(np.diff(np.sign(excess)))[0]
+    if not len(crossings):
+        return math.inf, math.nan
+    found = []
+    for k in crossings:
+        w = brentq(lambda w: abs(frequency_response(loop, w)[0]) - 1.0, omega[k],
+                   omega[k + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps)
+        angle = math.degrees(np.angle(frequency_response(loop, w)[0]))
+        found.append((float(np.remainder(angle, 360.0) - 180.0), float(w)))
+    return min(found, key=lambda f: abs(f[0]))
 
 
 def delayed_loop_poles(loop, delay: float, order: int = 8) -> np.ndarray:

@@ -52,7 +52,6 @@ def test_bad_case_file_is_a_clear_error(capsys, tmp_path):
     assert code == 2 and "bad.toml: [chute] area = -1 m**2: must be >= 0 m**2" in err
 
 
-@pytest.mark.slow   # margins(): python-control's margins over 40001 frequencies, 6 s
 def test_margins_json(capsys):
     code, out, _ = run(capsys, "margins", str(CASES / "case06b_pendulum_damped.toml"), "--json")
     rows = {r["margin"]: r["value"] for r in json.loads(out)["table"]}

@@ -154,7 +154,6 @@ def test_sweep_table_and_figure(tmp_path):
     assert path.stat().st_size > 10_000
 
 
-@pytest.mark.slow   # margins(): python-control's margins over 40001 frequencies, 6 s
 def test_margins_of_the_damped_geometric_pendulum_match_the_closed_form():
     """L(s) = b (C_Na + C_Nad c s)/s^2 with b C_Na = w^2 and b C_Nad c = 2 zeta w:
     |L(j wc)| = 1 at wc^4 = w^4 + (2 zeta w wc)^2, PM = atan(2 zeta w wc / w^2)."""
@@ -185,7 +184,6 @@ def test_margins_of_the_damped_geometric_pendulum_match_the_closed_form():
     assert abs(m.cn_alphadot_limit) < 1e-9
 
 
-@pytest.mark.slow   # margins(), 6 s, as above
 def test_gain_margin_agrees_with_the_stiffness_parameter_margin():
     """Physical model: the loop's gain margin (frequency domain) is the factor by which
     C_N_alpha may shrink before a swing mode goes unstable (eigenvalues)."""

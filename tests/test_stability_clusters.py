@@ -108,7 +108,7 @@ def growth(p):
     return float(np.max(eigenvalues(p).real))
 
 
-def bisection(family, start, stop, step, iterations=22):
+def bisection(family, start, stop, step, iterations=19):
     """The first value from ``start`` toward ``stop`` where the largest Re lambda turns
     positive: a scan in ``step``, then bisection."""
     assert growth(family(start)) < 0
@@ -132,22 +132,22 @@ def system(request, tmp_path_factory):
     return request.param, p, margins(p, "flyout")
 
 
-@pytest.mark.slow   # per system: margins 10 s, three reference bisections 10 s
+@pytest.mark.slow   # per system: margins 13 s, three reference bisections 13 s
 def test_parameter_margins_of_clusters_match_a_bisection_on_the_eigenvalues(system):
     n, p, m = system
     # the neutral C_N_alphadot, from the design value 0.1 down: the spin (yaw, with
     # scissors m=2 for four canopies), a real pole, crosses first
-    neutral = bisection(lambda c: scaled(p, CN_alphadot=c), 0.1, -1.0, 0.02)
+    neutral = bisection(lambda c: scaled(p, CN_alphadot=c), 0.1, -1.0, 0.02, 18)
     assert m.cn_alphadot_limit == pytest.approx(neutral, abs=1e-6)
     assert m.cn_alphadot_mode.startswith("yaw")
     assert ("scissors m=2" in m.cn_alphadot_mode) == (n == 4)
     below = eigenvalues(scaled(p, CN_alphadot=neutral - 1e-3))
     assert np.any((below.real > 0) & (below.imag == 0))       # a real pole crossed
     # the C_N_alpha limit (C_N_alpha on every canopy, from 0.3 down)
-    limit = bisection(lambda c: scaled(p, CN_alpha=c), 0.3, 0.0, 0.015)
+    limit = bisection(lambda c: scaled(p, CN_alpha=c), 0.3, 0.0, 0.03)
     assert m.cn_alpha_limit == pytest.approx(limit, abs=1e-6)
     # the gain margin: every C_N_alpha and C_N_alphadot times the factor
-    factor = bisection(lambda k: scaled(p, gain=k), 1.0, 0.0, 0.05)
+    factor = bisection(lambda k: scaled(p, gain=k), 1.0, 0.0, 0.1, 20)
     assert m.gain_margin == pytest.approx(factor, rel=1e-5)   # the issue asks 2 %
     assert 0.5 < factor < 0.9 and m.gain_margin_mode.startswith("yaw")
 
