@@ -21,69 +21,8 @@ from parafmu.linearize.sweep import sweep
 from parafmu.linearize.trim import trim
 from parafmu.model.cases import load_case
 
+from clusters import CLUSTER, cluster
 from conftest import CASES
-
-CLUSTER = """
-[meta]
-id = "cluster{n}"
-title = "11 t capsule under {n} reefed 35 m ringsail mains from 3000 m"
-[system]
-chutes = {n}
-[capsule]
-mass = "11000 kg"
-[chute]
-mass = "120 kg"
-D0 = "35 m"
-CA = 0.8
-CN_alpha = 0.3
-alpha_trim = "12 deg"
-CN_alphadot = 0.1
-riser_length = "42 m"
-riser_stiffness = "200000 N/m"
-riser_damping = "3000 N*s/m"
-init_flyout = "12 deg"
-fill_start = "0 s"
-fill_time = "2 s"
-fill_exponent = 2
-reef_stages = 2
-reef1_ratio = 0.10
-reef1_CA = 0.8
-reef1_disreef = "8 s"
-reef1_fill_time = "2 s"
-reef2_ratio = 0.30
-reef2_CA = 0.8
-reef2_disreef = "14 s"
-reef2_fill_time = "3 s"
-enclosed_volume = "3080 m^3"
-added_volume_axial = "2150 m^3"
-added_volume_normal = "925 m^3"
-{azimuths}
-[atmosphere]
-model = "us1976"
-[aero]
-angle = "wind"
-[riser]
-model = "elastic"
-[init]
-h = "3000 m"
-v_d = "60 m/s"
-[run]
-stop_time = "700 s"
-step = "0.05 s"
-"""
-
-
-def cluster(tmp_path, n, reefed=True):
-    azimuths = "\n".join(f'[chute.{k + 1}]\ninit_azimuth = "{360 * k / n:g} deg"'
-                         for k in range(1, n))
-    text = CLUSTER.format(n=n, azimuths=azimuths)
-    if not reefed:
-        text = text.replace('fill_start = "0 s"\n', "").replace("reef_stages = 2",
-                                                                 "reef_stages = 0")
-    path = tmp_path / f"cluster{n}{'' if reefed else '_open'}.toml"
-    path.write_text(text)
-    return load_case(path).params
-
 
 def scaled(p, **factors):
     """Every canopy's fields set (``CN_alphadot=0.05``) or scaled (``gain=0.5``)."""
@@ -218,7 +157,7 @@ def test_trim_of_an_inflating_case_and_a_stage_out_of_range(capsys):
 # -- section 5: inputs a user did not mean ------------------------------------------------
 
 def test_flown_out_canopies_with_no_azimuth_are_spread_evenly(tmp_path, capsys):
-    text = CLUSTER.format(n=4, azimuths="")
+    text = CLUSTER.format(n=4, azimuths="", stop_time="700 s")
     path = tmp_path / "spread.toml"
     path.write_text(text)
     case = load_case(path)
@@ -242,7 +181,8 @@ def test_flown_out_canopies_with_no_azimuth_are_spread_evenly(tmp_path, capsys):
 def test_equilibrium_start_of_an_inflating_canopy_is_refused(tmp_path):
     from parafmu.model.cases import CaseError
     from parafmu.model.parameters import ParameterError
-    text = CLUSTER.format(n=2, azimuths='[chute.2]\ninit_azimuth = "180 deg"')
+    text = CLUSTER.format(n=2, azimuths='[chute.2]\ninit_azimuth = "180 deg"',
+                          stop_time="700 s")
     path = tmp_path / "eq.toml"
     path.write_text(text.replace('v_d = "60 m/s"', 'v_d = "60 m/s"\nequilibrium = true'))
     with pytest.raises(CaseError, match=r"\[init\] equilibrium = true: not accepted: false "

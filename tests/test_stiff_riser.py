@@ -21,72 +21,14 @@ from parafmu.model.parameters import (MIN_RISER_STEP, RISER_STEP_RATE, ChutePara
                                       ParameterError, Parameters, riser_rates)
 from parafmu.model.simulation import Simulator, substep_note
 
-#: The issue's system: an 11 t capsule under four reefed 35 m ringsails (120 kg each,
-#: their air mass included), 42 m risers, communication step 0.05 s; run over the
-#: opening only (line stretch at 0, the first fill ends at 2 s, disreefs at 8 and 14 s).
-CLUSTER = '''
-[meta]
-id = "cluster4"
-[system]
-chutes = 4
-[capsule]
-mass = "11000 kg"
-[chute]
-mass = "120 kg"
-D0 = "35 m"
-CA = 0.8
-CN_alpha = 0.3
-alpha_trim = "12 deg"
-CN_alphadot = 0.1
-riser_length = "42 m"
-riser_stiffness = "200000 N/m"
-riser_damping = "3000 N*s/m"
-init_flyout = "12 deg"
-fill_start = "0 s"
-fill_time = "2 s"
-fill_exponent = 2
-reef_stages = 2
-reef1_ratio = 0.10
-reef1_CA = 0.8
-reef1_trigger = "line_stretch"
-reef1_disreef = "8 s"
-reef1_fill_time = "2 s"
-reef1_fill_exponent = 1
-reef2_ratio = 0.30
-reef2_CA = 0.8
-reef2_trigger = "line_stretch"
-reef2_disreef = "14 s"
-reef2_fill_time = "3 s"
-reef2_fill_exponent = 2
-enclosed_volume = "3080 m^3"
-added_volume_axial = "2150 m^3"
-added_volume_normal = "925 m^3"
-[chute.2]
-init_azimuth = "90 deg"
-[chute.3]
-init_azimuth = "180 deg"
-[chute.4]
-init_azimuth = "270 deg"
-[atmosphere]
-model = "us1976"
-[aero]
-angle = "wind"
-[riser]
-model = "elastic"
-[init]
-h = "3000 m"
-v_d = "60 m/s"
-[run]
-stop_time = "20 s"
-step = "0.05 s"
-'''
+from clusters import cluster_file
 
-
+# The issue's system (tests/clusters.py): an 11 t capsule under four reefed 35 m
+# ringsails, communication step 0.05 s; run over the opening only (line stretch at 0,
+# the first fill ends at 2 s, disreefs at 8 and 14 s).
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    path = tmp_path_factory.mktemp("stiff") / "cluster4.toml"
-    path.write_text(CLUSTER)
-    return load_case(path)
+    return load_case(cluster_file(tmp_path_factory.mktemp("stiff"), 4, stop_time="20 s"))
 
 
 def stiffness(params, k, **more):
