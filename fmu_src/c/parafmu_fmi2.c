@@ -65,6 +65,7 @@ typedef ssize_t Py_ssize_t;
     X(void, PyErr_Clear, (void)) \
     X(PyObject *, PyObject_Str, (PyObject *)) \
     X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *)) \
+    X(PyObject *, PyUnicode_FromString, (const char *)) \
     X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *)) \
     X(PyObject *, PyObject_CallMethod, (PyObject *, const char *, const char *, ...)) \
     X(long long, PyLong_AsLongLong, (PyObject *)) \
@@ -90,7 +91,10 @@ static int python_started_here = 0;    /* this binary started the interpreter */
 static PyObject *bootstrap_load = NULL; /* the bootstrap's load(resources, ...) */
 static char python_problem[2048] = ""; /* why Python could not be set up */
 
-/* The bootstrap, run once per process and binary: loads the FMU's Python package
+/* The bootstrap, run once per process (its `load` kept in sys.modules under a name
+ * from a hash of its text, so a binary loaded and unloaded a thousand times — fmpy
+ * unloads it at every fmi2FreeInstance — compiles it once and holds nothing more per
+ * load; another text, from another build, gets its own name): loads the FMU's Python package
  * resources/parafmu_fmu under a name derived from its content (so two FMUs, or a host
  * module of the same name, never collide; re-instantiating re-executes nothing) and
  * adds the build Python's site folders when this binary started the interpreter. */
@@ -127,7 +131,34 @@ static const char *BOOTSTRAP =
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
-    "    return importlib.import_module(name + '.fmi2')\n";
+    "    return importlib.import_module(name + '.fmi2')\n"
+    "import sys as _sys, types as _types\n"
+    "_kept = _sys.modules.get(_KEEP_AS)\n"
+    "if _kept is None:\n"
+    "    _kept = _types.ModuleType(_KEEP_AS, 'the parafmu FMU binary bootstrap')\n"
+    "    _kept.load = load\n"
+    "    _sys.modules[_KEEP_AS] = _kept\n"
+    "load = _kept.load\n";
+
+/* sys.modules' name of this bootstrap text: "_parafmu_bootstrap_" + FNV-1a of it. */
+static void bootstrap_name(char *out, size_t size) {
+    uint64_t hash = 1469598103934665603ULL;
+    for (const unsigned char *c = (const unsigned char *)BOOTSTRAP; *c; c++)
+        hash = (hash ^ *c) * 1099511628211ULL;
+    snprintf(out, size, "_parafmu_bootstrap_%016llx", (unsigned long long)hash);
+}
+
+/* The kept bootstrap's load (a new reference), or NULL when this process has none. */
+static PyObject *kept_bootstrap(const char *name) {
+    PyObject *sys = p_PyImport_ImportModule("sys");
+    PyObject *modules = sys ? p_PyObject_GetAttrString(sys, "modules") : NULL;
+    PyObject *kept = modules ? p_PyDict_GetItemString(modules, name) : NULL; /* borrowed */
+    PyObject *load = kept ? p_PyObject_GetAttrString(kept, "load") : NULL;
+    if (!load) p_PyErr_Clear();
+    if (modules) p_Py_DecRef(modules);
+    if (sys) p_Py_DecRef(sys);
+    return load;
+}
 
 static int resolve_python(void *handle) {
 #define RESOLVE(ret, name, args) \
@@ -206,24 +237,33 @@ static int setup_python(const char *resources) {
         p_PyEval_SaveThread();
     }
     PyGILState_STATE gil = p_PyGILState_Ensure();
-    PyObject *code = p_Py_CompileString(BOOTSTRAP, "<parafmu bootstrap>", PY_FILE_INPUT);
-    PyObject *globals = code ? p_PyDict_New() : NULL;
-    PyObject *builtins = globals ? p_PyImport_ImportModule("builtins") : NULL;
-    PyObject *result = NULL;
-    if (builtins && p_PyDict_SetItemString(globals, "__builtins__", builtins) == 0)
-        result = p_PyEval_EvalCode(code, globals, globals);
-    if (result) {
-        bootstrap_load = p_PyDict_GetItemString(globals, "load");
-        if (bootstrap_load) p_Py_IncRef(bootstrap_load);
-    }
+    char name[64];
+    bootstrap_name(name, sizeof name);
+    bootstrap_load = kept_bootstrap(name);     /* loaded before in this process */
     if (!bootstrap_load) {
-        snprintf(python_problem, sizeof python_problem, "the FMU's bootstrap did not compile");
-        p_PyErr_Clear();
+        PyObject *code = p_Py_CompileString(BOOTSTRAP, "<parafmu bootstrap>", PY_FILE_INPUT);
+        PyObject *globals = code ? p_PyDict_New() : NULL;
+        PyObject *builtins = globals ? p_PyImport_ImportModule("builtins") : NULL;
+        PyObject *keep_as = builtins ? p_PyUnicode_FromString(name) : NULL;
+        PyObject *result = NULL;
+        if (keep_as && p_PyDict_SetItemString(globals, "__builtins__", builtins) == 0
+                && p_PyDict_SetItemString(globals, "_KEEP_AS", keep_as) == 0)
+            result = p_PyEval_EvalCode(code, globals, globals);
+        if (result) {
+            bootstrap_load = p_PyDict_GetItemString(globals, "load");
+            if (bootstrap_load) p_Py_IncRef(bootstrap_load);
+        }
+        if (!bootstrap_load) {
+            snprintf(python_problem, sizeof python_problem,
+                     "the FMU's bootstrap did not compile");
+            p_PyErr_Clear();
+        }
+        if (result) p_Py_DecRef(result);
+        if (keep_as) p_Py_DecRef(keep_as);
+        if (builtins) p_Py_DecRef(builtins);
+        if (globals) p_Py_DecRef(globals);
+        if (code) p_Py_DecRef(code);
     }
-    if (result) p_Py_DecRef(result);
-    if (builtins) p_Py_DecRef(builtins);
-    if (globals) p_Py_DecRef(globals);
-    if (code) p_Py_DecRef(code);
     p_PyGILState_Release(gil);
     python_ready = bootstrap_load != NULL;
     return python_ready;
