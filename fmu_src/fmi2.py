@@ -445,4 +445,32 @@ def create(resources: str, instance_name: str, guid: str, logging_on: int) -> Fm
     module = importlib.import_module(f"{__package__}.{info['module']}")
     slave = getattr(module, info["class"])(instance_name, resources, bool(logging_on))
     slave._allocate()
+    if GONE_SITE_FOLDERS:
+        slave.log(environment_warning(GONE_SITE_FOLDERS), Status.WARNING)
     return slave
+
+
+#: The site folders recorded at build (resources/parafmu_fmu/python.txt) that were
+#: missing when the binary started Python in a C host; set by the binary's bootstrap.
+GONE_SITE_FOLDERS: tuple = ()
+
+
+def environment_warning(gone) -> str:
+    """What a C host runs on when the build's site folders are gone: the Python, where
+    each package came from, and what a missing numba costs."""
+    import importlib.util
+    import sys
+
+    found = []
+    for name in ("numpy", "scipy", "numba"):
+        spec = importlib.util.find_spec(name)
+        found.append(f"{name} from {Path(spec.origin).parent.parent}" if spec and spec.origin
+                     else f"{name} not found")
+    cost = ("" if importlib.util.find_spec("numba") else
+            "; without numba the numerical core runs as plain Python, about five times "
+            "slower (measured: 6.2 s against 1.25 s for 100 s of a two-canopy descent "
+            "in a C host)")
+    return (f"fmi2Instantiate: the site folder the FMU was built with, {', '.join(gone)}, "
+            f"is gone (a moved or removed environment): running on Python "
+            f"{sys.version.split()[0]} at {sys.prefix} with {', '.join(found)}{cost}; "
+            "restore the environment or rebuild the FMU (parafmu build)")

@@ -48,3 +48,38 @@ def test_the_c_host_runs_with_the_recorded_python(fmu):
     run = run_host(fmu, stop=1.0, step=0.01, outputs=["h"])
     assert run.returncode == 0, run.stderr
     assert run.result["time"][-1] == 1.0 and run.result["h"][-1] < run.result["h"][0]
+
+
+def with_site_folders(fmu, target: Path, folders: list[str]) -> Path:
+    """A copy of the FMU whose recorded site folders are ``folders``."""
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "resources/parafmu_fmu/python.txt":
+                lines = data.decode().splitlines()
+                data = "\n".join([*lines[:2], *folders]).encode() + b"\n"
+            zout.writestr(item, data)
+    return target
+
+
+def test_a_moved_build_environment_is_said_at_instantiation(fmu, tmp_path):
+    """The build's venv renamed (issue 25, section 4): the C host runs the FMU on the
+    base Python's own packages, and says so as a Warning naming the missing folder,
+    the Python and where each package came from (and what a missing numba costs)."""
+    import subprocess
+    gone = "/nonexistent/venv/lib/python3/site-packages"
+    moved = with_site_folders(fmu, tmp_path / "CapsuleParachutes.fmu", [gone])
+    base = subprocess.run(
+        [str(Path(sys.base_prefix) / "bin" / "python3"), "-c",
+         "import importlib.util as u; print(*[bool(u.find_spec(m)) for m in "
+         "('numpy', 'scipy', 'numba')])"], capture_output=True, text=True, check=True)
+    numpy, scipy, numba = (word == "True" for word in base.stdout.split())
+    run = run_host(moved, stop=0.1, step=0.01, log=True, outputs=["h"])
+    if not (numpy and scipy):      # nothing to run on: refused, the folder named
+        assert run.returncode == 3 and gone in run.stderr and "is gone" in run.stderr
+        return
+    assert run.returncode == 0, run.stderr
+    assert f"the site folder the FMU was built with, {gone}, is gone" in run.stderr
+    assert f"running on Python {sys.version.split()[0]} at {sys.base_prefix}" in run.stderr
+    assert ("numba not found" in run.stderr) == (not numba)
+    assert run.result["h"][-1] < run.result["h"][0]
