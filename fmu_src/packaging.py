@@ -40,7 +40,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from ..model import report_units
-from . import fmi2
+from . import elf, fmi2
 
 HERE = Path(__file__).resolve().parent
 C_SOURCE = HERE / "c" / "parafmu_fmi2.c"
@@ -124,17 +124,40 @@ def c_compiler() -> list[str]:
                      "the FMU's binary with one (Debian: apt-get install gcc)")
 
 
-def compile_binary(target: Path, model_identifier: str) -> None:
-    """Compile the FMI binary to ``target`` (a shared library)."""
+#: Linker flags naming libdl.so.2 as a needed library on glibc. The binary binds dlopen,
+#: dlsym and dlerror to their first versions (``c/parafmu_fmi2.c``), which a glibc older
+#: than 2.34 keeps in libdl.so.2 (a newer one in libc, with an empty libdl.so.2 kept for
+#: such binaries); ``-ldl`` alone names no library on a glibc >= 2.34.
+GLIBC_LIBDL = ("-Wl,--push-state,--no-as-needed", "-l:libdl.so.2", "-Wl,--pop-state")
+
+
+def compile_binary(target: Path, model_identifier: str) -> str:
+    """Compile the FMI binary to ``target`` (a shared library); return a line saying
+    the oldest glibc it loads on (the newest ``GLIBC_*`` symbol version it needs, read
+    from the file: :mod:`.elf`), or that it needs none."""
     compiler = c_compiler()
     command = [*compiler, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
                "-Wall", "-Wextra", "-Wno-format-truncation",
                f'-DPARAFMU_MODEL_IDENTIFIER="{model_identifier}"', "-o", str(target),
                str(C_SOURCE), "-ldl", "-lm", "-lpthread"]
-    run = subprocess.run(command, capture_output=True, text=True)
+    glibc = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
+    run = subprocess.run(command + list(GLIBC_LIBDL if glibc else ()), capture_output=True,
+                         text=True)
+    note = ""
+    if run.returncode != 0 and glibc:   # a linker that cannot find libdl.so.2 by name
+        retry = subprocess.run(command, capture_output=True, text=True)
+        if retry.returncode == 0:
+            run, note = retry, " (libdl.so.2 not found by the linker: not named as needed)"
     if run.returncode != 0:
         raise BuildError(f"compiling the FMU's binary failed:\n{' '.join(command)}\n"
                          f"{run.stdout}{run.stderr}")
+    if not glibc:
+        return f"{target.name}: not built against glibc"
+    required = elf.glibc_required(target)
+    if required is None:
+        return f"{target.name} needs no glibc symbol version{note}"
+    return (f"{target.name} needs glibc >= {required.split('_', 1)[1]} "
+            f"(its newest symbol version, {required}){note}")
 
 
 def _guid(files: list[Path], description: bytes) -> str:
@@ -284,7 +307,7 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
         binaries = stage / "binaries" / platform_folder()
         binaries.mkdir(parents=True)
         progress(f"compiling the FMI binary of {model_identifier}")
-        compile_binary(binaries / f"{model_identifier}.so", model_identifier)
+        progress(compile_binary(binaries / f"{model_identifier}.so", model_identifier))
         archive = Path(tmp) / f"{model_identifier}.fmu"
         with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zout:
             for path in sorted(p for p in stage.rglob("*") if p.is_file()):

@@ -39,6 +39,32 @@
 
 #include "fmi2.h"
 
+/* glibc symbol versions. Built against glibc >= 2.34, dlopen, dlsym and dlerror bind to
+ * their GLIBC_2.34 versions (libdl merged into libc), and the binary would not load on
+ * an older glibc. The same functions keep their original versions in every glibc, the
+ * architecture's baseline, so the binary binds to those: on an older glibc they are
+ * found in libdl.so.2, which the build names as a needed library (packaging.py). The
+ * build reads the versions the binary needs and prints the oldest glibc it loads on
+ * (GLIBC_2.2.5 on x86-64: every glibc; tests/test_fmu_binary.py holds it to that).
+ * memcpy binds to its first version (memmove's code); glibc 2.38 turns strtol into
+ * __isoc23_strtol@GLIBC_2.38 under _GNU_SOURCE, bound back to strtol here (the two
+ * differ only in bases 0 and 2, where C23 reads a "0b" prefix; this binary reads base
+ * 16, the URI's percent-encoded bytes). */
+#if defined(__GLIBC__) && defined(__x86_64__) && !defined(__ILP32__)
+#define PARAFMU_GLIBC_BASELINE "GLIBC_2.2.5"
+__asm__(".symver memcpy,memcpy@" PARAFMU_GLIBC_BASELINE);
+#elif defined(__GLIBC__) && defined(__aarch64__)
+#define PARAFMU_GLIBC_BASELINE "GLIBC_2.17"
+#endif
+#ifdef PARAFMU_GLIBC_BASELINE
+__asm__(".symver dlopen,dlopen@" PARAFMU_GLIBC_BASELINE);
+__asm__(".symver dlsym,dlsym@" PARAFMU_GLIBC_BASELINE);
+__asm__(".symver dlerror,dlerror@" PARAFMU_GLIBC_BASELINE);
+#if __GLIBC_PREREQ(2, 38)
+__asm__(".symver __isoc23_strtol,strtol@" PARAFMU_GLIBC_BASELINE);
+#endif
+#endif
+
 #ifndef PARAFMU_MODEL_IDENTIFIER
 #define PARAFMU_MODEL_IDENTIFIER "unknown"
 #endif

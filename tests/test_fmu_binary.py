@@ -1,0 +1,103 @@
+"""The FMU's binary as a file: the glibc it needs, read from the ELF file and by objdump,
+against the figure docs/fmu.md states and the build prints."""
+
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from parafmu.fmu_src import elf
+from parafmu.fmu_src.packaging import compile_binary
+
+ROOT = Path(__file__).resolve().parents[1]
+GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
+X86_64 = platform.machine() in ("x86_64", "AMD64")
+
+needs_glibc = pytest.mark.skipif(not GLIBC, reason="a Linux glibc system")
+
+
+def version(name: str) -> tuple[int, ...]:
+    """``GLIBC_2.2.5`` or ``2.2.5`` → (2, 2, 5)."""
+    return tuple(int(part) for part in name.removeprefix("GLIBC_").split("."))
+
+
+def documented_glibc() -> str:
+    """The minimum glibc docs/fmu.md states for x86-64."""
+    text = (ROOT / "docs" / "fmu.md").read_text()
+    (figure,) = re.findall(r"needs glibc ≥ (\d+(?:\.\d+)+) on x86-64", text)
+    return figure
+
+
+def objdump_glibc(binary: Path) -> list[str]:
+    """The GLIBC_ versions of the binary's dynamic symbols, as ``objdump -T`` lists them."""
+    out = subprocess.run(["objdump", "-T", str(binary)], capture_output=True, text=True,
+                         check=True).stdout
+    return re.findall(r"\(?(GLIBC_\d+(?:\.\d+)+)\)?", out)
+
+
+@pytest.fixture(scope="module")
+def binary(fmu, tmp_path_factory) -> Path:
+    """The built FMU's binary, unpacked."""
+    folder = tmp_path_factory.mktemp("binary")
+    with zipfile.ZipFile(fmu) as z:
+        (name,) = [n for n in z.namelist() if n.startswith("binaries/")]
+        z.extract(name, folder)
+    return folder / name
+
+
+@needs_glibc
+def test_the_binary_needs_no_newer_glibc_than_documented(binary):
+    """dlopen, dlsym and dlerror bound to their first versions (GLIBC_2.34 on this
+    machine's glibc otherwise): on x86-64 the binary needs GLIBC_2.2.5 alone, every
+    glibc, as docs/fmu.md states; objdump reads the same versions as parafmu's ELF
+    reader."""
+    required = elf.glibc_required(binary)
+    assert required is not None
+    if X86_64:
+        assert version(required) <= version(documented_glibc()), elf.needed_versions(binary)
+        assert elf.needed_versions(binary)["libc.so.6"] == ["GLIBC_2.2.5"]
+    if shutil.which("objdump"):
+        listed = objdump_glibc(binary)
+        assert {"dlopen", "dlsym", "dlerror"} <= set(
+            subprocess.run(["objdump", "-T", str(binary)], capture_output=True, text=True,
+                           check=True).stdout.split())
+        assert max(listed, key=version) == required
+
+
+@needs_glibc
+def test_the_binary_names_libdl_as_needed(binary):
+    """A glibc older than 2.34 has dlopen in libdl.so.2: the binary names it."""
+    if not shutil.which("objdump"):
+        pytest.skip("objdump")
+    out = subprocess.run(["objdump", "-p", str(binary)], capture_output=True, text=True,
+                         check=True).stdout
+    needed = re.findall(r"NEEDED\s+(\S+)", out)
+    assert "libdl.so.2" in needed and "libc.so.6" in needed
+
+
+@needs_glibc
+def test_the_build_prints_the_glibc_the_binary_needs(tmp_path):
+    line = compile_binary(tmp_path / "X.so", "X")
+    figure = elf.glibc_required(tmp_path / "X.so").removeprefix("GLIBC_")
+    assert line.startswith(f"X.so needs glibc >= {figure} (its newest symbol version")
+    if X86_64:
+        assert figure == documented_glibc()
+
+
+def test_the_elf_reader_agrees_with_objdump():
+    """On a program that needs many glibc versions (this Python), the reader finds the
+    newest objdump lists; a file that is not ELF is refused."""
+    if not (GLIBC and shutil.which("objdump")):
+        pytest.skip("a glibc system with objdump")
+    program = Path(sys.executable).resolve()
+    listed = objdump_glibc(program)
+    needed = {v for versions in elf.needed_versions(program).values() for v in versions}
+    assert set(listed) <= needed
+    assert elf.glibc_required(program) == max(listed, key=version)
+    with pytest.raises(ValueError, match="not an ELF file"):
+        elf.needed_versions(ROOT / "README.md")
