@@ -101,3 +101,45 @@ def test_the_elf_reader_agrees_with_objdump():
     assert elf.glibc_required(program) == max(listed, key=version)
     with pytest.raises(ValueError, match="not an ELF file"):
         elf.needed_versions(ROOT / "README.md")
+
+
+#: In a child process: an instance, one FMU state freed as FMI 2.0 asks (the address of
+#: the host's variable), another freed as fmusim 0.0.x's --final-fmu-state-file does
+#: (the state itself), then the instance stepped on and freed.
+FREE_STATE = r"""
+import ctypes, sys
+from fmpy import extract, read_model_description
+from parafmu.fmu_src.instance import Instance
+
+messages = []
+description = read_model_description(sys.argv[1])
+inst = Instance(description, extract(sys.argv[1]), {}, "free",
+                logger=lambda status, text: messages.append((status, text)))
+slave = inst.slave
+state = slave.getFMUstate()
+slave.freeFMUstate(state)                         # fmi2FMUstate *, as FMI 2.0 says
+print("cleared", state.value is None)
+state = slave.getFMUstate()
+raw = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(
+    ctypes.cast(slave.dll.fmi2FreeFMUstate, ctypes.c_void_p).value)
+print("status", raw(slave.component, state.value))   # the state itself, as fmusim does
+slave.doStep(0.0, 0.01)
+print("stepped", slave.getReal([description.modelVariables[0].valueReference]))
+inst.close()
+print("warnings", [text for status, text in messages if status == 1])
+"""
+
+
+def test_a_state_freed_by_its_own_address_is_recognised(fmu):
+    """fmusim 0.0.x calls fmi2FreeFMUstate with the state instead of its address: the
+    binary recognises a state's header there, frees it with a warning and fmi2OK (a
+    warning would end fmusim's run), where it crashed the host (free of the header's
+    magic read as a pointer)."""
+    run = subprocess.run([sys.executable, "-c", FREE_STATE, str(fmu)], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    lines = run.stdout.splitlines()
+    assert "cleared True" in lines and "status 0" in lines
+    assert any(line.startswith("stepped [") for line in lines)
+    (warnings,) = [line for line in lines if line.startswith("warnings")]
+    assert "fmi2FreeFMUstate: given the FMU state itself, not the address" in warnings

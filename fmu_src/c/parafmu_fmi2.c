@@ -1046,11 +1046,30 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     return status;
 }
 
+/* A host that passes the state itself instead of its address (fmusim 0.0.x with
+ * --final-fmu-state-file) is recognised: FMUstate then points at a state's header.
+ * Its first bytes, the magic "PARAFMU\1", read as a pointer (0x01554d4641524150 on a
+ * little-endian machine) are no valid 64-bit user-space address, so no real
+ * fmi2FMUstate variable holds them. That state is freed (the host's variable cannot be
+ * cleared) and a warning logged (category logStatusWarning); the call returns
+ * fmi2OK, as fmusim ends its run on a warning. A state's magic is wiped before it is
+ * freed, so a stale copy of it is never taken for a state again. */
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN("fmi2FreeFMUstate", MASK_FreeFMUstate)
-    if (FMUstate && *FMUstate) {
-        free(*FMUstate);
+    if (!FMUstate) return fmi2OK;
+    SavedState *saved;
+    if (sizeof(void *) >= sizeof MAGIC && memcmp(FMUstate, MAGIC, sizeof MAGIC) == 0) {
+        saved = (SavedState *)FMUstate;
+        logf_(inst, fmi2Warning, "fmi2FreeFMUstate: given the FMU state itself, not the "
+              "address of the host's fmi2FMUstate variable (FMI 2.0: fmi2FMUstate *); freed "
+              "it, the host's variable still holds its address");
+    } else {
+        saved = (SavedState *)*FMUstate;
         *FMUstate = NULL;
+    }
+    if (saved) {
+        memset(saved->magic, 0, sizeof saved->magic);
+        free(saved);
     }
     return fmi2OK;
 }
