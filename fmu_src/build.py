@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..model.interface import variables
 from ..model.jit import compile_core
-from ..model.parameters import MAX_CHUTES
+from ..model.parameters import MAX_CHUTES, ChuteParameters, Parameters, describe_range
 from . import packaging
 
 HERE = Path(__file__).resolve().parent
@@ -29,6 +29,33 @@ def variable_units(n_chutes: int) -> dict[str, str]:
     """SI unit of every Real variable of the FMU, by name (from the interface's
     declaration, :func:`parafmu.model.interface.variables`)."""
     return {name: unit for name, _, kind, unit in variables(n_chutes) if kind == "Real"}
+
+
+def accepted_ranges(n_chutes: int) -> dict[str, str]:
+    """The accepted range of every scalar parameter of the FMU, by name, as the FMU's
+    refusals state it (:func:`parafmu.model.parameters.describe_range`)."""
+    defaults = Parameters(chutes=(ChuteParameters(),) * n_chutes)
+    return {name: describe_range(meta) for name, meta, _ in defaults.named_values()}
+
+
+def about(n_chutes: int) -> tuple[str, ...]:
+    """The paragraphs of the FMU's documentation page under its description."""
+    canopies = "chute[1]" if n_chutes == 1 else f"chute[1] .. chute[{n_chutes}]"
+    return (
+        f"Built for N = {n_chutes} parachute(s) ({canopies}), each a point mass on its "
+        "riser to the capsule. Inputs: the wind wind.n|e|d [m/s], added to the wind "
+        "field the parameters define. Outputs: positions, velocities, angles, riser "
+        "tensions and loads. SI units, with the report's display units declared (Units, "
+        "below). Every parameter has a default, its start value below: the system of "
+        "NASA NESC's report Application of System Identification to Parachute Modeling "
+        "(Vol. II, Appendix A.2).",
+        "A parameter outside its accepted range (below) makes fmi2ExitInitializationMode "
+        "return fmi2Error with a message naming it and the range. A step that would take "
+        "the capsule to the ground (ground.altitude) or make a state or an output "
+        "non-finite returns fmi2Discard: parafmu run shortens it to find the touchdown.",
+        "The full guide (running case files through the FMU with parafmu run, the case-file "
+        "keys, inflation and reefing, the co-simulation masters) is docs/fmu.md in "
+        "parafmu's sources.")
 
 
 def core_files() -> list[Path]:
@@ -80,7 +107,7 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
             helpers=(HERE / "core_cache.py",), resources={"parafmu_core": core},
             info={"chutes": chutes, "core_sha256": digest},
             default_experiment={"startTime": 0, "stopTime": 100, "stepSize": 0.01},
-            progress=progress)
+            about=about(chutes), accepted=accepted_ranges(chutes), progress=progress)
     # The FMU's copy shares the package's kernel cache: compiled now (announced on
     # stderr when the cache is cold), the FMU's first run loads them.
     compile_core()

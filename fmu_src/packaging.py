@@ -14,7 +14,9 @@ The archive holds
   with its causality, variability, start value, description and unit; the
   ``UnitDefinitions`` (SI units with the report's display units, FMI 2.0:
   value_display = factor·value + offset) and one ``declaredType`` per quantity; the log
-  categories; ``Outputs`` and ``InitialUnknowns``; a ``DefaultExperiment``.
+  categories; ``Outputs`` and ``InitialUnknowns``; a ``DefaultExperiment``;
+* ``documentation/index.html``, from the same declarations (:mod:`.documentation`):
+  what the FMU is, how to run it, its statuses, every variable, its units.
 
 The archive is written to a temporary file and moved into place, so a failed build
 never leaves a half-written FMU.
@@ -40,7 +42,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from ..model import report_units
-from . import elf, fmi2
+from . import documentation, elf, fmi2
 
 HERE = Path(__file__).resolve().parent
 C_SOURCE = HERE / "c" / "parafmu_fmi2.c"
@@ -71,6 +73,15 @@ LOG_CATEGORIES = (
     ("logCalls", "every FMI call"),
     ("logAll", "everything else"),
 )
+
+
+#: The ``CoSimulation`` element's capabilities (beside ``modelIdentifier``).
+CO_SIMULATION = {
+    "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0",
+    "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
 
 
 class BuildError(RuntimeError):
@@ -167,14 +178,6 @@ def _guid(files: list[Path], description: bytes) -> str:
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
 
 
-def _start_text(variable: fmi2.Variable) -> str:
-    if variable.type == "Boolean":
-        return "true" if variable.start else "false"
-    if variable.type == "Integer":
-        return str(int(variable.start))
-    return repr(float(variable.start))
-
-
 def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str,
                       description: str, default_experiment: dict) -> bytes:
     """``modelDescription.xml`` of ``slave``'s declarations."""
@@ -183,13 +186,7 @@ def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str
         "description": description, "author": "parafmu developers", "version": VERSION,
         "license": "MIT", "generationTool": f"parafmu {VERSION}",
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
-    ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model_identifier, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+    ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier, **CO_SIMULATION})
     used = sorted({v.unit for v in slave.variables if v.type == "Real" and v.unit},
                   key=list(UNITS).index)
     if used:
@@ -220,7 +217,7 @@ def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str
         if v.type == "Real" and v.unit:
             typed = {"declaredType": UNITS[v.unit][2], "unit": v.unit}
         if v.start is not None:
-            typed["start"] = _start_text(v)
+            typed["start"] = documentation.start_text(v)
         ET.SubElement(element, v.type, typed)
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [k + 1 for k, v in enumerate(slave.variables) if v.causality == "output"]
@@ -254,6 +251,7 @@ def _staged_slave(package: Path, module: str, cls: str, resources: str) -> fmi2.
 def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: str,
           description: str, helpers: tuple[Path, ...] = (), resources: dict | None = None,
           info: dict | None = None, default_experiment: dict | None = None,
+          about: tuple[str, ...] = (), accepted: dict | None = None,
           progress=lambda message: None) -> Path:
     """Build ``out_dir/<model_identifier>.fmu`` from a slave class.
 
@@ -271,6 +269,10 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
         Extra entries of ``parafmu_build.json`` the slave reads.
     default_experiment : dict
         ``startTime``, ``stopTime``, ``stepSize`` [s].
+    about : tuple of str
+        Paragraphs of ``documentation/index.html`` under the description.
+    accepted : dict
+        Variable name → its accepted range (text), for ``documentation/index.html``.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -282,7 +284,8 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
             f'"""The Python package of the {model_identifier} FMU (see fmi2.py)."""\n')
         for source in (HERE / "fmi2.py", slave_module, *helpers):
             shutil.copy2(source, package / Path(source).name)
-        (package / "python.txt").write_text(python_record())
+        record_text = python_record()
+        (package / "python.txt").write_text(record_text)
         for name, folder in (resources or {}).items():
             target = stage / "resources" / name
             target.mkdir()
@@ -307,7 +310,16 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
         binaries = stage / "binaries" / platform_folder()
         binaries.mkdir(parents=True)
         progress(f"compiling the FMI binary of {model_identifier}")
-        progress(compile_binary(binaries / f"{model_identifier}.so", model_identifier))
+        binary_note = compile_binary(binaries / f"{model_identifier}.so", model_identifier)
+        progress(binary_note)
+        page = stage / documentation.PATH
+        page.parent.mkdir()
+        page.write_bytes(documentation.index_html(
+            slave, model_identifier=model_identifier, description=description,
+            guid=record["guid"], version=VERSION, default_experiment=experiment,
+            units=UNITS, log_categories=LOG_CATEGORIES, platform=platform_folder(),
+            binary_note=binary_note, python_record=record_text, capabilities=CO_SIMULATION,
+            about=about, accepted=accepted))
         archive = Path(tmp) / f"{model_identifier}.fmu"
         with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zout:
             for path in sorted(p for p in stage.rglob("*") if p.is_file()):
