@@ -14,6 +14,7 @@ import numpy as np
 
 from .initial import initial_state
 from .integrator import GROUND, NON_FINITE, OK, advance, run_steps, stepper_workspace
+from .layout import body_name, positions, state_names, state_size, velocities
 from .outputs import compute_outputs, output_names
 from .parameters import RISER_STEP_RATE, Parameters, riser_rates
 from .workspace import W
@@ -54,14 +55,8 @@ class Simulator:
     """
 
     def __init__(self, params: Parameters, start_time: float = 0.0, wind=(0.0, 0.0, 0.0)):
-        self.params = params
-        self.glob, self.chutes, self.tables = params.packed
-        self.names = [name for name, _, _ in output_names(params.n_chutes)]
-        self.u = np.array(wind, dtype=float)
-        self.time = float(start_time)
+        self._arrays(params, start_time, wind)
         self.x = initial_state(params, self.u, self.time)
-        self.y = np.empty(len(self.names))
-        self.workspace = stepper_workspace(params.n_chutes)
         ground = params.ground.altitude
         message = domain_violation(self.x, ground=ground)
         if message:
@@ -71,6 +66,50 @@ class Simulator:
         if message:
             raise DomainError(f"initial outputs: {message}")
         self.peak_tension = self.workspace[1][:, W.tension]   # the run starts here
+
+    def _arrays(self, params: Parameters, time: float, wind) -> None:
+        """Everything but the state: parameters, input, time, outputs and scratch."""
+        self.params = params
+        self.glob, self.chutes, self.tables = params.packed
+        self.names = [name for name, _, _ in output_names(params.n_chutes)]
+        self.u = np.array(wind, dtype=float)
+        self.time = float(time)
+        self.y = np.empty(len(self.names))
+        self.workspace = stepper_workspace(params.n_chutes)
+
+    @classmethod
+    def restored(cls, params: Parameters, time: float, x, wind, peak_tension,
+                 start_time: float | None = None) -> "Simulator":
+        """A simulator at a state from outside the run (an FMU state being restored)
+        rather than at the initial state: time [s], state x, wind input (N, E, D)
+        [m/s] and each riser's peak tension so far [N]; ``start_time`` [s], when given,
+        the start of the run the state belongs to.
+
+        The state must lie within the bounds of :func:`restored_violation` and give
+        finite outputs (with riser tensions within :data:`RESTORED_TENSION`).
+
+        Raises
+        ------
+        DomainError
+            Naming the offending state value (or output) and the accepted range.
+        """
+        x = np.array(x, dtype=float)
+        peak = np.array(peak_tension, dtype=float)
+        wind = np.array(wind, dtype=float)
+        message = restored_violation(params, float(time), x, wind, peak, start_time)
+        if message:
+            raise DomainError(message)
+        sim = cls.__new__(cls)
+        sim._arrays(params, time, wind)
+        sim.x = x
+        sim.peak_tension = peak
+        sim.update_outputs()
+        message = domain_violation(sim.x, sim.y, sim.names, ground=params.ground.altitude)
+        if message is None:
+            message = _tension_violation(sim.y, sim.names)
+        if message:
+            raise DomainError(f"its outputs: {message}")
+        return sim
 
     @property
     def peak_tension(self) -> np.ndarray:
@@ -210,6 +249,103 @@ def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
         shown = ", ".join(f"{names[k] if names else f'output {k}'} = {float(y[k])!r}" for k in bad[:5])
         more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
         return f"non-finite outputs: {shown}{more}"
+    return None
+
+
+# Bounds of a state from outside the run (:meth:`Simulator.restored`): far beyond any
+# state a run of accepted parameters reaches, and where the model's numbers stay
+# meaningful; a state beyond them is absurd (a garbled FMU state), not a descent.
+#: Altitude of every body [m], and why.
+RESTORED_ALTITUDE = (-1.0e4, 1.0e6)
+RESTORED_ALTITUDE_WHY = ("from below the deepest ocean floor (-10.9 km) to the top of the "
+                         "thermosphere (500 to 1000 km), where the atmosphere ends")
+#: |North| and |East| position of every body [m], and why.
+RESTORED_HORIZONTAL = 1.0e8
+RESTORED_HORIZONTAL_WHY = "2.5 times around the Earth: beyond it a flat Earth means nothing"
+#: Speed of every body and of the wind input [m/s], and why.
+RESTORED_SPEED = 1.0e5
+RESTORED_SPEED_WHY = ("faster than any meteor (at most 72 km/s relative to the Earth); an "
+                      "accepted start moves at most about 3e4 m/s (1 km/s per axis, swing "
+                      "rates of 10 rad/s on 1 km risers)")
+#: |riser tension| and |peak tension| [N], and why.
+RESTORED_TENSION = 1.0e13
+RESTORED_TENSION_WHY = ("ten times the largest aerodynamic force of an accepted canopy, C_A "
+                        "10 on 1e5 m2 at 1e6 Pa")
+#: Time since the start of the run [s], and why.
+RESTORED_RUN_TIME = 1.0e9
+RESTORED_RUN_TIME_WHY = "30 years: descents last hours"
+
+
+def _out_of(name: str, value: float, unit: str, accepted: str, why: str) -> str:
+    return f"{name} = {value!r} {unit} is not accepted: {accepted}: {why}"
+
+
+def restored_violation(params: Parameters, time: float, x: np.ndarray, wind: np.ndarray,
+                       peak_tension: np.ndarray, start_time: float | None = None
+                       ) -> str | None:
+    """Why a state from outside the run (time [s], state x, wind input [m/s], peak
+    tensions [N], of a run started at ``start_time`` [s] if given) is refused by
+    :meth:`Simulator.restored`, naming the value and its accepted range, or None. Its
+    outputs are checked there."""
+    n = params.n_chutes
+    if x.shape != (state_size(n),) or peak_tension.shape != (n,) or wind.shape != (3,):
+        return (f"a state of {x.size} values, {wind.size} wind inputs and "
+                f"{peak_tension.size} peak tensions, where {state_size(n)}, 3 and {n} were "
+                "expected")
+    if not math.isfinite(time):
+        return f"time = {time!r} s is not accepted: a finite number"
+    if start_time is not None:
+        elapsed = time - start_time
+        if not 0.0 <= elapsed <= RESTORED_RUN_TIME:
+            return _out_of("time", time, "s", f"from the run's start time {start_time!r} s to "
+                           f"{RESTORED_RUN_TIME:g} s after it", RESTORED_RUN_TIME_WHY)
+    names = [name for name, _, _ in state_names(n)]
+    for k, value in enumerate(x.tolist()):
+        if not math.isfinite(value):
+            return f"{names[k]} = {value!r} is not accepted: a finite number"
+    message = _speed_violation("the wind input", [f"wind.{a}" for a in "ned"], wind.tolist())
+    if message:
+        return message
+    low, high = RESTORED_ALTITUDE
+    ground = params.ground.altitude
+    for b, (r, v) in enumerate(zip(positions(x).tolist(), velocities(x).tolist())):
+        body = body_name(b)
+        for axis, value in zip("ne", r[:2]):
+            if not abs(value) <= RESTORED_HORIZONTAL:
+                return _out_of(f"{body}.r_{axis}", value, "m",
+                               f"within +-{RESTORED_HORIZONTAL:g} m", RESTORED_HORIZONTAL_WHY)
+        altitude = -r[2]
+        if b == 0 and not altitude > ground:
+            return _out_of(f"{body}.r_d", r[2], "m", f"the capsule above the ground: altitude "
+                           f"-r_d > ground.altitude = {ground:g} m", "a run ends there")
+        if not low <= altitude <= high:
+            return _out_of(f"{body}.r_d", r[2], "m", f"altitude -r_d within {low:g} .. "
+                           f"{high:g} m", RESTORED_ALTITUDE_WHY)
+        message = _speed_violation(f"the speed of {body}",
+                                   [f"{body}.v_{axis}" for axis in "ned"], v)
+        if message:
+            return message
+    for i, value in enumerate(peak_tension.tolist()):
+        if not abs(value) <= RESTORED_TENSION:
+            return _out_of(f"chute[{i + 1}].peak_tension", value, "N",
+                           f"within +-{RESTORED_TENSION:g} N", RESTORED_TENSION_WHY)
+    return None
+
+
+def _speed_violation(what: str, names: list[str], v: list[float]) -> str | None:
+    speed = math.hypot(*v)
+    if speed <= RESTORED_SPEED:
+        return None
+    shown = ", ".join(f"{name} = {value!r}" for name, value in zip(names, v))
+    return (f"{shown} m/s: {what}, {speed:.6g} m/s, is not accepted: at most "
+            f"{RESTORED_SPEED:g} m/s: {RESTORED_SPEED_WHY}")
+
+
+def _tension_violation(y: np.ndarray, names: list[str]) -> str | None:
+    for name, value in zip(names, y.tolist()):
+        if name.endswith(".tension") and not abs(value) <= RESTORED_TENSION:
+            return _out_of(name, value, "N", f"within +-{RESTORED_TENSION:g} N",
+                           RESTORED_TENSION_WHY)
     return None
 
 
