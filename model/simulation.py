@@ -336,8 +336,8 @@ def _speed_violation(what: str, names: list[str], v: list[float]) -> str | None:
     speed = math.hypot(*v)
     if speed <= RESTORED_SPEED:
         return None
-    shown = ", ".join(f"{name} = {value!r}" for name, value in zip(names, v))
-    return (f"{shown} m/s: {what}, {speed:.6g} m/s, is not accepted: at most "
+    shown = ", ".join(f"{name} = {value!r} m/s" for name, value in zip(names, v))
+    return (f"{shown}: {what}, {speed:.6g} m/s, is not accepted: at most "
             f"{RESTORED_SPEED:g} m/s: {RESTORED_SPEED_WHY}")
 
 

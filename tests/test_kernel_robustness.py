@@ -335,3 +335,82 @@ def test_random_parameter_sets_keep_the_invariant():
                 and f"{chute}.reef_stages" in values), (values, result)
     # the draws exercise all three outcomes
     assert all(count >= 10 for count in counts.values()), counts
+
+
+# -- a state from outside the run (an FMU state restored: issue 25 §2) ----------------
+
+def test_a_restored_state_runs_on_bit_for_bit():
+    """Simulator.restored at a run's own state gives its outputs and its continuation
+    exactly, without computing an initial state."""
+    params = Parameters()
+    sim = Simulator(params, wind=(3.0, -1.0, 0.5))
+    sim.run(0.5, 0.01)
+    copy = Simulator.restored(params, sim.time, sim.x, sim.u, sim.peak_tension,
+                              start_time=0.0)
+    assert np.array_equal(copy.y, sim.y) and copy.time == sim.time
+    first, again = sim.run(1.0, 0.01), copy.run(1.0, 0.01)
+    assert all(np.array_equal(first[n], again[n]) for n in first.dtype.names)
+
+
+def test_the_fastest_accepted_starts_are_within_the_restored_bounds():
+    """The bounds are far beyond any start of accepted parameters: 1 km/s per axis and
+    swing rates of 10 rad/s on 1 km rigid risers, light and heavy bodies, move at most
+    2.1e4 m/s (the bound 1e5) with riser tensions of 2.5e10 N (the bound 1e13)."""
+    from parafmu.model.layout import velocities
+    from parafmu.model.simulation import RESTORED_SPEED, RESTORED_TENSION
+    fastest = largest = 0.0
+    for m0, m1, m2 in ((0.1, 0.01, 1e5), (0.1, 1e5, 1e5), (1e6, 0.01, 1e5), (1e6, 1e5, 1e5)):
+        values = {"init.v_n": 1000.0, "init.v_e": 1000.0, "init.v_d": 1000.0,
+                  "capsule.mass": m0, "chute[1].mass": m1, "chute[2].mass": m2,
+                  "riser.model": "rigid", "chute[2].init_azimuth": math.pi}
+        for i in (1, 2):
+            values.update({f"chute[{i}].riser_length": 1000.0,
+                           f"chute[{i}].init_flyout": math.pi / 2,
+                           f"chute[{i}].init_flyout_rate": 10.0,
+                           f"chute[{i}].init_azimuth_rate": 10.0})
+        params = Parameters().with_values(values)
+        sim = Simulator(params)
+        copy = Simulator.restored(params, sim.time, sim.x, sim.u, sim.peak_tension)
+        fastest = max(fastest, np.linalg.norm(velocities(copy.x), axis=1).max())
+        largest = max(largest, np.abs(copy.peak_tension).max())
+    assert 2e4 < fastest < RESTORED_SPEED / 4 and 1e10 < largest < RESTORED_TENSION / 100
+
+
+@pytest.mark.parametrize("change, text", [
+    (lambda s: s.update(time=1e300), "time = 1e+300 s is not accepted: from the run's start "
+                                     "time 0.0 s to 1e+09 s after it: 30 years"),
+    (lambda s: s.update(time=-0.1), "time = -0.1 s is not accepted"),
+    (lambda s: s["x"].__setitem__(1, 2e8), "capsule.r_e = 200000000.0 m is not accepted: "
+                                           "within +-1e+08 m"),
+    (lambda s: s["x"].__setitem__(2, 5.0), "capsule.r_d = 5.0 m is not accepted: the capsule "
+                                           "above the ground: altitude -r_d > "
+                                           "ground.altitude = 0 m"),
+    (lambda s: s["x"].__setitem__(2, -2e6), "capsule.r_d = -2000000.0 m is not accepted: "
+                                            "altitude -r_d within -10000 .. 1e+06 m: from "
+                                            "below the deepest ocean floor"),
+    (lambda s: s["x"].__setitem__(8, 2e4), "chute[1].r_d = 20000.0 m is not accepted: "
+                                           "altitude -r_d within -10000 .. 1e+06 m"),
+    (lambda s: s["x"].__setitem__(16, 1e300), "chute[2].v_e = 1e+300 m/s"),
+    (lambda s: s["x"].__setitem__(16, 1e300), "the speed of chute[2], 1e+300 m/s, is not "
+                                              "accepted: at most 100000 m/s: faster than any "
+                                              "meteor"),
+    (lambda s: s["x"].__setitem__(0, math.nan), "capsule.r_n = nan is not accepted: a "
+                                                "finite number"),
+    (lambda s: s["wind"].__setitem__(2, -2e5), "wind.d = -200000.0 m/s: the wind input, "
+                                               "200000 m/s, is not accepted"),
+    (lambda s: s["peak"].__setitem__(1, -1e17), "chute[2].peak_tension = -1e+17 N is not "
+                                                "accepted: within +-1e+13 N"),
+    # every position in bounds, but a 1e6 N/m riser stretched by 9e7 m: 9e13 N
+    (lambda s: s["x"].__setitem__(6, 9e7), "its outputs: chute[1].tension = 8999995"),
+    (lambda s: s["x"].__setitem__(6, 9e7), "N is not accepted: within +-1e+13 N"),
+])
+def test_an_absurd_restored_state_is_refused_naming_the_value(change, text):
+    params = Parameters().with_values({"chute[1].riser_stiffness": 1e6})
+    sim = Simulator(params)
+    sim.run(0.2, 0.01)
+    state = dict(time=sim.time, x=sim.x.copy(), wind=sim.u.copy(), peak=sim.peak_tension)
+    change(state)
+    with pytest.raises(DomainError) as info:
+        Simulator.restored(params, state["time"], state["x"], state["wind"], state["peak"],
+                           start_time=0.0)
+    assert text in str(info.value), str(info.value)
