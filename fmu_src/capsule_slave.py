@@ -19,7 +19,11 @@ the domain (ground reached, non-finite state or output) or a non-finite wind inp
 returns fmi2Discard and leaves the state at the start of the step; a step that would
 need more than 1e7 integrator steps returns fmi2Error. Stepping runs the model's
 compiled step (:mod:`parafmu.model.cstep`) straight from the binary, exactly the step
-asked for.
+asked for. An FMU state is checked the same way by ``fmi2DeSerializeFMUstate`` and
+``fmi2SetFMUstate`` (:meth:`CapsuleParachutesSlave.checked_state`): its parameters as
+at initialisation, its model state within the bounds of
+``parafmu.model.simulation.Simulator.restored`` with finite outputs; anything else is
+fmi2Error naming the value and its accepted range.
 """
 
 from __future__ import annotations
@@ -104,7 +108,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         self._defaults = pm.Parameters(chutes=(pm.ChuteParameters(),) * self.n_chutes)
         self._parameters = [self._declare_parameter(name, meta, value)
                             for name, meta, value in self._defaults.named_values()]
-        # where _current_parameters reads them: (names, indices) per buffer type
+        # where _parameters_of reads them: (names, indices) per buffer type
         self._parameter_slots = {
             kind: ([v.name for v in self._parameters if v.type == kind],
                    np.array([v.index for v in self._parameters if v.type == kind], dtype=np.intp))
@@ -143,35 +147,36 @@ class CapsuleParachutesSlave(Fmi2Slave):
                   for field, unit, text in columns] for k in range(capacity)]
         return points, cells
 
-    def _current_parameters(self):
-        """The validated parameter object of the values set (raises ParameterError).
+    def _parameters_of(self, reals, integers, booleans):
+        """The validated parameter object of the values in these buffers (the
+        instance's, or an FMU state's; raises ParameterError).
 
         The last few sets validated in this process are kept by their exact values
         (the buffers' bytes: every parameter is declared before the inputs): an FMU
         instantiated again with the same values (a regression loop, a reset, another
-        instance) gets the same immutable object without validating it again."""
-        key = (self.reals[:self._wind[0].index].tobytes() + self.integers.tobytes()
-               + self.booleans.tobytes())
+        instance, a state restored) gets the same immutable object without validating
+        it again."""
+        key = reals[:self._wind[0].index].tobytes() + integers.tobytes() + booleans.tobytes()
         params = self._validated.get(key)
         if params is None:
-            params = self._parameters_of_values()
+            params = self._parameters_of_values(reals, integers, booleans)
             if len(self._validated) >= _KEEP_VALIDATED:
                 del self._validated[next(iter(self._validated))]   # the oldest
             self._validated[key] = params
         return params
 
-    def _parameters_of_values(self):
+    def _parameters_of_values(self, reals, integers, booleans):
         pm = self._pm
         values = {}
-        for kind, buffer, convert in (("Real", self.reals, float), ("Integer", self.integers, int),
-                                      ("Boolean", self.booleans, bool)):
+        for kind, buffer, convert in (("Real", reals, float), ("Integer", integers, int),
+                                      ("Boolean", booleans, bool)):
             names, indices = self._parameter_slots[kind]
             values.update(zip(names, map(convert, buffer[indices].tolist())))
         for prefix, (points, cells) in self._tables.items():
-            count = self.value(points.name)
+            count = int(integers[points.index])
             if not 0 <= count <= len(cells):
                 raise pm.ParameterError(points.name, count, f"an integer 0..{len(cells)}")
-            values[prefix] = tuple(tuple(self.reals[c.index] for c in row)
+            values[prefix] = tuple(tuple(reals[c.index] for c in row)
                                    for row in cells[:count])
         return self._defaults.with_values(values)
 
@@ -202,16 +207,23 @@ class CapsuleParachutesSlave(Fmi2Slave):
 
     def _build(self, start_time: float):
         """A simulator of the values set, or SlaveError naming what is refused."""
+        return self._build_of(self.reals, self.integers, self.booleans, start_time,
+                              "initialisation failed")
+
+    def _build_of(self, reals, integers, booleans, start_time: float, failed: str):
+        """A simulator at the start of the values in these buffers (the instance's, or
+        an FMU state's), or SlaveError ``failed: why``."""
         pm = self._pm
-        wind = self._wind_view()
+        first = self._wind[0].index
+        wind = reals[first:first + 3]
         try:
-            params = self._current_parameters()
+            params = self._parameters_of(reals, integers, booleans)
             if not np.all(np.isfinite(wind)):
                 raise pm.ParameterError("|".join(v.name for v in self._wind), wind.tolist(),
                                         "finite numbers [m/s]")
             return self._sim_mod.Simulator(params, start_time=start_time, wind=wind.copy())
         except (pm.ParameterError, self._sim_mod.DomainError) as exc:
-            raise SlaveError(f"initialisation failed: {exc}") from None
+            raise SlaveError(f"{failed}: {exc}") from None
 
     # -- FMI life cycle ----------------------------------------------------------------
 
@@ -277,35 +289,58 @@ class CapsuleParachutesSlave(Fmi2Slave):
     def state_arrays(self):
         return [] if self._sim is None else [self._sim.x, self._sim.peak_tension]
 
-    def restore_extra(self, extra, arrays):
-        if not extra.get("simulating"):
+    def checked_state(self, data):
+        """A state is accepted when it is one this FMU could be in (the same check at
+        fmi2DeSerializeFMUstate and fmi2SetFMUstate):
+
+        * after initialisation: its parameter values pass the validation of
+          fmi2ExitInitializationMode, and its model state, at its time and wind input,
+          is within the bounds of ``Simulator.restored`` (time within the run,
+          every body's position and speed, the peak tensions) with finite outputs;
+        * before it: its values pass fmi2ExitInitializationMode's check (parameters,
+          the initial state and its outputs), which an fmi2Get* in initialisation mode
+          would make.
+
+        ``checked`` is the simulator at the state (None before initialisation)."""
+        state = super().checked_state(data)
+        refused = "the FMU state is refused"
+        if not state.extra.get("simulating"):
+            self._build_of(state.reals, state.integers, state.booleans, state.start_time,
+                           f"{refused}: its values would not initialise")
+            return state
+        expected = [6 * (self.n_chutes + 1), self.n_chutes]   # x, the peak tensions
+        if [a.size for a in state.arrays] != expected:
+            raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
+                             f"of {' + '.join(str(a.size) for a in state.arrays) or 0} "
+                             f"values, {' + '.join(map(str, expected))} expected (state, "
+                             "peak tensions)")
+        sim_mod = self._sim_mod
+        try:
+            params = self._parameters_of(state.reals, state.integers, state.booleans)
+        except self._pm.ParameterError as exc:
+            raise SlaveError(f"{refused}: it holds a refused parameter: {exc}") from None
+        x, peak_tension = state.arrays
+        first = self._wind[0].index
+        try:
+            state.checked = sim_mod.Simulator.restored(
+                params, state.clock, x, state.reals[first:first + 3], peak_tension,
+                start_time=state.start_time)
+        except sim_mod.DomainError as exc:
+            raise SlaveError(f"{refused}: {exc}") from None
+        return state
+
+    def restore_extra(self, state):
+        restored = state.checked
+        if restored is None:   # before initialisation
             self._sim = None
             self.set_compiled_step(None, None, [])
             return
-        x, peak_tension = arrays
         sim = self._sim
-        params = self._current_parameters_or_error()
-        if sim is None or sim.params != params or sim.x.shape != x.shape:
-            # another instance's state: a simulator for its parameters
-            sim = self._build(self.clock[0])
-            if sim.x.shape != x.shape:
-                raise SlaveError("the FMU state's model state has the wrong size")
-        sim.x[:] = x
-        sim.peak_tension = peak_tension
-        sim.time = float(self.clock[0])
+        if sim is None or (sim.params is not restored.params
+                           and sim.params != restored.params):
+            sim = restored   # another instance's state: a simulator for its parameters
+        else:   # this run's simulator (its buffers kept), at the state checked
+            sim.x[:] = restored.x
+            sim.peak_tension = restored.peak_tension
+            sim.time = restored.time
         self._attach(sim)
-
-    def _current_parameters_or_error(self):
-        try:
-            return self._current_parameters()
-        except self._pm.ParameterError as exc:
-            raise SlaveError(f"the FMU state holds refused parameters: {exc}") from None
-
-    def check_state(self, data):
-        _, _, _, _, _, arrays, extra = self._decode_state(data)
-        expected = [6 * (self.n_chutes + 1), self.n_chutes]   # x, the peak tensions
-        if extra.get("simulating") and [a.size for a in arrays] != expected:
-            raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
-                             f"of {' + '.join(str(a.size) for a in arrays) or 0} values, "
-                             f"{' + '.join(map(str, expected))} expected (state, peak "
-                             "tensions)")

@@ -71,6 +71,25 @@ class SlaveError(Exception):
     """An error the slave reports to the host as fmi2Error, with this message."""
 
 
+@dataclass
+class DecodedState:
+    """An FMU state's parts (:meth:`Fmi2Slave.checked_state`): the clock, the
+    experiment's start and stop time [s], the value buffers (read-only views of the
+    state's bytes), the float64 arrays of :meth:`Fmi2Slave.state_arrays` and the
+    JSON-able :meth:`Fmi2Slave.state_extra`; ``checked``: what the slave's own check
+    derived from them, for :meth:`Fmi2Slave.restore_extra`."""
+
+    clock: float
+    start_time: float
+    stop_time: float | None
+    reals: np.ndarray
+    integers: np.ndarray
+    booleans: np.ndarray
+    arrays: list
+    extra: dict
+    checked: object = None
+
+
 @dataclass(frozen=True)
 class Variable:
     """One FMU variable: its value lives in the slave's buffer of its type at ``index``."""
@@ -286,8 +305,10 @@ class Fmi2Slave:
         """JSON-able state beyond the value buffers and the clock (override)."""
         return {}
 
-    def restore_extra(self, extra: dict, arrays: list[np.ndarray]) -> None:
-        """Restore :meth:`state_extra` and :meth:`state_arrays` (override)."""
+    def restore_extra(self, state: "DecodedState") -> None:
+        """Restore :meth:`state_extra` and :meth:`state_arrays` of a state that
+        :meth:`checked_state` accepted (override; raise to refuse: nothing is then
+        changed)."""
 
     def state_arrays(self) -> list[np.ndarray]:
         """float64 arrays of the state beyond the value buffers (override)."""
@@ -305,8 +326,8 @@ class Fmi2Slave:
                  self.integers.tobytes(), self.booleans.tobytes()] + [a.tobytes() for a in arrays]
         return b"".join(parts)
 
-    def _decode_state(self, data: bytes):
-        """(header, clock, reals, integers, booleans, arrays) of a state, validated."""
+    def _decode_state(self, data: bytes) -> "DecodedState":
+        """The state's parts, its frame and finite values checked."""
         def garbled(why):
             return SlaveError(f"not an FMU state of this {type(self).__name__} FMU: {why}")
 
@@ -320,6 +341,8 @@ class Fmi2Slave:
             counts = [int(n) for n in header["counts"]]
             sizes = [int(n) for n in header["arrays"]]
             start_time = float(header["start_time"])
+            stop = header["stop_time"]
+            stop_time = None if stop is None else float(stop)
             extra = dict(header["extra"])
         except (ValueError, KeyError, TypeError) as exc:
             raise garbled(f"unreadable header ({exc})") from None
@@ -348,31 +371,48 @@ class Fmi2Slave:
             raise garbled("non-finite time")
         if not all(np.all(np.isfinite(a)) for a in arrays):
             raise garbled("non-finite model state")
-        for v in self.variables:
-            if v.kind == Kind.INPUT and v.type == "Real" and not math.isfinite(reals[v.index]):
-                raise garbled(f"input {v.name} = {reals[v.index]!r} is not finite")
-            if v.causality == "output" and v.type == "Real" and not math.isfinite(reals[v.index]):
-                raise garbled(f"output {v.name} = {reals[v.index]!r} is not finite")
-        return header, clock, reals, integers, booleans, arrays, extra
+        inputs_and_outputs, indices = self._real_inputs_and_outputs()
+        if not np.all(np.isfinite(reals[indices])):
+            v = next(v for v in inputs_and_outputs if not math.isfinite(reals[v.index]))
+            kind = "input" if v.kind == Kind.INPUT else "output"
+            raise garbled(f"{kind} {v.name} = {reals[v.index]!r} is not finite")
+        return DecodedState(float(clock[0]), start_time, stop_time, reals, integers, booleans,
+                            arrays, extra)
 
-    def check_state(self, data: bytes):
+    def checked_state(self, data: bytes) -> "DecodedState":
+        """A state validated and decoded: at fmi2DeSerializeFMUstate
+        (:meth:`check_state`), and at fmi2SetFMUstate before anything changes, so that
+        a state deserialised is one that can be set. Override to check its content as
+        well (raise :class:`SlaveError` naming what is refused; anything found that
+        :meth:`restore_extra` needs may be kept in the result's ``checked``)."""
+        return self._decode_state(data)
+
+    def _real_inputs_and_outputs(self) -> tuple:
+        """The Real inputs and outputs, whose values a state must hold finite, and
+        their indices in the buffer of Reals (found once)."""
+        if not hasattr(self, "_inputs_and_outputs"):
+            chosen = tuple(v for v in self.variables if v.type == "Real"
+                           and (v.kind == Kind.INPUT or v.causality == "output"))
+            self._inputs_and_outputs = chosen, np.array([v.index for v in chosen],
+                                                        dtype=np.intp)
+        return self._inputs_and_outputs
+
+    def check_state(self, data: bytes) -> None:
         """Validate a deserialised state (fmi2DeSerializeFMUstate)."""
-        self._decode_state(data)
+        self.checked_state(data)
 
     def set_state(self, data: bytes):
         """Restore a state (fmi2SetFMUstate); nothing changes when it is refused."""
-        header, clock, reals, integers, booleans, arrays, extra = self._decode_state(data)
+        state = self.checked_state(data)
         saved = (self.clock.copy(), self.reals.copy(), self.integers.copy(), self.booleans.copy(),
                  self.start_time, self.stop_time)
-        self.clock[:] = clock
-        self.reals[:] = reals
-        self.integers[:] = integers
-        self.booleans[:] = booleans
-        self.start_time = float(header["start_time"])
-        stop = header["stop_time"]
-        self.stop_time = None if stop is None else float(stop)
+        self.clock[0] = state.clock
+        self.reals[:] = state.reals
+        self.integers[:] = state.integers
+        self.booleans[:] = state.booleans
+        self.start_time, self.stop_time = state.start_time, state.stop_time
         try:
-            self.restore_extra(extra, arrays)
+            self.restore_extra(state)
         except BaseException:
             self.clock[:], self.reals[:], self.integers[:], self.booleans[:] = saved[:4]
             self.start_time, self.stop_time = saved[4:]
