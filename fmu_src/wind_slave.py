@@ -53,15 +53,39 @@ class WindGustSlave(Fmi2Slave):
             value = self.reals[base.index]
             self.reals[out.index] = value + self.reals[step.index] if stepped else value
 
+    def _refused(self, reals) -> str | None:
+        """Why the parameter values in ``reals`` are refused, or None: each a finite
+        number, and so each wind after the step."""
+        for v in self._base + self._step_size + [self._step_time]:
+            value = float(reals[v.index])
+            if not math.isfinite(value):
+                return f"{v.name} = {value!r}: accepted a finite number [{v.unit}]"
+        for base, step, out in zip(self._base, self._step_size, self._outputs):
+            after = float(reals[base.index]) + float(reals[step.index])
+            if not math.isfinite(after):
+                return (f"{out.name} = {base.name} + {step.name} = {after!r} after the step: "
+                        f"accepted a finite number [{out.unit}]")
+        return None
+
     def calculate_values(self):
         self._publish()
 
     def exit_initialization_mode(self):
-        for v in self._base + self._step_size + [self._step_time]:
-            value = float(self.reals[v.index])
-            if not math.isfinite(value):
-                raise SlaveError(f"initialisation failed: {v.name} = {value!r}: accepted a "
-                                 f"finite number [{v.unit}]")
+        why = self._refused(self.reals)
+        if why:
+            raise SlaveError(f"initialisation failed: {why}")
+        self._publish()
+
+    def checked_state(self, data):
+        """A state holds parameter values that initialise (fmi2DeSerializeFMUstate and
+        fmi2SetFMUstate); its outputs are computed again from them at fmi2SetFMUstate."""
+        state = super().checked_state(data)
+        why = self._refused(state.reals)
+        if why:
+            raise SlaveError(f"the FMU state is refused: {why}")
+        return state
+
+    def restore_extra(self, state):
         self._publish()
 
     def do_step(self, current_time, step_size):

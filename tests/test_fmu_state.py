@@ -374,3 +374,39 @@ def test_no_output_is_non_finite_after_a_state_before_initialisation_is_accepted
     assert np.isfinite(stepped(inst, 0.0, 10)).all()
     inst.slave.freeFMUstate(good)
     inst.close()
+
+
+def test_the_wind_fmu_accepts_no_state_that_initialisation_would_refuse(wind_fmu):
+    """WindGust.fmu: a state in initialisation mode holding base_n = NaN was accepted and
+    then answered wind.n = nan with fmi2OK. Both calls refuse it now; the bar (every
+    offset, the huge doubles) holds for a state after a step, whose outputs are
+    computed again from its parameters and time when it is set."""
+    unpacked_wind = read_model_description(str(wind_fmu)), extract(str(wind_fmu))
+    inst = logged(unpacked_wind, initialise=False, name="wind")
+    vrs = {name: v.valueReference for name, v in inst.vrs.items()}
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    inst.slave.setReal([vrs["base_n"]], [math.nan])
+    bad = inst.slave.getFMUstate()
+    assert status_of(inst.slave.deSerializeFMUstate,
+                     bytes(inst.slave.serializeFMUstate(bad)))[0] == fmi2Error
+    assert status_of(inst.slave.setFMUstate, bad)[0] == fmi2Error
+    assert "the FMU state is refused: base_n = nan: accepted a finite number [m/s]" \
+        in inst.log.text(), inst.log.text()
+    inst.slave.freeFMUstate(bad)
+    inst.slave.reset()
+    inst.initialise({"base_n": 3.0, "step_n": 1e308, "step_time": 0.05})
+    inst.slave.doStep(0.0, 0.1)
+    good = inst.slave.getFMUstate()
+    blob = bytes(inst.slave.serializeFMUstate(good))
+    outputs = [vrs[f"wind.{a}"] for a in "ned"]
+    inst.outputs = lambda: outputs
+    for offset, value, data in every_huge_write(blob):
+        status, set_status, values = trial(inst, data)
+        assert status in (fmi2OK, fmi2Error), (offset, value)
+        if status == fmi2OK:
+            assert set_status == fmi2OK and all(map(math.isfinite, values)), (offset, value)
+    inst.slave.setFMUstate(good)
+    assert inst.slave.getReal(outputs) == [3.0 + 1e308, 0.0, 0.0]
+    inst.slave.freeFMUstate(good)
+    inst.close()
