@@ -274,6 +274,12 @@ def _step_through(case, fmu, description, names, every, receive, verbose):
     return times, rows, end, note
 
 
+#: A refused step is found again from an FMU state taken every this many steps (the
+#: steps since are taken again, exactly as before): FMI 2.0 allows no step after
+#: fmi2Discard, only fmi2SetFMUstate back to a state taken before (section 4.2.4).
+CHECKPOINT_STEPS = 256
+
+
 def _steps(slave, case, vrs, altitude, every, receive, times, rows):
     """Step to the stop time, recording every ``every``-th point into times, rows;
     how the run ended (see :func:`_step_through`) and a note on it."""
@@ -282,53 +288,80 @@ def _steps(slave, case, vrs, altitude, every, receive, times, rows):
 
     step, stop = case.step, case.stop_time
     count = max(1, int(np.ceil(stop / step * (1.0 - 1e-12))))
+
+    def end_of(k):      # the end time of step k (1..count); step k starts at end_of(k - 1)
+        return 0.0 if k == 0 else stop if k == count else k * step
+
     t = 0.0
     times.append(t)
     rows.append(slave.getReal(vrs))
-    for k in range(1, count + 1):
-        t_next = stop if k == count else k * step
-        try:
-            slave.doStep(t, t_next - t)
-        except FMICallException as exc:
-            if exc.status != fmi2Discard:
-                return "error", ""
-            last_good = slave.getReal(vrs)
-            receive.live = False       # the search's refusals are not news
-            t_end = _last_good_time(slave, t, t_next - t)
-            receive.live = True
-            above = slave.getReal([vrs[altitude]])[0] - case.params.ground.altitude
-            if above > TOUCHDOWN_HEIGHT:
-                if times[-1] != t:     # the results end at the last good point
-                    times.append(t)
-                    rows.append(last_good)
-                return "refused", (f"not a touchdown: at t = {t_end:.6g} s, the last "
-                                   f"time the FMU accepted, the capsule is {above:.6g} m "
-                                   "above the ground")
-            times.append(t_end)
-            rows.append(slave.getReal(vrs))
-            return "ground", ""
-        t = t_next
-        if k % every == 0 or k == count:
-            times.append(t)
-            rows.append(slave.getReal(vrs))
-    return "stop_time", ""
+    checkpoint = None   # (FMU state, the step it was taken before)
+    try:
+        for k in range(1, count + 1):
+            t_next = end_of(k)
+            if (k - 1) % CHECKPOINT_STEPS == 0:
+                if checkpoint is not None:
+                    slave.freeFMUstate(checkpoint[0])
+                checkpoint = (slave.getFMUstate(), k)
+            try:
+                slave.doStep(t, t_next - t)
+            except FMICallException as exc:
+                if exc.status != fmi2Discard:
+                    return "error", ""
+                # back to the start of the refused step: the checkpoint, then its steps
+                slave.setFMUstate(checkpoint[0])
+                for j in range(checkpoint[1], k):
+                    slave.doStep(end_of(j - 1), end_of(j) - end_of(j - 1))
+                last_good = slave.getReal(vrs)
+                receive.live = False       # the search's refusals are not news
+                t_end = _last_good_time(slave, t, t_next - t)
+                receive.live = True
+                above = slave.getReal([vrs[altitude]])[0] - case.params.ground.altitude
+                if above > TOUCHDOWN_HEIGHT:
+                    if times[-1] != t:     # the results end at the last good point
+                        times.append(t)
+                        rows.append(last_good)
+                    return "refused", (f"not a touchdown: at t = {t_end:.6g} s, the last "
+                                       f"time the FMU accepted, the capsule is {above:.6g} m "
+                                       "above the ground")
+                times.append(t_end)
+                rows.append(slave.getReal(vrs))
+                return "ground", ""
+            t = t_next
+            if k % every == 0 or k == count:
+                times.append(t)
+                rows.append(slave.getReal(vrs))
+        return "stop_time", ""
+    finally:
+        if checkpoint is not None:
+            slave.freeFMUstate(checkpoint[0])
 
 
 def _last_good_time(slave, t, span) -> float:
-    """From a refused step of ``span`` at ``t``: step on by halves of it as far as the
-    FMU accepts, to within :data:`TOUCHDOWN_RESOLUTION`; the time reached.
+    """From a refused step of ``span`` at ``t`` (the instance back at ``t``): step on by
+    halves of it as far as the FMU accepts, to within :data:`TOUCHDOWN_RESOLUTION`; the
+    time reached, the instance left there.
 
-    parafmu's FMU leaves the state at the start of a refused step and accepts further
-    steps from there (its FMI state machine says so)."""
+    Each refused half is undone with fmi2SetFMUstate to a state taken before it (FMI
+    2.0 allows nothing else after fmi2Discard); parafmu's FMU leaves its model at the
+    start of a refused step, so the run is the same as stepping on from there."""
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
 
-    while span > TOUCHDOWN_RESOLUTION:
-        span *= 0.5
-        try:
-            slave.doStep(t, span)
+    state = slave.getFMUstate()
+    try:
+        while span > TOUCHDOWN_RESOLUTION:
+            span *= 0.5
+            try:
+                slave.doStep(t, span)
+            except FMICallException as exc:
+                if exc.status != fmi2Discard:
+                    raise
+                slave.setFMUstate(state)
+                continue
             t += span
-        except FMICallException as exc:
-            if exc.status != fmi2Discard:
-                raise
+            slave.freeFMUstate(state)
+            state = slave.getFMUstate()
+    finally:
+        slave.freeFMUstate(state)
     return t
