@@ -11,6 +11,9 @@ binary keeps the FMI state machine; this module gives it
   variability there), so a slave reads its parameters from them and writes its
   outputs into them;
 * the table of variables by value reference (type, index, kind) that those checks use;
+* the clock and the stop time (``clock``, ``stop``: one float64 each), which the binary
+  reads in ``fmi2DoStep`` (a step past the stop time is refused there); both are part
+  of the FMU state, so the stop time kept here is the only one;
 * optionally a compiled step: ``(address, dims, buffers)`` of a C function
   ``int32 step(double **buffers, int64 *dims, double t, double h)`` returning 0 for a
   completed step; the binary then steps without entering Python, and calls
@@ -129,12 +132,23 @@ class Fmi2Slave:
         self._counts = {name: 0 for name in TYPES}
         self._messages: list[tuple[int, str, str]] = []
         self.start_time = 0.0
-        self.stop_time: float | None = None
         #: current time [s], shared with the binary (the compiled step advances it)
         self.clock = np.zeros(1)
+        #: the stop time [s] of fmi2SetupExperiment, +inf when none is defined: shared
+        #: with the binary, which refuses a step past it (:attr:`stop_time`)
+        self.stop = np.full(1, np.inf)
         self.reals = self.integers = self.booleans = None
         self._step = None   # (address, dims, buffers) of a compiled step, or None
         self._shared: Declarations | None = None
+
+    @property
+    def stop_time(self) -> float | None:
+        """The stop time [s] set up (None: none defined); part of the FMU state."""
+        return None if self.stop[0] == np.inf else float(self.stop[0])
+
+    @stop_time.setter
+    def stop_time(self, value: float | None) -> None:
+        self.stop[0] = np.inf if value is None else float(value)
 
     # -- declarations --------------------------------------------------------------
 
@@ -234,6 +248,8 @@ class Fmi2Slave:
     # -- life cycle: override what the slave needs --------------------------------
 
     def setup_experiment(self, start_time, stop_time_defined, stop_time, tolerance):
+        """fmi2SetupExperiment, its arguments checked by the binary (a finite start
+        time, a stop time not before it)."""
         self.start_time = float(start_time)
         self.clock[0] = self.start_time
         self.stop_time = float(stop_time) if stop_time_defined else None
@@ -320,6 +336,8 @@ class Fmi2Slave:
             counts = [int(n) for n in header["counts"]]
             sizes = [int(n) for n in header["arrays"]]
             start_time = float(header["start_time"])
+            stop_time = header["stop_time"]
+            stop_time = None if stop_time is None else float(stop_time)
             extra = dict(header["extra"])
         except (ValueError, KeyError, TypeError) as exc:
             raise garbled(f"unreadable header ({exc})") from None
@@ -346,6 +364,8 @@ class Fmi2Slave:
             at += 8 * n
         if not (math.isfinite(clock[0]) and math.isfinite(start_time)):
             raise garbled("non-finite time")
+        if stop_time is not None and not stop_time >= start_time:
+            raise garbled(f"stop time {stop_time!r} before the start time {start_time!r}")
         if not all(np.all(np.isfinite(a)) for a in arrays):
             raise garbled("non-finite model state")
         for v in self.variables:
@@ -403,7 +423,7 @@ class Fmi2Slave:
         step, dims, buffers = self._step if self._step else (0, None, [])
         return (address(self.reals), self.reals.size, address(self.integers), self.integers.size,
                 address(self.booleans), self.booleans.size, address(self._table),
-                len(self.variables), address(self.clock), step,
+                len(self.variables), address(self.clock), address(self.stop), step,
                 0 if dims is None else address(dims), len(buffers),
                 *(address(b) for b in buffers))
 

@@ -3,8 +3,10 @@ statuses, a log message naming the variable or call, no crash, no NaN.
 
 fmi2Error for an illegal call sequence, a variable that cannot be set, a bad argument
 or a refused parameter (the instance then enters its error state: only reset, free,
-get and setFMUstate are allowed); fmi2Discard for a step that would leave the domain
-(the state stays at the start of the step and another step may be tried).
+the getters and the FMU-state calls are allowed); fmi2Discard for a step that would
+leave the domain (the state stays at the start of the step; FMI 2.0 then allows no
+step and no set until fmi2SetFMUstate restores a state taken before it). Every call
+in every state: tests/test_fmi_state_table.py.
 """
 
 import math
@@ -85,12 +87,16 @@ def test_bad_step_sizes_are_errors_and_reset_recovers(unpacked, step, text):
 def test_non_finite_wind_input_is_discarded_and_the_step_can_be_retried(unpacked):
     inst = started(unpacked)
     before = inst.slave.getReal(inst.outputs())
+    state = inst.slave.getFMUstate()
     inst.slave.setReal([vr(inst, "wind.e")], [math.inf])
     assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2Discard
     assert said(inst, "the wind input wind.e = inf is not finite", "[m/s]")
     assert inst.slave.getReal(inst.outputs()) == before
+    # retried from the state before the step (stepFailed allows no set, no step)
+    inst.slave.setFMUstate(state)
     inst.slave.setReal([vr(inst, "wind.e")], [0.0])
     assert status_of(inst.slave.doStep, 0.0, 0.01) == fmi2OK and finite_outputs(inst)
+    inst.slave.freeFMUstate(state)
     inst.close()
 
 
@@ -199,6 +205,7 @@ def test_log_categories(unpacked):
     inst.close()
     # only discards: the ground contact is reported, the calls are not
     inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
+    state = inst.slave.getFMUstate()
     inst.slave.setDebugLogging(True, ["logStatusDiscard"])
     del inst.log[:]
     assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard
@@ -206,21 +213,45 @@ def test_log_categories(unpacked):
     assert all(status == fmi2Discard for status, _ in inst.log), inst.log
     # logging off: discards and errors are still reported, other messages are not
     inst.slave.setDebugLogging(False, [])
+    inst.slave.setFMUstate(state)
     del inst.log[:]
     assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard and said(inst, "reach the ground")
+    inst.slave.setFMUstate(state)
     assert status_of(inst.slave.doStep, 0.0, -1.0) == fmi2Error and said(inst, "communicationStepSize")
     assert {status for status, _ in inst.log} == {fmi2Discard, fmi2Error}
+    inst.slave.freeFMUstate(state)
     inst.close()
 
 
-def test_do_step_after_ground_contact_keeps_discarding(unpacked):
+def test_the_step_to_the_ground_discards_again_from_the_state_before_it(unpacked):
     inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
-    statuses = [status_of(inst.slave.doStep, 0.5 * k, 0.5) for k in range(3)]
-    assert statuses == [fmi2Discard] * 3    # the state stays at the last valid one
+    state = inst.slave.getFMUstate()
+    statuses = []
+    for _ in range(3):
+        statuses.append(status_of(inst.slave.doStep, 0.0, 0.5))
+        h = inst.slave.getReal([vr(inst, "h")])[0]
+        assert h == pytest.approx(5.0)      # the state stays at the last valid one
+        inst.slave.setFMUstate(state)
+    assert statuses == [fmi2Discard] * 3
     assert said(inst, "reach the ground")
-    h = inst.slave.getReal([vr(inst, "h")])[0]
-    assert h == pytest.approx(5.0)
+    # a shorter step, reaching only down to the ground, is accepted
+    assert status_of(inst.slave.doStep, 0.0, 0.25) == fmi2OK and finite_outputs(inst)
+    inst.slave.freeFMUstate(state)
     inst.close()
+
+
+def test_a_step_or_a_set_after_a_discard_is_an_illegal_call(unpacked):
+    """FMI 2.0 section 4.2.4: stepFailed allows no fmi2DoStep and no fmi2Set*."""
+    for call in ("doStep", "setReal"):
+        inst = started(unpacked, {"init.h": 5.0, "init.v_d": 10.42, "init.equilibrium": True})
+        assert status_of(inst.slave.doStep, 0.0, 0.5) == fmi2Discard
+        if call == "doStep":
+            assert status_of(inst.slave.doStep, 0.0, 0.25) == fmi2Error
+        else:
+            assert status_of(inst.slave.setReal, [vr(inst, "wind.e")], [0.0]) == fmi2Error
+        assert said(inst, f"fmi2{call[0].upper()}{call[1:]}: illegal call sequence",
+                    "'step failed'"), inst.log
+        inst.close()
 
 
 def test_two_instances_do_not_share_state(unpacked):

@@ -313,7 +313,9 @@ def test_the_peak_tension_survives_fmu_state_and_serialisation(fmu):
 
 def test_a_discarded_step_leaves_the_peak_tension_as_it_was(fmu):
     """A step that would reach the ground, across the opening load, is discarded: the
-    peak it saw on its way is dropped, and the run goes on as if it had not been tried."""
+    peak it saw on its way is dropped (the model's whole state, peaks included, is that
+    of the start of the step), and the run goes on as if it had not been tried (from
+    the FMU state before it: FMI 2.0 allows no step after a discard)."""
     params = base_parameters().with_values({"init.h": 60.0})
     dt = 16 * STEP
     reference, peaks = _instance(fmu, params, "reference")
@@ -324,12 +326,20 @@ def test_a_discarded_step_leaves_the_peak_tension_as_it_was(fmu):
     assert np.all(expected[-1, column] > expected[7, column])   # rising after 0.125 s
     inst, _ = _instance(fmu, params, "discard")
     before = _steps(inst, outputs, 0.0, 8, dt)
+    state = inst.slave.getFMUstate()
     with pytest.raises(FMICallException) as info:      # fmi2Discard: the ground at 60 m
         inst.slave.doStep(8 * dt, 1.0)
     assert info.value.status == 2
     assert np.array_equal(np.array(inst.slave.getReal(outputs)), before[-1])
+    failed = inst.slave.getFMUstate()                  # allowed in stepFailed
+    header = 24        # the binary's frame (magic, machine state, size), then the model's
+    assert (inst.slave.serializeFMUstate(failed)[header:]
+            == inst.slave.serializeFMUstate(state)[header:])
+    inst.slave.setFMUstate(state)
     after = _steps(inst, outputs, 8 * dt, 16, dt)
     assert np.array_equal(np.vstack([before, after]), expected)
+    for s in (state, failed):
+        inst.slave.freeFMUstate(s)
     inst.close()
 
 

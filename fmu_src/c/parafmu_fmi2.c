@@ -14,8 +14,9 @@
  *  - never finalizes an interpreter (finalizing Python with compiled numba kernels
  *    in the process crashed C hosts at exit);
  *  - keeps the FMI 2.0 state machine here, with one table of the states in which each
- *    call is allowed (MASK_* below); a call outside them returns fmi2Error,
- *    "illegal call sequence", and puts the instance in its error state;
+ *    call is allowed (MASK_* below, the standard's table of section 4.2.4); a call
+ *    outside them returns fmi2Error, "illegal call sequence", and puts the instance in
+ *    its error state; a step past the stop time is refused the same way (2.1.6);
  *  - keeps every variable's value in buffers shared with Python (numpy arrays the
  *    slave owns), so fmi2Get/Set never enter Python; a set is checked against the
  *    variable's causality and variability;
@@ -237,17 +238,25 @@ typedef enum {
     INSTANTIATED = 1 << 0,
     INITIALIZATION_MODE = 1 << 1,
     STEP_COMPLETE = 1 << 2,
-    STEP_FAILED = 1 << 3, /* a step returned fmi2Discard: the state is at its start */
+    STEP_FAILED = 1 << 3, /* a step returned fmi2Discard (the model is left at its start) */
     TERMINATED = 1 << 4,
-    ERROR_STATE = 1 << 5, /* a call returned fmi2Error: reset, free, get or setFMUstate */
+    ERROR_STATE = 1 << 5, /* a call returned fmi2Error */
 } State;
+/* Never entered: stepInProgress and stepCanceled (no asynchronous steps: fmi2DoStep
+ * never returns fmi2Pending), fatal (fmi2Fatal is never returned). */
 
 #define ANY_STATE (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR_STATE)
 #define INITIALIZED (STEP_COMPLETE | STEP_FAILED | TERMINATED)
 
-/* The states in which each call is allowed (FMI 2.0, section 4.2.4). A step that
- * returned fmi2Discard leaves the state at the start of the step, so from STEP_FAILED
- * inputs may be set and fmi2DoStep called again (as after fmi2SetFMUstate). */
+/* The states in which each call is allowed: the table "allowed function calls in the
+ * respective states" of FMI 2.0.x section 4.2.4 (co-simulation), to the letter, its
+ * numbered conditions (which variables may be set or got) applied per variable below.
+ * fmi2GetTypesPlatform and fmi2GetVersion have no instance; fmi2Instantiate has none
+ * yet; fmi2FreeInstance is allowed in every state we enter (all but stepInProgress).
+ * stepFailed allows only what inspects the instance or leaves the state: the getters,
+ * the status getters, every FMU-state call (fmi2SetFMUstate restores the state the
+ * FMU state was taken in, as the standard's figure says: "transitions to the given
+ * state"), fmi2Terminate, fmi2Reset, fmi2FreeInstance. No fmi2DoStep, no fmi2Set*. */
 #define MASK_SetDebugLogging ANY_STATE
 #define MASK_SetupExperiment INSTANTIATED
 #define MASK_EnterInitializationMode INSTANTIATED
@@ -255,20 +264,25 @@ typedef enum {
 #define MASK_Terminate (STEP_COMPLETE | STEP_FAILED)
 #define MASK_Reset ANY_STATE
 #define MASK_Get (INITIALIZATION_MODE | INITIALIZED | ERROR_STATE)
-#define MASK_Set (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED)
-#define MASK_GetFMUstate (INSTANTIATED | INITIALIZATION_MODE | INITIALIZED)
+#define MASK_Set (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE)
+#define MASK_GetFMUstate ANY_STATE
 #define MASK_SetFMUstate ANY_STATE
 #define MASK_FreeFMUstate ANY_STATE
-#define MASK_SerializeFMUstate ANY_STATE
-#define MASK_DoStep (STEP_COMPLETE | STEP_FAILED)
-#define MASK_GetStatus INITIALIZED
+#define MASK_SerializeFMUstate ANY_STATE /* SerializedFMUstateSize, Serialize, DeSerialize */
+#define MASK_GetDirectionalDerivative (INITIALIZATION_MODE | INITIALIZED | ERROR_STATE)
+#define MASK_SetRealInputDerivatives (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE)
+#define MASK_GetRealOutputDerivatives (INITIALIZED | ERROR_STATE)
+#define MASK_DoStep STEP_COMPLETE
+#define MASK_CancelStep 0 /* stepInProgress only: never entered */
+#define MASK_GetStatus INITIALIZED /* fmi2Get{,Real,Integer,Boolean,String}Status */
 
-/* How a variable may be set (its kind, from the slave's declarations). */
+/* How a variable may be set (its kind, from the slave's declarations): conditions 1, 3
+ * and 6 of the table (section 4.2.4). */
 enum { KIND_FIXED_PARAMETER, KIND_TUNABLE_PARAMETER, KIND_INPUT, KIND_NOT_SETTABLE };
 static const int SET_MASK_OF_KIND[] = {
     INSTANTIATED | INITIALIZATION_MODE,                 /* fixed parameter */
-    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED, /* tunable parameter */
-    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED, /* input */
+    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE, /* tunable parameter */
+    INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE, /* input */
     0,                                                  /* output, calculated, local */
 };
 enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN };
@@ -302,7 +316,15 @@ typedef struct {
     double *step_buffers[MAX_STEP_BUFFERS];
     int64_t *step_dims;
     double *clock; /* current time, shared with the slave */
+    double *stop;  /* stop time (+inf: none defined), shared with the slave */
 } Instance;
+
+/* The error state is entered when a call returns fmi2Error in instantiated,
+ * initialization mode or slaveInitialized (the figure of section 4.2.4: the transition
+ * leaves "slaveUnderEvaluation"); an error in terminated leaves the instance there. */
+static void enter_error(Instance *inst) {
+    if (inst->state != TERMINATED) inst->state = ERROR_STATE;
+}
 
 static const char *CATEGORIES[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
                                    "logStatusFatal", "logCalls", "logAll"};
@@ -365,7 +387,7 @@ static fmi2Status fail(Instance *inst, const char *format, ...) {
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
     emit(inst, fmi2Error, "logStatusError", text);
-    inst->state = ERROR_STATE;
+    enter_error(inst);
     return fmi2Error;
 }
 
@@ -451,7 +473,7 @@ static fmi2Status slave_status(Instance *inst, const char *call, PyObject *resul
     }
     drain_messages(inst);
     status = (code >= fmi2OK && code <= fmi2Error) ? (fmi2Status)code : fmi2Error;
-    if (status == fmi2Error) inst->state = ERROR_STATE;
+    if (status == fmi2Error) enter_error(inst);
     return status;
 }
 
@@ -465,7 +487,8 @@ static fmi2Status slave_status(Instance *inst, const char *call, PyObject *resul
 
 /* Read the buffer layout the slave declares: a sequence of integers
  * (reals, n_reals, integers, n_integers, booleans, n_booleans, variables, n_variables,
- *  clock, step, step_dims, n_step_buffers, buffer_0, ...). */
+ *  clock, stop, step, step_dims, n_step_buffers, buffer_0, ...). */
+#define LAYOUT_HEAD 13
 static int read_layout(Instance *inst, char *problem, size_t size) {
     PyObject *layout = p_PyObject_CallMethod(inst->slave, "_fmi_layout", NULL);
     if (!layout) {
@@ -473,8 +496,8 @@ static int read_layout(Instance *inst, char *problem, size_t size) {
         return 0;
     }
     Py_ssize_t n = p_PySequence_Size(layout);
-    long long values[12 + MAX_STEP_BUFFERS];
-    int ok = n >= 12 && n <= 12 + MAX_STEP_BUFFERS;
+    long long values[LAYOUT_HEAD + MAX_STEP_BUFFERS];
+    int ok = n >= LAYOUT_HEAD && n <= LAYOUT_HEAD + MAX_STEP_BUFFERS;
     for (Py_ssize_t k = 0; ok && k < n; k++) {
         PyObject *item = p_PySequence_GetItem(layout, k);
         values[k] = item ? p_PyLong_AsLongLong(item) : -1;
@@ -482,7 +505,7 @@ static int read_layout(Instance *inst, char *problem, size_t size) {
         if (p_PyErr_Occurred()) ok = 0;
     }
     p_Py_DecRef(layout);
-    if (!ok || values[11] != n - 12) {
+    if (!ok || values[LAYOUT_HEAD - 1] != n - LAYOUT_HEAD || !values[8] || !values[9]) {
         p_PyErr_Clear();
         snprintf(problem, size, "the slave's buffer layout is malformed");
         return 0;
@@ -496,10 +519,11 @@ static int read_layout(Instance *inst, char *problem, size_t size) {
     inst->variables = (int32_t *)(intptr_t)values[6];
     inst->n_variables = values[7];
     inst->clock = (double *)(intptr_t)values[8];
-    inst->step = (StepFunction)(intptr_t)values[9];
-    inst->step_dims = (int64_t *)(intptr_t)values[10];
-    for (long long k = 0; k < values[11]; k++)
-        inst->step_buffers[k] = (double *)(intptr_t)values[12 + k];
+    inst->stop = (double *)(intptr_t)values[9];
+    inst->step = (StepFunction)(intptr_t)values[10];
+    inst->step_dims = (int64_t *)(intptr_t)values[11];
+    for (long long k = 0; k < values[LAYOUT_HEAD - 1]; k++)
+        inst->step_buffers[k] = (double *)(intptr_t)values[LAYOUT_HEAD + k];
     return 1;
 }
 
@@ -663,6 +687,12 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     BEGIN("fmi2SetupExperiment", MASK_SetupExperiment)
     if (!isfinite(startTime))
         return fail(inst, "fmi2SetupExperiment: startTime = %g: accepted a finite time [s]", startTime);
+    /* the stop time is where computing must end (FMI 2.0 section 2.1.6): not before the
+     * start (+inf is accepted: no end) */
+    if (stopTimeDefined && !(stopTime >= startTime))
+        return fail(inst, "fmi2SetupExperiment: stopTime = %.15g is before startTime = %.15g: "
+                    "accepted a stop time >= the start time [s] (or stopTimeDefined = "
+                    "fmi2False)", stopTime, startTime);
     fmi2Status status;
     CALL_SLAVE(status, inst, "fmi2SetupExperiment", "didd", "setup_experiment", startTime,
                (int)(stopTimeDefined != 0), stopTime, (double)(toleranceDefined ? tolerance : 0.0));
@@ -771,10 +801,10 @@ static int settable(Instance *inst, const char *call, fmi2ValueReference vr) {
     if (SET_MASK_OF_KIND[kind] & inst->state) return 1;
     PyGILState_STATE gil = p_PyGILState_Ensure();
     fmi2Status status = slave_status(inst, call, p_PyObject_CallMethod(
-        inst->slave, "_fmi_call", "sIi", "refuse_set", vr, (inst->state & (STEP_COMPLETE | STEP_FAILED)) != 0));
+        inst->slave, "_fmi_call", "sIi", "refuse_set", vr, (inst->state & INITIALIZED) != 0));
     p_PyGILState_Release(gil);
     (void)status;
-    inst->state = ERROR_STATE;
+    enter_error(inst);
     return 0;
 }
 
@@ -814,6 +844,15 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* -- stepping ------------------------------------------------------------------- */
 
+/* A step ending at `end` computes past the stop time `stop` (+inf: none) unless it
+ * overshoots by round-off only: by at most 1e-9 max(1 s, |stop|, |end|), the relative
+ * tolerance of Python's math.isclose, to which fmpy (for one) steps onto the stop time. */
+#define STOP_TIME_ROUNDOFF 1e-9
+static int past_stop_time(double end, double stop) {
+    return end > stop &&
+           end - stop > STOP_TIME_ROUNDOFF * fmax(1.0, fmax(fabs(stop), fabs(end)));
+}
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -823,6 +862,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         return fail(inst, "fmi2DoStep: currentCommunicationPoint = %g: accepted a finite time [s]", t);
     if (!(h > 0.0) || !isfinite(h))
         return fail(inst, "fmi2DoStep: communicationStepSize = %g: accepted > 0 [s], finite", h);
+    if (past_stop_time(t + h, *inst->stop))
+        return fail(inst, "fmi2DoStep: computing past the stop time: the step from t = %.15g s "
+                    "over %.15g s ends at %.15g s, after stopTime = %.15g s of "
+                    "fmi2SetupExperiment (FMI 2.0 section 2.1.6: fmi2Error)", t, h, t + h,
+                    *inst->stop);
     fmi2Status status;
     if (inst->step) {
         int32_t code = inst->step(inst->step_buffers, inst->step_dims, t, h);
@@ -843,7 +887,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
-    BEGIN("fmi2CancelStep", 0)
+    BEGIN("fmi2CancelStep", MASK_CancelStep)
     return fmi2Error;
 }
 
@@ -872,7 +916,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     BEGIN("fmi2GetBooleanStatus", MASK_GetStatus)
     if (s != fmi2Terminated || !value) return fmi2Discard;
     /* after a refused step the slave asks the master to end the run (fmpy, for one,
-     * retries the step for ever otherwise); it may still try another step */
+     * retries the step for ever otherwise); the master may instead restore an FMU
+     * state taken before the step (fmi2SetFMUstate) and step again from there */
     *value = inst->refused ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -911,9 +956,10 @@ static SavedState *saved_from(PyObject *payload, int state) {
     return saved;
 }
 
+/* The states an FMU state can be taken in, and restored to: every one entered. */
 static int valid_machine_state(int32_t state) {
     return state == INSTANTIATED || state == INITIALIZATION_MODE || state == STEP_COMPLETE ||
-           state == STEP_FAILED || state == TERMINATED;
+           state == STEP_FAILED || state == TERMINATED || state == ERROR_STATE;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
@@ -962,12 +1008,15 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     if (status <= fmi2Warning && refresh_layout(inst, "fmi2SetFMUstate") != fmi2OK)
         return fmi2Error;
     if (status <= fmi2Warning) {
-        inst->refused = 0;
+        /* back to the state the FMU state was taken in ("fmi2SetFMUstate transitions to
+         * the given state", the figure of section 4.2.4): from stepFailed or error, one
+         * taken in stepComplete continues the run */
+        inst->refused = saved->state == STEP_FAILED;
         inst->state = saved->state;
         inst->dirty = saved->state == INSTANTIATED || saved->state == INITIALIZATION_MODE;
     } else {
         status = fmi2Error;
-        inst->state = ERROR_STATE;
+        enter_error(inst);
     }
     return status;
 }
@@ -1021,7 +1070,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (payload) p_Py_DecRef(payload);
     p_PyGILState_Release(gil);
     if (status > fmi2Warning) {
-        inst->state = ERROR_STATE;
+        enter_error(inst);
         return fmi2Error;
     }
     SavedState *saved = malloc(size);
@@ -1037,7 +1086,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dv[], fmi2Real dz[]) {
-    BEGIN("fmi2GetDirectionalDerivative", ANY_STATE)
+    BEGIN("fmi2GetDirectionalDerivative", MASK_GetDirectionalDerivative)
     (void)u, (void)nu, (void)z, (void)nz, (void)dv, (void)dz;
     return fail(inst, "fmi2GetDirectionalDerivative: not provided by %s "
                 "(providesDirectionalDerivative=false)", PARAFMU_MODEL_IDENTIFIER);
@@ -1045,7 +1094,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[]) {
-    BEGIN("fmi2SetRealInputDerivatives", ANY_STATE)
+    BEGIN("fmi2SetRealInputDerivatives", MASK_SetRealInputDerivatives)
     (void)vr, (void)nvr, (void)order, (void)value;
     return fail(inst, "fmi2SetRealInputDerivatives: not provided by %s "
                 "(canInterpolateInputs=false)", PARAFMU_MODEL_IDENTIFIER);
@@ -1053,7 +1102,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
-    BEGIN("fmi2GetRealOutputDerivatives", ANY_STATE)
+    BEGIN("fmi2GetRealOutputDerivatives", MASK_GetRealOutputDerivatives)
     (void)vr, (void)nvr, (void)order, (void)value;
     return fail(inst, "fmi2GetRealOutputDerivatives: not provided by %s "
                 "(maxOutputDerivativeOrder=0)", PARAFMU_MODEL_IDENTIFIER);
