@@ -32,7 +32,8 @@ ecospy 0.7.2):
   :class:`MasterError` naming the parameter, before any master sees it.
 * Ecos ignores every status a model returns from ``fmi2DoStep``: a refused step
   (``fmi2Discard``, e.g. ground reached) leaves the capsule's outputs frozen while the
-  time runs on. A step after which the capsule's position has not moved although its
+  time runs on (each further step is an illegal call after the discard, answered
+  fmi2Error, which Ecos ignores as well). A step after which the capsule's position has not moved although its
   velocity is not zero cannot be a step of the model, so it is reported as the end
   of the run (:class:`IncompleteRun`).
 
