@@ -101,7 +101,9 @@ class CapsuleParachutesSlave(Fmi2Slave):
         self._cstep = importlib.import_module(core.__name__ + ".cstep")
         integrator = importlib.import_module(core.__name__ + ".integrator")
         self._reasons = {integrator.GROUND: "the capsule would reach the ground",
-                         integrator.NON_FINITE: "a state or an output would become non-finite"}
+                         integrator.NON_FINITE: "a state or an output would become non-finite "
+                         "or leave the model's domain (altitude -1e4 .. 1e6 m, |r_n|, |r_e| "
+                         "<= 1e8 m, speed <= 1e5 m/s, tension <= 1e13 N)"}
         outputs = importlib.import_module(core.__name__ + ".outputs")
         self.n_chutes = n_chutes
         pm = self._pm

@@ -171,6 +171,31 @@ def _settle_peaks(work, keep):
             work[i, W.peak_trial] = work[i, W.peak_tension]
 
 
+# The model's domain, which a step may not leave (it is discarded, as a non-finite one
+# is) and a restored FMU state must lie in (:meth:`.simulation.Simulator.restored`, where
+# the reasons are): altitude of every body [m], |North|, |East| [m], speed [m/s], riser
+# and peak tension [N]. Far beyond any descent of accepted parameters; a run that gets
+# there has blown up (an unstable integration) while its numbers were still finite.
+DOMAIN_ALTITUDE_LOW, DOMAIN_ALTITUDE_HIGH = -1.0e4, 1.0e6
+DOMAIN_HORIZONTAL = 1.0e8
+DOMAIN_SPEED = 1.0e5
+DOMAIN_TENSION = 1.0e13
+
+
+@inline
+def _in_domain(x, n):
+    """Whether every body of the (finite) state x is within the model's domain."""
+    for b in range(n // 6):
+        at = 6 * b
+        if not (DOMAIN_ALTITUDE_LOW <= -x[at + S.r_d] <= DOMAIN_ALTITUDE_HIGH
+                and abs(x[at + S.r_n]) <= DOMAIN_HORIZONTAL
+                and abs(x[at + S.r_e]) <= DOMAIN_HORIZONTAL
+                and math.sqrt(x[at + S.v_n] ** 2 + x[at + S.v_e] ** 2 + x[at + S.v_d] ** 2)
+                <= DOMAIN_SPEED):
+            return False
+    return True
+
+
 @inline
 def _substeps(span, max_step):
     return max(1, int(math.ceil(span / max_step * (1.0 - 1e-12))))
@@ -239,6 +264,8 @@ def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, ma
     for j in range(n):
         if not math.isfinite(x[j]):
             status = NON_FINITE
+    if status == OK and not _in_domain(x, n):
+        status = NON_FINITE
     if status == OK and -x[S.r_d] <= glob[G.ground_altitude]:
         status = GROUND
     if status == OK:
@@ -250,6 +277,10 @@ def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, ma
                       start)
         for j in range(m):
             if not math.isfinite(y[start + j]):
+                status = NON_FINITE
+        for i in range(work.shape[0]):
+            if not (abs(work[i, W.tension]) <= DOMAIN_TENSION
+                    and work[i, W.peak_trial] <= DOMAIN_TENSION):   # -inf: none yet
                 status = NON_FINITE
         if status != OK:
             for j in range(m):

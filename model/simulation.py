@@ -13,7 +13,9 @@ import math
 import numpy as np
 
 from .initial import initial_state
-from .integrator import GROUND, NON_FINITE, OK, advance, run_steps, stepper_workspace
+from .integrator import (DOMAIN_ALTITUDE_HIGH, DOMAIN_ALTITUDE_LOW, DOMAIN_HORIZONTAL,
+                         DOMAIN_SPEED, DOMAIN_TENSION, GROUND, NON_FINITE, OK, advance,
+                         run_steps, stepper_workspace)
 from .layout import body_name, positions, state_names, state_size, velocities
 from .outputs import compute_outputs, output_names
 from .parameters import RISER_STEP_RATE, Parameters, riser_rates
@@ -39,7 +41,9 @@ class DomainError(RuntimeError):
 
 
 _REASONS = {GROUND: "the capsule would reach the ground",
-            NON_FINITE: "a state or an output would become non-finite"}
+            NON_FINITE: "a state or an output would become non-finite or leave the "
+                        "model's domain (altitude -1e4 .. 1e6 m, |r_n|, |r_e| <= 1e8 m, "
+                        "speed <= 1e5 m/s, tension <= 1e13 N)"}
 
 
 class Simulator:
@@ -256,19 +260,19 @@ def domain_violation(x: np.ndarray, y: np.ndarray | None = None,
 # state a run of accepted parameters reaches, and where the model's numbers stay
 # meaningful; a state beyond them is absurd (a garbled FMU state), not a descent.
 #: Altitude of every body [m], and why.
-RESTORED_ALTITUDE = (-1.0e4, 1.0e6)
+RESTORED_ALTITUDE = (DOMAIN_ALTITUDE_LOW, DOMAIN_ALTITUDE_HIGH)   # a step's domain too
 RESTORED_ALTITUDE_WHY = ("from below the deepest ocean floor (-10.9 km) to the top of the "
                          "thermosphere (500 to 1000 km), where the atmosphere ends")
 #: |North| and |East| position of every body [m], and why.
-RESTORED_HORIZONTAL = 1.0e8
+RESTORED_HORIZONTAL = DOMAIN_HORIZONTAL
 RESTORED_HORIZONTAL_WHY = "2.5 times around the Earth: beyond it a flat Earth means nothing"
 #: Speed of every body and of the wind input [m/s], and why.
-RESTORED_SPEED = 1.0e5
+RESTORED_SPEED = DOMAIN_SPEED
 RESTORED_SPEED_WHY = ("faster than any meteor (at most 72 km/s relative to the Earth); an "
                       "accepted start moves at most about 3e4 m/s (1 km/s per axis, swing "
                       "rates of 10 rad/s on 1 km risers)")
 #: |riser tension| and |peak tension| [N], and why.
-RESTORED_TENSION = 1.0e13
+RESTORED_TENSION = DOMAIN_TENSION
 RESTORED_TENSION_WHY = ("ten times the largest aerodynamic force of an accepted canopy, C_A "
                         "10 on 1e5 m2 at 1e6 Pa")
 #: Time since the start of the run [s], and why.

@@ -441,8 +441,9 @@ def test_a_state_taken_in_step_failed_restores_step_failed(unpacked):
 @pytest.mark.parametrize("origin", ["instantiated", "initialisation", "stepping"])
 def test_get_fmu_state_is_allowed_in_the_error_state(unpacked, origin):
     """Note 7 of the table: fmi2GetFMUstate in error (its values for debugging). Its
-    state serialises and restores to the error state; a state taken before the error
-    restores the run, which goes on as it would have."""
+    state serialises and restores to the error state, unless it holds a value that
+    would not initialise (then it is refused, as any such state); a state taken before
+    the error restores the run, which goes on as it would have."""
     log = Log()
     inst = Instance(*unpacked, {}, "error", logger=log, initialise=origin == "stepping")
     slave = inst.slave
@@ -464,9 +465,19 @@ def test_get_fmu_state_is_allowed_in_the_error_state(unpacked, origin):
         slave.setFMUstate(good)
         assert status_of(slave.doStep, 0.01, -1.0) == ERROR
     error_state = slave.getFMUstate()
-    copy = slave.deSerializeFMUstate(slave.serializeFMUstate(error_state))
-    slave.setFMUstate(copy)
     assert not log.said("fmi2GetFMUstate: illegal call sequence")
+    blob = slave.serializeFMUstate(error_state)
+    if origin == "initialisation":
+        # it holds the refused capsule.mass = -1: a state that would not initialise is
+        # refused where it is read back (issue 25 section 2), naming the value
+        assert status_of(slave.deSerializeFMUstate, blob) == ERROR
+        assert status_of(slave.setFMUstate, error_state) == ERROR
+        assert log.said("capsule.mass")
+        slave.freeFMUstate(error_state)
+        slave.freeInstance()
+        return
+    copy = slave.deSerializeFMUstate(blob)
+    slave.setFMUstate(copy)
     assert status_of(slave.doStep, 0.01, 0.01) == ERROR              # still the error state
     assert log.said("fmi2DoStep: illegal call sequence", "'error'")
     if origin == "stepping":

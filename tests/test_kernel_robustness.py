@@ -414,3 +414,24 @@ def test_an_absurd_restored_state_is_refused_naming_the_value(change, text):
         Simulator.restored(params, state["time"], state["x"], state["wind"], state["peak"],
                            start_time=0.0)
     assert text in str(info.value), str(info.value)
+
+
+def test_a_step_leaving_the_domain_is_refused_so_every_state_reached_restores():
+    """A step whose end state is finite but beyond the bounds a restored state is held
+    to (here: North of 1e8 m, the system blown there by a 10 m/s wind) is refused like
+    a non-finite one, the state left at its start: so every state a run reaches is one
+    Simulator.restored accepts (the FMU's state calls and its steps agree; issue 25
+    section 2)."""
+    from parafmu.model.simulation import RESTORED_HORIZONTAL
+    params = Parameters()
+    sim = Simulator(params)
+    x = sim.x.copy()
+    x[0::6] += RESTORED_HORIZONTAL - 50.0                  # 50 m short of the bound
+    near = Simulator.restored(params, 0.0, x, np.array([10.0, 0.0, 0.0]), sim.peak_tension,
+                              start_time=0.0)
+    before = near.x.copy()
+    with pytest.raises(DomainError, match="leave the model's domain"):
+        near.step(60.0)                                    # blown some 500 m North
+    assert np.array_equal(near.x, before)
+    near.step(0.5)                                         # a few metres: still inside
+    Simulator.restored(params, near.time, near.x, near.u, near.peak_tension, start_time=0.0)
