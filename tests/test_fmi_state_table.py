@@ -28,9 +28,10 @@ from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, 
 
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
 
 from parafmu.fmu_src.instance import Instance
+
+from test_fmu_misuse import status_of   # the call's fmi2Status, fmpy's raise caught
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 DO_STEP_STATUS, PENDING_STATUS, LAST_SUCCESSFUL_TIME, TERMINATED_STATUS = 0, 1, 2, 3
@@ -148,14 +149,6 @@ def lib(unpacked):
     dll.fmi2FreeInstance.argtypes, dll.fmi2FreeInstance.restype = (c_void_p,), None
     assert set(prototypes) | {"fmi2FreeInstance"} == set(ALLOWED)
     return dll
-
-
-def status_of(call, *args):
-    try:
-        call(*args)
-        return OK
-    except FMICallException as exc:
-        return exc.status
 
 
 def instance_in(unpacked, state, values=None):
