@@ -13,7 +13,8 @@ output with a direct term from u, the C_Nα̇ term's added inertia). Breaking th
 there leaves the *plant*: the model with the
 normal-force law frozen at its trim value (C_Nα = C_Nα̇ = 0, C_N0 = C_N at the trim),
 driven by a normal-force coefficient u common to every canopy (force −q·S·u·∂e/∂θ on
-each, restoring for u > 0), with outputs α and θ̇. With G_α, G_θ̇ its transfer
+each, restoring for u > 0, accelerating the canopy and the air it holds across its
+riser: its mass, enclosed and normal added air, as the model holds them), with outputs α and θ̇. With G_α, G_θ̇ its transfer
 functions the loop transfer function is
 
     L(s) = −[C_Nα·G_α(s) + C_Nα̇·(ℓ_ref/2V)·G_θ̇(s)]
@@ -104,10 +105,11 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
 
     r0 = layout.positions(x0)
     column = np.zeros(A.shape[0])
+    inertia = _normal_inertias(plant.params, x0)
     for i, chute in enumerate(params.chutes, 1):
         force = -y[f"chute[{i}].q"] * chute.reference_area * angle_derivative(
             riser_angle(r0[i] - r0[0]))
-        layout.velocities(column)[i] = force / chute.mass
+        layout.velocities(column)[i] = force / inertia[i - 1]
     B = column[:, np.newaxis]
 
     def signals(x):
@@ -147,6 +149,24 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
     # kept as a state space: its frequency response is exact, where a transfer
     # function of this order would drown in cancelling near-zero coefficients
     return control.ss(A, B, -gains @ C, -gains @ D), point
+
+
+def _normal_inertias(params, x) -> np.ndarray:
+    """Each canopy's inertia across its riser at the state x [kg]: its mass and, with
+    air masses, the enclosed and normal added air the model itself holds there
+    (:mod:`parafmu.model.air_mass`, at the canopy's density and size), which a force
+    normal to the riser accelerates with it (the riser's constraint acts along it)."""
+    from parafmu.model.air_mass import has_air_mass
+    from parafmu.model.outputs import compute_outputs, output_names
+    from parafmu.model.workspace import W, workspace
+
+    glob, chutes, tables = params.packed
+    n = params.n_chutes
+    work, acc, matrix = workspace(n)
+    compute_outputs(0.0, np.ascontiguousarray(x, dtype=float), np.zeros(3), glob, chutes,
+                    tables, work, acc, matrix, np.empty(len(output_names(n))))
+    return np.array([c.mass + (work[i, W.air_normal] if has_air_mass(chutes, i) else 0.0)
+                     for i, c in enumerate(params.chutes)])
 
 
 def _mean_coefficient_gains(params, y, positions) -> np.ndarray:

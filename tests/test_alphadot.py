@@ -498,3 +498,20 @@ def test_tests_of_different_definitions_are_not_identified_together(tmp_path):
     angle = replace(case, params=p_axis.with_values({"aero.alphadot": 1}))
     with pytest.raises(ValueError, match="differ in aero.alphadot .axis_rate, angle_rate."):
         experiments([test, test], [axis, angle], ["chute.CN_alphadot"])
+
+
+@pytest.mark.parametrize("alphadot", ["axis_rate", "angle_rate"])
+def test_the_margins_loop_closes_on_the_models_swing_with_air_mass(tmp_path, alphadot):
+    """As above, the canopy with its enclosed and added air: the loop's input, a force
+    across the riser, accelerates the canopy's mass and the air the model holds with
+    it across the riser (it divided by the mass alone: closed, the loop gave
+    -0.0964+0.4465j where the model's swing is -0.0429+0.5177j)."""
+    p = merged(tmp_path, alphadot, **{
+        "atmosphere.model": "constant", "atmosphere.rho0": 0.905, "riser.model": "rigid"})
+    assert p.chutes[0].added_volume_normal > 0 and p.chutes[0].enclosed_volume > 0
+    loop, _ = loop_transfer_function(p)
+    closed = [z for z in control.poles(control.feedback(loop, 1)) if z.imag > 0.1]
+    full = [z for z in np.linalg.eigvals(linearize(trim(p, "descent")).A) if z.imag > 0.1]
+    assert len(full) == 2
+    for z in full:
+        assert min(abs(z - c) for c in closed) < 1e-6 * abs(z)
