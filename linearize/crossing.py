@@ -46,7 +46,19 @@ class Crossing:
 
 
 class NoCrossing(ValueError):
-    """No change of stability within the scanned range (the message says what was seen)."""
+    """No change of stability within the scanned range (the message says what was seen).
+
+    Attributes
+    ----------
+    stable : bool
+        Every trimmed value was stable (else every one was unstable).
+    complete : bool
+        The whole range was trimmed (no trim that does not exist stopped the scan).
+    """
+
+    def __init__(self, message: str, stable: bool, complete: bool):
+        super().__init__(message)
+        self.stable, self.complete = stable, complete
 
 
 def poles_at(params, kind, tolerance):
@@ -120,7 +132,7 @@ def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance,
         state = "stable" if stable0 else f"unstable (pole {lam0:.4g})"
         why = "; ".join(stopped.values())
         raise NoCrossing(f"{state} at every trimmed value ({seen})"
-                         + (f"; {why}" if why else ""))
+                         + (f"; {why}" if why else ""), bool(stable0), not stopped)
     a, g_a, b, g_b, s = bracket
     value, lam = _refine(at, a, g_a, b, g_b, xtol)
     there = modes(trim(family(value), kind, tolerance=tolerance))

@@ -250,7 +250,7 @@ def margins(params, kind="descent", plane=(0.0, 1.0, 0.0), tolerance=TOLERANCE,
             found[key] = first_crossing(family, start, below, above, step, kind, tolerance,
                                         name)
         except NoCrossing as exc:
-            if key == "gain_margin" and "no trim" not in str(exc) and "unstable" not in str(exc):
+            if key == "gain_margin" and exc.stable and exc.complete:
                 found[key] = None          # stable for every factor scanned: no margin
             else:
                 failures[key] = str(exc)

@@ -54,8 +54,7 @@ A class holds as many modes as it has states (the system pendulum, the canopies'
 own swing relative to the flow, their overdamped companions): after the first,
 modes of one name are numbered ``#2``, ``#3`` …: oscillatory before real, the least
 damped oscillation first (so the plain ``pendulum`` is a cluster's classic swing, the
-one that lasts, and a slower, heavily damped companion is ``#2``), real ones slower
-first.
+one that lasts), real ones slower first.
 
 Left out: the zero eigenvalues of the model's symmetries — the common translation, the
 heading, the canopies' tangential patterns no force restores — told apart from the
@@ -381,7 +380,7 @@ def _name(family, m, component, vector, geo, pair):
             return "riser stretch", "along the risers, m=0: every riser together"
         return (f"riser stretch m={m}{suffix}",
                 f"along the risers, m={m} over the cluster{member}")
-    if m == 1 and _sliding(vector, n):
+    if m == 1 and _sliding(vector):
         plane = _plane(vector, geo)
         return (f"lateral drift ({plane})",
                 f"the whole system sliding {plane}, the canopies leaning with it: capsule "
@@ -415,11 +414,11 @@ def _name(family, m, component, vector, geo, pair):
             f"tangential m={m}: neighbouring canopies closing on one another{member}")
 
 
-def _sliding(vector, n) -> bool:
+def _sliding(vector) -> bool:
     """Whether capsule and canopies slide horizontally together: the canopies' mean
     horizontal velocity relative to the capsule's less than half their common one
     (a pendulum moves them against each other, about a point between or above)."""
-    v = np.asarray(vector).reshape(n + 1, 2, 3)[:, 1, :2]
+    v = layout.velocities(np.asarray(vector))[:, :2]
     capsule, canopies = v[0], v[1:].mean(axis=0)
     common = np.linalg.norm(capsule + canopies) / 2.0
     return common > 0.0 and np.linalg.norm(canopies - capsule) < 0.5 * common

@@ -126,12 +126,13 @@ def physical_poles(A, x, params):
     A = np.asarray(A, dtype=float)
     S = symmetry_subspace(A, x, params)
     P = complement(S, A.shape[0])
-    values, y = np.linalg.eig(P.T @ A @ P)
+    reduced = P.T @ A @ P
+    values, y = np.linalg.eig(reduced)
     vectors = P @ y
     keep = np.ones(len(values), dtype=bool)
     if params.riser.model == RiserModel.RIGID:
         keep = np.abs(values + CONSTRAINT_RATE) >= 1e-2
-    return values[keep], vectors[:, keep], P @ (P.T @ A @ P) @ P.T
+    return values[keep], vectors[:, keep], P @ reduced @ P.T
 
 
 def unstable(lam) -> bool:
