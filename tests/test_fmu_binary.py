@@ -18,7 +18,14 @@ ROOT = Path(__file__).resolve().parents[1]
 GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 X86_64 = platform.machine() in ("x86_64", "AMD64")
 
-needs_glibc = pytest.mark.skipif(not GLIBC, reason="a Linux glibc system")
+
+
+def require_glibc_and_objdump():
+    """The FMU is built for Linux with glibc, and gcc brings binutils' objdump (the
+    reference these tests read the binary against): without them the test fails,
+    saying which, rather than passing untested."""
+    assert GLIBC, "these tests check a binary built for a Linux glibc system"
+    assert shutil.which("objdump"), "objdump (binutils, installed with gcc) is needed"
 
 
 def version(name: str) -> tuple[int, ...]:
@@ -50,38 +57,35 @@ def binary(fmu, tmp_path_factory) -> Path:
     return folder / name
 
 
-@needs_glibc
 def test_the_binary_needs_no_newer_glibc_than_documented(binary):
     """dlopen, dlsym and dlerror bound to their first versions (GLIBC_2.34 on this
     machine's glibc otherwise): on x86-64 the binary needs GLIBC_2.2.5 alone, every
     glibc, as docs/fmu.md states; objdump reads the same versions as parafmu's ELF
     reader."""
+    require_glibc_and_objdump()
     required = elf.glibc_required(binary)
     assert required is not None
     if X86_64:
         assert version(required) <= version(documented_glibc()), elf.needed_versions(binary)
         assert elf.needed_versions(binary)["libc.so.6"] == ["GLIBC_2.2.5"]
-    if shutil.which("objdump"):
-        listed = objdump_glibc(binary)
-        assert {"dlopen", "dlsym", "dlerror"} <= set(
-            subprocess.run(["objdump", "-T", str(binary)], capture_output=True, text=True,
-                           check=True).stdout.split())
-        assert max(listed, key=version) == required
+    listed = objdump_glibc(binary)
+    assert {"dlopen", "dlsym", "dlerror"} <= set(
+        subprocess.run(["objdump", "-T", str(binary)], capture_output=True, text=True,
+                       check=True).stdout.split())
+    assert max(listed, key=version) == required
 
 
-@needs_glibc
 def test_the_binary_names_libdl_as_needed(binary):
     """A glibc older than 2.34 has dlopen in libdl.so.2: the binary names it."""
-    if not shutil.which("objdump"):
-        pytest.skip("objdump")
+    require_glibc_and_objdump()
     out = subprocess.run(["objdump", "-p", str(binary)], capture_output=True, text=True,
                          check=True).stdout
     needed = re.findall(r"NEEDED\s+(\S+)", out)
     assert "libdl.so.2" in needed and "libc.so.6" in needed
 
 
-@needs_glibc
 def test_the_build_prints_the_glibc_the_binary_needs(tmp_path):
+    require_glibc_and_objdump()
     line = compile_binary(tmp_path / "X.so", "X")
     figure = elf.glibc_required(tmp_path / "X.so").removeprefix("GLIBC_")
     assert line.startswith(f"X.so needs glibc >= {figure} (its newest symbol version")
@@ -92,8 +96,7 @@ def test_the_build_prints_the_glibc_the_binary_needs(tmp_path):
 def test_the_elf_reader_agrees_with_objdump():
     """On a program that needs many glibc versions (this Python), the reader finds the
     newest objdump lists; a file that is not ELF is refused."""
-    if not (GLIBC and shutil.which("objdump")):
-        pytest.skip("a glibc system with objdump")
+    require_glibc_and_objdump()
     program = Path(sys.executable).resolve()
     listed = objdump_glibc(program)
     needed = {v for versions in elf.needed_versions(program).values() for v in versions}
