@@ -60,3 +60,22 @@ MAX_REEF_STAGES = 3
 #: the canopy inflates straight to full); the members are named by the count in words.
 ReefStages = IntEnum("ReefStages", {word: k for k, word in enumerate(
     ("NONE", "ONE", "TWO", "THREE", "FOUR", "FIVE")[:MAX_REEF_STAGES + 1])})
+
+
+class CapsuleModel(IntEnum):
+    """``capsule.model``: what the load is (:mod:`.capsule`)."""
+
+    POINT = 0         #: a point mass: the risers end at its centre of gravity
+    RIGID = 1         #: a rigid body: attitude, attach points, harness, its aerodynamics
+
+
+#: Most attach points of a rigid capsule (``capsule.attach``).
+MAX_ATTACH_POINTS = 8
+#: ``chute[i].attach``: the attach point canopy i's riser ends at (0: the capsule's
+#: centre of gravity; k: row k of ``capsule.attach``).
+AttachPoint = IntEnum("AttachPoint", {name: k for k, name in enumerate(
+    ["CG"] + [f"POINT{k}" for k in range(1, MAX_ATTACH_POINTS + 1)])})
+#: ``harness.legs``: the harness's legs, from attach points 1..L to the confluence
+#: (0: no harness, the risers end at their own attach points; one leg is refused).
+HarnessLegs = IntEnum("HarnessLegs", {word: k for k, word in enumerate(
+    ("NONE", "ONE", "TWO", "THREE", "FOUR", "FIVE", "SIX", "SEVEN", "EIGHT"))})

@@ -61,9 +61,11 @@ from .aerodynamics import beyond_linear, damping_factor, flow, force, turning_sh
 from .air_mass import (air_force, air_masses, apply_inverse, has_air_mass, solve3,
                        volume_scale)
 from .atmosphere import density, density_slope
+from .capsule import (attitude_rates, capsule_accelerations, capsule_loads, harness_legs,
+                      is_rigid, rigid_capsule_tensions)
 from .choices import AeroAngle, AlphaDot, RiserModel
 from .jit import inline, kernel, variable
-from .layout import VELOCITY, S, body, state_size
+from .layout import FORCE_INPUT, N_INPUTS, VELOCITY, S, bodies_of, body, state_size
 from .parameters import C, G
 from .reefing import drag_area_schedule_rate, has_schedule
 from .tables import AERO, PROFILE, count_rows, interpolate
@@ -138,8 +140,12 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     base_n, base_e, base_d = wind_base(t, u, glob)
     x0, x1, x2 = X[r, S.r_n], X[r, S.r_e], X[r, S.r_d]
     v0, v1, v2 = X[r, S.v_n], X[r, S.v_e], X[r, S.v_d]
+    rigid = is_rigid(glob)
     for i in range(chutes.shape[0]):
         b = body(i + 1)
+        if rigid:   # the riser's lower end: an attach point, or the confluence
+            x0, x1, x2 = work[i, W.end_n], work[i, W.end_e], work[i, W.end_d]
+            v0, v1, v2 = work[i, W.end_vn], work[i, W.end_ve], work[i, W.end_vd]
         d0, d1, d2 = X[r, b + S.r_n] - x0, X[r, b + S.r_e] - x1, X[r, b + S.r_d] - x2
         cn, ce, cd = X[r, b + S.v_n], X[r, b + S.v_e], X[r, b + S.v_d]
         w0, w1, w2 = cn - v0, ce - v1, cd - v2
@@ -337,14 +343,21 @@ def _relative(X, r, i):
 
 
 @inline
-def elastic_tensions(X, r, chutes, work):
+def elastic_tensions(X, r, glob, chutes, work):
     """Spring–damper risers, slack in compression (see the module text)."""
+    rigid = is_rigid(glob)
     for i in range(chutes.shape[0]):
         stretch = work[i, W.length] - chutes[i, C.riser_length]
         if stretch <= 0.0:
             work[i, W.tension] = 0.0
             continue
-        _, _, _, w0, w1, w2 = _relative(X, r, i)
+        if rigid:   # relative to the riser's lower end
+            b = body(i + 1)
+            w0 = X[r, b + S.v_n] - work[i, W.end_vn]
+            w1 = X[r, b + S.v_e] - work[i, W.end_ve]
+            w2 = X[r, b + S.v_d] - work[i, W.end_vd]
+        else:
+            _, _, _, w0, w1, w2 = _relative(X, r, i)
         rate = w0 * work[i, W.axis_n] + w1 * work[i, W.axis_e] + w2 * work[i, W.axis_d]
         work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
                                  + chutes[i, C.riser_damping] * rate)
@@ -380,12 +393,15 @@ def rigid_tensions(X, r, glob, chutes, work, matrix):
 
 
 @inline
-def _total_force(glob, chutes, work):
-    """The system's mass [kg] and the external force on it [N] (weights and
-    aerodynamics), NED: what moves the fixed system's centre of mass."""
+def _total_force(glob, chutes, work, u):
+    """The system's mass [kg] and the external force on it [N] (weights, aerodynamics
+    and the external force input), NED: what moves the fixed system's centre of mass."""
     m0 = glob[G.capsule_mass]
     total = m0
     sum_n, sum_e, sum_d = 0.0, 0.0, m0 * glob[G.environment_gravity]
+    if u.shape[0] >= N_INPUTS:   # the external force at the capsule
+        sum_n, sum_e = u[FORCE_INPUT], u[FORCE_INPUT + 1]
+        sum_d += u[FORCE_INPUT + 2]
     for i in range(chutes.shape[0]):
         total += chutes[i, C.mass]
         sum_n += work[i, W.force_n]
@@ -395,10 +411,10 @@ def _total_force(glob, chutes, work):
 
 
 @kernel
-def _locked_acceleration(glob, chutes, work):
+def _locked_acceleration(glob, chutes, work, u):
     """The fixed system's common acceleration with air masses: (Σ m_b·I + Σ M_i)·a =
     Σ F (weights, aerodynamics and the air masses' forces; the couples cancel)."""
-    total, b0, b1, b2 = _total_force(glob, chutes, work)
+    total, b0, b1, b2 = _total_force(glob, chutes, work, u)
     s0, s1, s2, _ = _couple_sum(chutes, work)
     a00 = a11 = a22 = total
     a01 = a02 = a12 = 0.0
@@ -456,11 +472,11 @@ def _locked_turning_acceleration(chutes, work, a00, a01, a02, a11, a12, a22, b0,
 
 
 @kernel
-def _locked_air_tensions(glob, chutes, work):
+def _locked_air_tensions(glob, chutes, work, u):
     """:func:`locked_tensions` with air masses: T_i = e_i·(F_i − (m_i·I + M_i)·a) =
     e_i·F_i − (m_i + m_A,i)·(e_i·a). (A compiled function of its own, as the other
     air-mass paths: inlined, they lengthen every kernel's compilation.)"""
-    a0, a1, a2 = _locked_acceleration(glob, chutes, work)
+    a0, a1, a2 = _locked_acceleration(glob, chutes, work, u)
     for i in range(chutes.shape[0]):
         inertia = chutes[i, C.mass] + (work[i, W.air_axial] if has_air_mass(chutes, i) else 0.0)
         work[i, W.tension] = (work[i, W.axis_n] * work[i, W.force_n]
@@ -470,13 +486,13 @@ def _locked_air_tensions(glob, chutes, work):
 
 
 @inline
-def locked_tensions(glob, chutes, work):
+def locked_tensions(glob, chutes, work, u):
     """The fixed system: the axial part of each canopy's constraint force when every
     body moves with the centre of mass (see the module text)."""
     n = chutes.shape[0]
-    total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work)
+    total, sum_n, sum_e, sum_d = _total_force(glob, chutes, work, u)
     if _couple_sum(chutes, work)[3] or _any_turning(glob, chutes, work):
-        _locked_air_tensions(glob, chutes, work)
+        _locked_air_tensions(glob, chutes, work, u)
         return
     for i in range(n):
         share = chutes[i, C.mass] / total
@@ -486,29 +502,37 @@ def locked_tensions(glob, chutes, work):
 
 
 @inline
-def riser_tensions(X, r, glob, chutes, work, matrix):
+def riser_tensions(X, r, u, glob, chutes, tables, work, acc, matrix):
     """Riser tensions T_i [N] into work[i, W.tension] by ``riser.model``, in the state
-    held in row r of X (one function per model, above)."""
+    held in row r of X (one function per model, above; a rigid capsule's inextensible
+    risers in :mod:`.capsule`)."""
     model = int(glob[G.riser_model])
     if model == RiserModel.ELASTIC:
-        elastic_tensions(X, r, chutes, work)
+        elastic_tensions(X, r, glob, chutes, work)
+    elif model == RiserModel.RIGID and is_rigid(glob):
+        s0, s1, s2, _ = _couple_sum(chutes, work)
+        couples = (s0, s1, s2)
+        rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix, couples)
+        if chutes.shape[0] > 0:
+            _solve(matrix, work, W.tension)
     elif model == RiserModel.RIGID:
         rigid_tensions(X, r, glob, chutes, work, matrix)
     else:
-        locked_tensions(glob, chutes, work)
+        locked_tensions(glob, chutes, work, u)
 
 
 @inline
-def accelerations(glob, chutes, work, acc):
-    """Body accelerations acc[b] (b = 0 capsule, 1..N canopies) [m/s2]."""
+def accelerations(glob, chutes, tables, work, acc, X, r, u):
+    """Body accelerations acc[b] (b = 0 capsule, 1..N canopies) [m/s2] (a rigid
+    capsule's, its confluence's and its angular acceleration: :mod:`.capsule`)."""
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
     s0, s1, s2, any_air = _couple_sum(chutes, work)
     if int(glob[G.riser_model]) == RiserModel.LOCKED:
         if any_air or _any_turning(glob, chutes, work):
-            a0, a1, a2 = _locked_acceleration(glob, chutes, work)
+            a0, a1, a2 = _locked_acceleration(glob, chutes, work, u)
         else:
-            total, a0, a1, a2 = _total_force(glob, chutes, work)
+            total, a0, a1, a2 = _total_force(glob, chutes, work, u)
             a0, a1, a2 = a0 / total, a1 / total, a2 / total
         for b in range(n + 1):
             acc[b, 0], acc[b, 1], acc[b, 2] = a0, a1, a2
@@ -535,8 +559,14 @@ def accelerations(glob, chutes, work, acc):
         acc[i + 1, 0] = (work[i, W.force_n] - t0) * inverse
         acc[i + 1, 1] = (work[i, W.force_e] - t1) * inverse
         acc[i + 1, 2] = (work[i, W.force_d] - t2) * inverse
+    if is_rigid(glob):
+        capsule_accelerations(glob, chutes, tables, work, acc, X, r)
+        return
     if any_air:   # the capsule takes −Σ F_couple
         p0, p1, p2 = p0 - s0, p1 - s1, p2 - s2
+    if u.shape[0] >= N_INPUTS and (u[FORCE_INPUT] != 0.0 or u[FORCE_INPUT + 1] != 0.0
+                                   or u[FORCE_INPUT + 2] != 0.0):   # the external force
+        p0, p1, p2 = p0 + u[FORCE_INPUT], p1 + u[FORCE_INPUT + 1], p2 + u[FORCE_INPUT + 2]
     acc[0, 0], acc[0, 1], acc[0, 2] = p0 / m0, p1 / m0, glob[G.environment_gravity] + p2 / m0
 
 
@@ -549,19 +579,32 @@ def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
     kernel once per constant argument)."""
     X, u, glob, chutes, tables = borrow(X), borrow(u), borrow(glob), borrow(chutes), borrow(tables)
     work, acc, matrix = borrow(work), borrow(acc), borrow(matrix)
+    if is_rigid(glob):
+        capsule_loads(t, X, r, u, glob, chutes, tables, work, acc)
     canopy_loads(t, X, r, u, glob, chutes, tables, work)
-    riser_tensions(X, r, glob, chutes, work, matrix)
-    accelerations(glob, chutes, work, acc)
+    riser_tensions(X, r, u, glob, chutes, tables, work, acc, matrix)
+    accelerations(glob, chutes, tables, work, acc, X, r, u)
 
 
 @inline
 def rhs_row(t, X, r, out, u, glob, chutes, tables, work, acc, matrix):
     """The right-hand side f(t, X[r], u), written into row ``out`` of X (≠ r)."""
     evaluate_row(t, X, variable(r), u, glob, chutes, tables, work, acc, matrix)
-    for b in range(chutes.shape[0] + 1):
+    write_rates(X, r, out, glob, chutes, acc)
+
+
+@inline
+def write_rates(X, r, out, glob, chutes, acc):
+    """ẋ at X[r] into row ``out`` of X, from the accelerations in acc: every body's
+    velocity and acceleration (capsule, canopies, confluence), and a rigid capsule's
+    attitude rates."""
+    n = chutes.shape[0]
+    for b in range(bodies_of(n, harness_legs(glob) > 0)):
         for j in range(3):
             X[out, body(b) + S.r_n + j] = X[r, body(b) + VELOCITY + j]
             X[out, body(b) + VELOCITY + j] = acc[b, j]
+    if is_rigid(glob):
+        attitude_rates(X, r, out, n, glob, acc)
 
 
 @inline
@@ -576,10 +619,13 @@ def rhs(t, x, u, glob, chutes, tables, xdot, work, acc, matrix):
     """The right-hand side ẋ = f(t, x, u), written into ``xdot`` (work, acc, matrix:
     scratch from :func:`.workspace.workspace`)."""
     evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
-    for b in range(chutes.shape[0] + 1):
-        for j in range(3):
-            xdot[body(b) + S.r_n + j] = x[body(b) + VELOCITY + j]
-            xdot[body(b) + VELOCITY + j] = acc[b, j]
+    size = x.shape[0]
+    pair = np.empty((2, size))
+    for j in range(size):
+        pair[0, j] = x[j]
+    write_rates(pair, 0, 1, glob, chutes, acc)
+    for j in range(size):
+        xdot[j] = pair[1, j]
 
 
 @kernel
@@ -595,10 +641,12 @@ def f(t, x, u, params):
     ----------
     t : float
         Time [s].
-    x : array_like, shape (6·(N+1),)
+    x : array_like, shape (6·(N+1),) (:mod:`.layout`: more with a confluence or a
+        rigid capsule)
         State (see the module text).
-    u : array_like, shape (3,)
-        External wind (N, E, D) [m/s].
+    u : array_like, shape (3,) or (9,)
+        External wind (N, E, D) [m/s], then the external force at the capsule's CG
+        (N, E, D) [N] and moment (body axes) [N m] (0 if not given).
     params : Parameters
         The parameter set.
 
@@ -609,7 +657,9 @@ def f(t, x, u, params):
     """
     glob, chutes, tables = params.packed
     n = chutes.shape[0]
-    xdot = np.empty(state_size(n))
-    rhs_kernel(float(t), np.ascontiguousarray(x, dtype=float),
-               np.ascontiguousarray(u, dtype=float), glob, chutes, tables, xdot, *workspace(n))
+    xdot = np.empty(state_size(n, params.has_harness, params.rigid_capsule))
+    inputs = np.zeros(N_INPUTS)
+    inputs[:len(u)] = u
+    rhs_kernel(float(t), np.ascontiguousarray(x, dtype=float), inputs, glob, chutes, tables,
+               xdot, *workspace(n))
     return xdot

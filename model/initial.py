@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from .choices import RiserModel
-from .layout import S, positions, state_size, velocities
+from .layout import Q, S, attitude, body_count, positions, state_size, velocities
 from .outputs import evaluate_kernel
 from .workspace import W, workspace
 from .parameters import G, ParameterError, Parameters
@@ -44,9 +44,61 @@ def _direction(flyout: float, azimuth: float) -> tuple[np.ndarray, np.ndarray, n
     return e, de_dflyout, de_dazimuth
 
 
-def _assemble(params: Parameters, axes, lengths, rel_velocities) -> np.ndarray:
-    """State with the capsule at (0, 0, −h) and the centre of mass at init velocity."""
+def euler_to_quaternion(phi: float, theta: float, psi: float) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of 3-2-1 Euler angles [rad] (body to NED)."""
+    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
+    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """R(q), body to NED, of a quaternion (w, x, y, z) (normalised first)."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _rigid_frame(params: Parameters):
+    """A rigid capsule's initial R and body rates in NED, ω_n = R·ω."""
+    init = params.init
+    R = quaternion_matrix(euler_to_quaternion(init.phi, init.theta, init.psi))
+    return R, R @ np.array([init.p, init.q, init.r])
+
+
+def _confluence_offset(params: Parameters, R, load: float) -> np.ndarray:
+    """Where a harness's confluence starts, from the capsule's CG (NED): on the body's
+    −z line through the legs' attach points' centroid, each leg straight (the longest
+    just its length) and then stretched, along that line, to carry ``load`` [N] (the
+    risers' pull) between them."""
+    h = params.harness
+    points = np.array(params.capsule.attach[:h.legs])
+    centroid = points.mean(axis=0)
+    radial = np.max(np.hypot(points[:, 0] - centroid[0], points[:, 1] - centroid[1]))
+    # the confluence at centroid − s·ẑ: the farthest leg straight
+    if radial >= h.leg_length:
+        raise ParameterError("harness.leg_length", h.leg_length,
+                             f"> {radial:.6g} m, the largest distance of an attach point "
+                             "from the legs' centroid across body z: the legs must reach "
+                             "the confluence")
+    offsets = points - centroid
+    height = max(math.sqrt(h.leg_length ** 2 - (o[0] ** 2 + o[1] ** 2)) - o[2] for o in offsets)
+    # the stretch δ along −z that carries the load: Σ k·δ·c_k² = load, c_k = u_k·(−ẑ)
+    along = [(height + o[2]) / math.hypot(o[0], o[1], height + o[2]) for o in offsets]
+    stretch = max(load, 0.0) / (h.leg_stiffness * sum(c * c for c in along))
+    body = centroid + np.array([0.0, 0.0, -(height + stretch)])
+    return R @ body
+
+
+def _assemble(params: Parameters, axes, lengths, rel_velocities, load: float = 0.0) -> np.ndarray:
+    """State with the capsule at (0, 0, −h) and the centre of mass at init velocity
+    (a rigid capsule at its initial attitude and rates, the canopies at the ends of
+    their risers: its attach points, or a confluence carrying ``load`` [N])."""
     n = params.n_chutes
+    if params.rigid_capsule:
+        return _assemble_rigid(params, axes, lengths, rel_velocities, load)
     x = np.zeros(state_size(n))
     r, v = positions(x), velocities(x)
     r[0, S.r_d] = -params.init.h
@@ -56,6 +108,44 @@ def _assemble(params: Parameters, axes, lengths, rel_velocities) -> np.ndarray:
     for i in range(n):
         r[i + 1] = r[0] + lengths[i] * axes[i]
         v[i + 1] = v[0] + rel_velocities[i]
+    return x
+
+
+def _assemble_rigid(params, axes, lengths, rel_velocities, load) -> np.ndarray:
+    """:func:`_assemble` for a rigid capsule (see there)."""
+    n = params.n_chutes
+    harness = params.has_harness
+    x = np.zeros(state_size(n, harness, True))
+    count = body_count(n, harness)
+    r, v = positions(x, count), velocities(x, count)
+    R, omega = _rigid_frame(params)
+    q = attitude(x, n, harness)
+    q[Q.quat_w:Q.quat_z + 1] = euler_to_quaternion(params.init.phi, params.init.theta,
+                                                    params.init.psi)
+    q[Q.p:Q.r + 1] = params.init.p, params.init.q, params.init.r
+    r[0, S.r_d] = -params.init.h
+    ends = []
+    masses, relative = [], []   # each body's velocity relative to the capsule's CG
+    if harness:
+        offset = _confluence_offset(params, R, load)
+        r[n + 1] = r[0] + offset
+        ends = [offset] * n
+        masses.append(params.harness.confluence_mass)
+        relative.append(np.cross(omega, offset))
+    else:
+        for c in params.chutes:
+            ends.append(R @ np.array(params.capsule.attach[c.attach - 1]) if c.attach
+                        else np.zeros(3))
+    for i, c in enumerate(params.chutes):
+        r[i + 1] = r[0] + ends[i] + lengths[i] * axes[i]
+        masses.append(c.mass)
+        relative.append(np.cross(omega, ends[i]) + rel_velocities[i])
+    v_cm = np.array([params.init.v_n, params.init.v_e, params.init.v_d])
+    v[0] = v_cm - sum(m * w for m, w in zip(masses, relative)) / params.total_mass
+    for i in range(n):
+        v[i + 1] = v[0] + relative[i + (1 if harness else 0)]
+    if harness:
+        v[n + 1] = v[0] + relative[0]
     return x
 
 
@@ -84,10 +174,18 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
     model = params.riser.model
     u = np.asarray(u, dtype=float)
     if params.init.equilibrium and model != RiserModel.LOCKED:
+        if params.rigid_capsule:
+            raise ParameterError("init.equilibrium", True,
+                                 "false with capsule.model = 1 (rigid): the hang attitude's "
+                                 "solve is not there yet; give init.phi, init.theta")
         return _equilibrium(params, u, t, axes, lengths)
     x = _assemble(params, axes, lengths, rates)
+    if params.has_harness:   # the legs stretched to carry the risers' pull
+        load = float(np.sum(np.maximum(_rigid_tensions(params, x, u, t), 0.0)))
+        x = _assemble(params, axes, lengths, rates, load)
     if model == RiserModel.ELASTIC:
-        x = _assemble(params, axes, _carrying_lengths(params, x, u, t), rates)
+        load = float(np.sum(np.maximum(_rigid_tensions(params, x, u, t), 0.0)))
+        x = _assemble(params, axes, _carrying_lengths(params, x, u, t), rates, load)
     return x
 
 

@@ -29,9 +29,10 @@ import math
 
 import numpy as np
 
-from .dynamics import rhs_row
+from .capsule import harness_legs, is_rigid
+from .dynamics import rhs_row, write_rates
 from .jit import inline, kernel, variable
-from .layout import VELOCITY, S, body, state_size
+from .layout import N_INPUTS, Q, S, attitude_start, bodies_of, state_size
 from .outputs import N_CHUTE, N_GLOBAL, write_outputs
 from .parameters import C, G
 from .reefing import has_schedule, next_change
@@ -50,14 +51,15 @@ K, STAGE, INCREMENT, BACKUP, OUTPUTS_BACKUP, CACHE_KEY, CACHE_RATE = range(7)
 def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     """Scratch (stages, work, acc, matrix) for :func:`advance` with N canopies.
 
-    ``stages`` (7 × max(6·(N+1) + 5, N_GLOBAL + N·N_CHUTE)) rows, each used from its
-    first column:
+    ``stages`` (7 × max(n + 2 + N_INPUTS, N_GLOBAL + N·N_CHUTE)) rows, each used from
+    its first column:
 
     0. the stage derivative, 1. the stage state, 2. the accumulated increment,
-       3. the backup of the state at the start of the step (n = 6·(N+1) values each);
+       3. the backup of the state at the start of the step (n values each: 6·(N+1), or
+       more with a confluence or a rigid capsule's attitude, the largest n);
     4. the backup of the outputs (N_GLOBAL + N·N_CHUTE values);
     5. the key of the derivative kept from the last good step: a flag (1: kept), the
-       time, the input u and the state (5 + n values);
+       time, the input u and the state (2 + N_INPUTS + n values);
     6. that derivative, f(t, x, u) at the end of the last good step (n values): the
        first stage of the next step, when it starts from that key (see the module
        text for the time).
@@ -66,8 +68,8 @@ def stepper_workspace(n_chutes: int) -> tuple[np.ndarray, ...]:
     bit for bit those of the key, and its t too or f the same function at both times,
     with the same parameters (a new workspace for new parameters).
     """
-    n = state_size(n_chutes)
-    width = max(n + 5, N_GLOBAL + N_CHUTE * n_chutes)
+    n = state_size(n_chutes, True, True)
+    width = max(n + 2 + N_INPUTS, N_GLOBAL + N_CHUTE * n_chutes)
     return (np.zeros((7, width)),) + workspace(n_chutes)
 
 
@@ -97,11 +99,11 @@ def _kept(t, x, u, glob, chutes, stages):
     if not same_float(stages[CACHE_KEY, 1], t) and not _same_function_of_time(
             stages[CACHE_KEY, 1], t, glob, chutes):
         return False
-    for j in range(3):
+    for j in range(min(u.shape[0], N_INPUTS)):
         if not same_float(stages[CACHE_KEY, 2 + j], u[j]):
             return False
     for j in range(x.shape[0]):
-        if not same_float(stages[CACHE_KEY, 5 + j], x[j]):
+        if not same_float(stages[CACHE_KEY, 2 + N_INPUTS + j], x[j]):
             return False
     return True
 
@@ -180,12 +182,25 @@ DOMAIN_ALTITUDE_LOW, DOMAIN_ALTITUDE_HIGH = -1.0e4, 1.0e6
 DOMAIN_HORIZONTAL = 1.0e8
 DOMAIN_SPEED = 1.0e5
 DOMAIN_TENSION = 1.0e13
+#: A rigid capsule's body rates [rad/s] and the square of its quaternion's norm (R is
+#: computed from q/|q|, so the norm means nothing; only a blow-up takes it far from 1).
+DOMAIN_RATE = 1.0e4
+DOMAIN_QUATERNION = (0.25, 4.0)
 
 
 @inline
-def _in_domain(x, n):
+def _in_domain(x, glob, chutes):
     """Whether every body of the (finite) state x is within the model's domain."""
-    for b in range(n // 6):
+    n = chutes.shape[0]
+    harness = harness_legs(glob) > 0
+    if is_rigid(glob):
+        at = attitude_start(n, harness)
+        norm = (x[at + Q.quat_w] ** 2 + x[at + Q.quat_x] ** 2 + x[at + Q.quat_y] ** 2
+                + x[at + Q.quat_z] ** 2)
+        rate = math.sqrt(x[at + Q.p] ** 2 + x[at + Q.q] ** 2 + x[at + Q.r] ** 2)
+        if not (DOMAIN_QUATERNION[0] <= norm <= DOMAIN_QUATERNION[1] and rate <= DOMAIN_RATE):
+            return False
+    for b in range(bodies_of(n, harness)):
         at = 6 * b
         if not (DOMAIN_ALTITUDE_LOW <= -x[at + S.r_d] <= DOMAIN_ALTITUDE_HIGH
                 and abs(x[at + S.r_n]) <= DOMAIN_HORIZONTAL
@@ -264,7 +279,7 @@ def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, ma
     for j in range(n):
         if not math.isfinite(x[j]):
             status = NON_FINITE
-    if status == OK and not _in_domain(x, n):
+    if status == OK and not _in_domain(x, glob, chutes):
         status = NON_FINITE
     if status == OK and -x[S.r_d] <= glob[G.ground_altitude]:
         status = GROUND
@@ -294,14 +309,11 @@ def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, ma
     # keep f(t_end, x, u), evaluated for the outputs, for the next step's first stage
     stages[CACHE_KEY, 0] = 1.0
     stages[CACHE_KEY, 1] = t_end
-    for j in range(3):
+    for j in range(min(u.shape[0], N_INPUTS)):
         stages[CACHE_KEY, 2 + j] = u[j]
-    for b in range(chutes.shape[0] + 1):
-        for j in range(3):
-            stages[CACHE_RATE, body(b) + S.r_n + j] = x[body(b) + VELOCITY + j]
-            stages[CACHE_RATE, body(b) + VELOCITY + j] = acc[b, j]
+    write_rates(stages, STAGE, CACHE_RATE, glob, chutes, acc)   # STAGE holds x
     for j in range(n):
-        stages[CACHE_KEY, 5 + j] = x[j]
+        stages[CACHE_KEY, 2 + N_INPUTS + j] = x[j]
     return OK
 
 

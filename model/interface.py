@@ -4,7 +4,10 @@ rule that names table cells; the outputs are :mod:`.outputs`', the states
 
 The capsule FMU has
 
-* the inputs :data:`WIND_INPUTS` (``wind.n|e|d`` [m/s], the external wind, NED);
+* the inputs :data:`INPUTS`: :data:`WIND_INPUTS` (``wind.n|e|d`` [m/s], the external
+  wind, NED), then :data:`LOAD_INPUTS` (``capsule.force_ext_n|e|d`` [N], a force at the
+  capsule's CG, NED; ``capsule.moment_ext_x|y|z`` [N m], a moment on a rigid capsule,
+  body axes), in the order of the model's input vector u;
 * one variable per scalar parameter of :mod:`.parameters`, named by its field
   (``capsule.mass``, ``chute[2].CA``), and per table of :data:`.parameters.TABLES`
   the count :func:`table_points_name` and the cells :func:`table_cell_name`;
@@ -19,10 +22,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from .layout import N_INPUTS
 from .parameters import (TABLES, Parameters, table_cell_name, table_points_name,
                          table_row_name, table_rows)
 
-__all__ = ["WIND_INPUTS", "INPUT_NAMES", "table_points_name", "table_cell_name",
+__all__ = ["WIND_INPUTS", "INPUT_NAMES", "LOAD_INPUTS", "INPUTS", "ALL_INPUT_NAMES", "table_points_name", "table_cell_name",
            "table_row_name", "table_cells", "variables", "fmu_values"]
 
 #: (name, unit, description) of the FMU's inputs, in order.
@@ -31,8 +35,22 @@ WIND_INPUTS = (
     ("wind.e", "m/s", "external wind, East (added to the wind field)"),
     ("wind.d", "m/s", "external wind, Down (added to the wind field)"),
 )
-#: The input names alone.
+#: The wind inputs' names alone.
 INPUT_NAMES = tuple(name for name, _, _ in WIND_INPUTS)
+#: (name, unit, description) of the external loads' inputs, in order.
+LOAD_INPUTS = (
+    ("capsule.force_ext_n", "N", "external force at the capsule's CG, North"),
+    ("capsule.force_ext_e", "N", "external force at the capsule's CG, East"),
+    ("capsule.force_ext_d", "N", "external force at the capsule's CG, Down"),
+    ("capsule.moment_ext_x", "N.m", "external moment on a rigid capsule, body x"),
+    ("capsule.moment_ext_y", "N.m", "external moment on a rigid capsule, body y"),
+    ("capsule.moment_ext_z", "N.m", "external moment on a rigid capsule, body z"),
+)
+#: Every input, in the order of the model's input vector u (:data:`.layout.N_INPUTS`).
+INPUTS = WIND_INPUTS + LOAD_INPUTS
+#: Every input's name.
+ALL_INPUT_NAMES = tuple(name for name, _, _ in INPUTS)
+assert len(INPUTS) == N_INPUTS
 
 
 def table_cells(table: str) -> list[tuple[str, str, str]]:
@@ -69,6 +87,6 @@ def variables(n_chutes: int) -> list[tuple[str, str, str, str]]:
     for table in TABLES:
         rows.append((table_points_name(table), "parameter", "Integer", ""))
         rows += [(name, "parameter", "Real", unit) for name, unit, _ in table_cells(table)]
-    rows += [(name, "input", "Real", unit) for name, unit, _ in WIND_INPUTS]
+    rows += [(name, "input", "Real", unit) for name, unit, _ in INPUTS]
     rows += [(name, "output", "Real", unit) for name, unit, _ in output_names(n_chutes)]
     return rows

@@ -27,13 +27,15 @@ import math
 from enum import IntEnum
 
 from .atmosphere import density
+from .capsule import euler_angles, harness_legs, is_rigid
+from .choices import MAX_ATTACH_POINTS
 from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel, variable
-from .layout import VELOCITY, S, body
+from .layout import VELOCITY, Q, S, attitude_start, body
 from .parameters import C, G
 from .reefing import drag_area_schedule, has_schedule
 from .wind import wind_at
-from .workspace import W, borrow
+from .workspace import A, W, borrow
 
 #: (name, unit, description) of the outputs that do not repeat per canopy.
 GLOBAL_OUTPUTS = (
@@ -53,7 +55,23 @@ GLOBAL_OUTPUTS = (
     ("capsule.vrel_e", "m/s", "capsule velocity relative to the air, East"),
     ("capsule.vrel_d", "m/s", "capsule velocity relative to the air, Down"),
     ("swing", "rad", "angle of the cluster's mean riser from the vertical"),
-)
+    ("capsule.phi", "rad", "capsule roll, 3-2-1 Euler angles (0 for a point capsule)"),
+    ("capsule.theta", "rad", "capsule pitch, 3-2-1 Euler angles (0 for a point capsule)"),
+    ("capsule.psi", "rad", "capsule yaw, 3-2-1 Euler angles (0 for a point capsule)"),
+    ("capsule.p", "rad/s", "capsule body rate about body x"),
+    ("capsule.q", "rad/s", "capsule body rate about body y"),
+    ("capsule.r", "rad/s", "capsule body rate about body z, the symmetry axis"),
+    ("capsule.tilt", "rad", "angle of body -z (heat shield to apex) from the upward "
+     "vertical: the hang angle"),
+    ("capsule.alpha_total", "rad", "capsule total angle of attack: between its velocity "
+     "relative to the air and body +z (heat shield first: 0)"),
+    ("capsule.drag", "N", "capsule aerodynamic force against its velocity relative to the "
+     "air"),
+) + tuple((f"capsule.attach[{k}].force_{axis}", "N", f"load attach point {k} feels from its "
+           f"risers or harness leg, body {axis}") for k in range(1, MAX_ATTACH_POINTS + 1)
+          for axis in "xyz") + tuple(
+    (f"harness.leg[{k}].tension", "N", f"tension of harness leg {k}")
+    for k in range(1, MAX_ATTACH_POINTS + 1))
 #: (name, unit, description) of the outputs of each canopy, ``{i}`` its index.
 CHUTE_OUTPUTS = (
     ("chute[{i}].r_n", "m", "canopy position, North"),
@@ -81,8 +99,10 @@ N_CHUTE = len(CHUTE_OUTPUTS)
 
 
 def _member(name: str) -> str:
-    """``capsule.r_n`` → ``capsule_r_n``, ``chute[{i}].q`` → ``q``: an index's name."""
-    return name.removeprefix("chute[{i}].").replace(".", "_")
+    """``capsule.r_n`` → ``capsule_r_n``, ``chute[{i}].q`` → ``q``,
+    ``capsule.attach[1].force_x`` → ``capsule_attach1_force_x``: an index's name."""
+    return (name.removeprefix("chute[{i}].").replace(".", "_").replace("[", "")
+            .replace("]", ""))
 
 
 #: Index of each global output in the output vector, e.g. ``O.capsule_v_d``.
@@ -134,7 +154,7 @@ def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, y, start):
     q_sum = 0.0
     for i in range(n):
         q_sum += work[i, W.q]
-    y[start + O.q] = q_sum / n
+    y[start + O.q] = q_sum / n if n > 0 else 0.0
     y[start + O.rho] = density(int(glob[G.atmosphere_model]), h, glob[G.atmosphere_rho0],
                               glob[G.atmosphere_A], glob[G.atmosphere_B])
     for j in range(3):
@@ -150,9 +170,45 @@ def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, y, start):
         mean_n += X[r, b + S.r_n] - X[r, S.r_n]
         mean_e += X[r, b + S.r_e] - X[r, S.r_e]
         mean_d += X[r, b + S.r_d] - X[r, S.r_d]
-    y[start + O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d)
+    y[start + O.swing] = _angle_from_vertical(mean_n, mean_e, mean_d) if n > 0 else 0.0
+    _capsule_outputs(X, r, glob, chutes, acc, y, start, X[r, S.v_n] - air0,
+                     X[r, S.v_e] - air1, X[r, S.v_d] - air2)
     for i in range(n):
         _chute_outputs(t, X, r, i, chutes, work, y, start + chute_block(i + 1))
+
+
+@inline
+def _capsule_outputs(X, r, glob, chutes, acc, y, start, vrel_n, vrel_e, vrel_d):
+    """The capsule's attitude, rates, aerodynamics and attach loads (a rigid capsule's;
+    a point capsule's attitude is zero, its α_T that of its velocity through the air
+    from the vertical, its attach loads 0)."""
+    n = chutes.shape[0]
+    extra = n + 1
+    for k in range(3 * MAX_ATTACH_POINTS):
+        y[start + O.capsule_attach1_force_x + k] = 0.0
+    for k in range(MAX_ATTACH_POINTS):
+        y[start + O.harness_leg1_tension + k] = 0.0
+    if not is_rigid(glob):
+        for k in range(7):
+            y[start + O.capsule_phi + k] = 0.0
+        moving = vrel_n != 0.0 or vrel_e != 0.0 or vrel_d != 0.0
+        y[start + O.capsule_alpha_total] = (_angle_from_vertical(vrel_n, vrel_e, -vrel_d)
+                                            if moving else 0.0)
+        y[start + O.capsule_drag] = 0.0
+        return
+    phi, theta, psi, tilt = euler_angles(X, r, n, glob)
+    y[start + O.capsule_phi], y[start + O.capsule_theta] = phi, theta
+    y[start + O.capsule_psi], y[start + O.capsule_tilt] = psi, tilt
+    at = attitude_start(n, harness_legs(glob) > 0)
+    for j in range(3):
+        y[start + O.capsule_p + j] = X[r, at + Q.p + j]
+    y[start + O.capsule_alpha_total] = acc[extra + A.aero, 0]
+    y[start + O.capsule_drag] = acc[extra + A.aero, 1]
+    for k in range(MAX_ATTACH_POINTS):
+        for j in range(3):
+            y[start + O.capsule_attach1_force_x + 3 * k + j] = acc[extra + A.attach1 + k, j]
+    for k in range(harness_legs(glob)):
+        y[start + O.harness_leg1_tension + k] = acc[extra + A.legs1 + k // 3, k % 3]
 
 
 @inline

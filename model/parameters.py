@@ -24,8 +24,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .choices import (MAX_REEF_STAGES, AeroAngle, AlphaDot, AtmosphereModel,
-                      DisreefTrigger, ReefStages, RiserModel, names)
+from .choices import (MAX_ATTACH_POINTS, MAX_REEF_STAGES, AeroAngle, AlphaDot,
+                      AtmosphereModel, AttachPoint, CapsuleModel, DisreefTrigger,
+                      HarnessLegs, ReefStages, RiserModel, names)
 # gravity and the report's units (for the defaults) are declared in .report_units
 from .report_units import FT, G0, LBF, LBM, SLUG, SLUG_PER_FT3  # noqa: F401
 
@@ -45,7 +46,18 @@ TABLES = {
     "aero.table": (TABLE_CAPACITY, (
         ("alpha", "rad", "angle of attack"), ("CA", "1", "axial force coefficient"),
         ("CN", "1", "normal force coefficient"))),
+    "capsule.attach": (MAX_ATTACH_POINTS, (
+        ("x", "m", "attach point from the capsule's CG, body x"),
+        ("y", "m", "attach point from the capsule's CG, body y"),
+        ("z", "m", "attach point from the capsule's CG, body z (the apex is at -z)"))),
+    "capsule.aero_table": (TABLE_CAPACITY, (
+        ("alpha", "rad", "total angle of attack alpha_T (0: heat shield first)"),
+        ("CA", "1", "axial force coefficient (along body -z)"),
+        ("CN", "1", "normal force coefficient (away from the relative wind's side)"),
+        ("Cm", "1", "pitching moment coefficient about the CG (positive: alpha_T grows)"))),
 }
+#: Tables whose rows are a list, not a function of their first column (no order).
+UNORDERED_TABLES = frozenset({"capsule.attach"})
 
 
 # The naming rule of the tables' FMU variables (the one place it is written).
@@ -282,16 +294,65 @@ TABLE_VALID = {
     "aero.table": ((-2 * math.pi, 2 * math.pi, "angles of attack within one turn"),
                    (0.0, 10.0, "a drag coefficient: parachutes have 0.3 to 1.5"),
                    (*_COEFFICIENT, _COEFFICIENT_WHY)),
+    "capsule.attach": tuple((-100.0, 100.0, "a capsule of at most 100 m from its CG")
+                            for _ in range(3)),
+    "capsule.aero_table": ((0.0, math.pi, "the total angle of attack is 0 .. pi"),
+                           (-10.0, 10.0, "capsules' force coefficients are of order 1"),
+                           (-10.0, 10.0, "capsules' force coefficients are of order 1"),
+                           (-10.0, 10.0, "capsules' moment coefficients are below 1")),
 }
+
+
+#: The capsule's inertia defaults: a 5 m crew module of 9.5 t (illustrative, of the
+#: order of the published Orion and Apollo figures: I = m r^2 with r 1.5 to 1.7 m).
+_INERTIA_WHY = "capsules of 100 g to 1000 t and 1 cm to 100 m"
+
+
+def _inertia(default: float, axes: str, principal: bool):
+    text = (f"capsule inertia {axes} about its CG, body axes" if principal else
+            f"capsule product of inertia {axes} about its CG, body axes (I = [[Ixx, -Ixy, "
+            "-Ixz], ...]: the integral of x y dm)")
+    return real(default, "kg.m2", text, low=0.0 if principal else -math.inf,
+                low_open=principal, valid=(1e-6, 1e9) if principal else (-1e9, 1e9),
+                why=_INERTIA_WHY, typical="about m r^2, r 0.3 times the diameter")
 
 
 @dataclass(frozen=True)
 class CapsuleParameters(_Group):
-    """The load: a point mass carrying the riser attach point."""
+    """The load: a point mass carrying the riser attach point, or a rigid body with
+    attach points, a harness and aerodynamics of its own (``model``; :mod:`.capsule`)."""
 
+    model: int = choice(CapsuleModel.POINT, "what the load is: point, a point mass at which "
+                        "every riser ends; rigid, a rigid body with attitude, attach points "
+                        "and its own aerodynamics")
     mass: float = real(20862.9 * LBM, "kg", "capsule (load) mass",
                        low=0.0, low_open=True, valid=(0.1, 1e6),
                        why="parachute loads weigh 100 g to 1000 t")
+    inertia_xx: float = _inertia(2.2e4, "Ixx", True)
+    inertia_yy: float = _inertia(2.2e4, "Iyy", True)
+    inertia_zz: float = _inertia(2.6e4, "Izz (about the symmetry axis)", True)
+    inertia_xy: float = _inertia(0.0, "Ixy", False)
+    inertia_xz: float = _inertia(0.0, "Ixz", False)
+    inertia_yz: float = _inertia(0.0, "Iyz", False)
+    aero_ref_area: float = real(0.0, "m2", "capsule aerodynamics: reference area S (0: "
+                                "without aero_table)", low=0.0, valid=(0.0, 1e4),
+                                why="capsules of at most 100 m across",
+                                typical="pi d^2 / 4 of the heat shield")
+    aero_ref_length: float = real(0.0, "m", "capsule aerodynamics: reference length d of "
+                                  "C_m and Cmq (0: without aero_table)", low=0.0,
+                                  valid=(0.0, 100.0), why="capsules of at most 100 m across",
+                                  typical="the heat shield's diameter")
+    aero_Cmq: float = real(0.0, "1/rad", "capsule aerodynamics: pitch damping Cmq, the "
+                           "moment q S d Cmq (omega d / 2V) of the rate normal to body z "
+                           "(negative: damping)", valid=(-100.0, 100.0),
+                           why="blunt capsules have Cmq of -0.5 to +0.3, slender bodies -10")
+    attach: tuple = field(default=(), metadata=dict(
+        description="attach points (x, y, z [m] from the CG, body axes), rows 1..8: "
+                    "chute[i].attach = k ends canopy i's riser at row k; a harness's "
+                    "legs start at rows 1..L"))
+    aero_table: tuple = field(default=(), metadata=dict(
+        description="capsule aerodynamics: (alpha_T [rad], C_A, C_N, C_m) rows, alpha_T "
+                    "increasing within 0 .. pi (none: no aerodynamic force on the capsule)"))
 
 
 # The reefed stages of a canopy (:mod:`.reefing`): the fields of one stage, declared
@@ -421,6 +482,8 @@ class ChuteParameters(_Group):
                                       "the riser axis: added mass rho V_N (0: none)",
                                       low=0.0, valid=(0.0, 1e7), why=_AIR_VOLUME_WHY,
                                       typical=AirVolume("k_N", 0.2, 1.0, ""))
+    attach: int = choice(AttachPoint.CG, "the capsule's attach point the riser ends at: 0 "
+                         "the CG, k row k of capsule.attach (rigid capsule)")
     reef_stages: int = choice(ReefStages.NONE, "number of reefed stages before the full "
                               f"canopy (0..{MAX_REEF_STAGES}; each stage's reef<k>_* fields)")
     # reef<k>_ratio, _CA, _trigger, _disreef, _fill_time, _fill_exponent for k = 1..3
@@ -530,7 +593,42 @@ class InitParameters(_Group):
     v_d: float = real(0.0, "m/s", "initial velocity of the system's centre of mass, Down",
                       valid=_SPEED, why=_SPEED_WHY)
     equilibrium: bool = flag(False, "solve canopy angles and riser stretches so that the "
-                                    "bodies start without relative acceleration")
+                                    "bodies start without relative acceleration (and a "
+                                    "rigid capsule's hang attitude)")
+    phi: float = real(0.0, "rad", "initial roll of a rigid capsule (3-2-1 Euler angles)",
+                      low=-math.pi, high=math.pi)
+    theta: float = real(0.0, "rad", "initial pitch of a rigid capsule (3-2-1 Euler angles)",
+                        low=-math.pi / 2, high=math.pi / 2)
+    psi: float = real(0.0, "rad", "initial yaw of a rigid capsule (3-2-1 Euler angles)",
+                      low=-2 * math.pi, high=2 * math.pi)
+    p: float = real(0.0, "rad/s", "initial roll rate of a rigid capsule, body x",
+                    valid=(-100.0, 100.0), why="capsules turn at most 100 rad/s")
+    q: float = real(0.0, "rad/s", "initial pitch rate of a rigid capsule, body y",
+                    valid=(-100.0, 100.0), why="capsules turn at most 100 rad/s")
+    r: float = real(0.0, "rad/s", "initial yaw rate of a rigid capsule, body z",
+                    valid=(-100.0, 100.0), why="capsules turn at most 100 rad/s")
+
+
+@dataclass(frozen=True)
+class HarnessParameters(_Group):
+    """A harness (rigid capsule): legs from attach points 1..L to a confluence, at which
+    every riser ends (:mod:`.capsule`)."""
+
+    legs: int = choice(HarnessLegs.NONE, "number L of harness legs, from capsule.attach rows "
+                       "1..L to the confluence (0: no harness, each riser ends at its own "
+                       "attach point; at least 2)")
+    leg_length: float = real(3.0, "m", "unstretched length of each leg", low=0.0,
+                             low_open=True, valid=(0.01, 100.0),
+                             why="harness legs of 1 cm to 100 m")
+    leg_stiffness: float = real(1.0e6, "N/m", "stiffness of each leg", low=0.0, low_open=True,
+                                valid=(1.0, 1e10), why="from a bungee to a steel bar")
+    leg_damping: float = real(1.0e3, "N.s/m", "damping of each leg", low=0.0,
+                              valid=(0.0, 1e8), why="at most critical damping of the stiffest "
+                                                    "leg on a 100 t capsule")
+    confluence_mass: float = real(5.0, "kg", "mass of the confluence fitting where legs and "
+                                  "risers meet (a point mass; counted in the system's mass)",
+                                  low=0.0, low_open=True, valid=(0.01, 1e4),
+                                  why="from a 10 g ring to a 10 t fitting")
 
 
 @dataclass(frozen=True)
@@ -573,6 +671,7 @@ GROUPS: dict[str, type] = {
     "solver": SolverParameters,
     "ground": GroundParameters,
     "environment": EnvironmentParameters,
+    "harness": HarnessParameters,
 }
 
 
@@ -704,7 +803,7 @@ class Parameters:
     ----------
     chutes : tuple of ChuteParameters
         One entry per parachute; their number is fixed when an FMU is built.
-    capsule, atmosphere, aero, riser, windfield, init, solver, ground, environment
+    capsule, atmosphere, aero, riser, windfield, init, solver, ground, environment, harness
         The parameter groups (see their classes for the fields and units).
 
     Raises
@@ -724,11 +823,12 @@ class Parameters:
     solver: SolverParameters = SolverParameters()
     ground: GroundParameters = GroundParameters()
     environment: EnvironmentParameters = EnvironmentParameters()
+    harness: HarnessParameters = HarnessParameters()
 
     def __post_init__(self):
         chutes = tuple(self.chutes)
-        if len(chutes) < 1:
-            raise ParameterError("chutes", len(chutes), "at least one parachute")
+        if len(chutes) > MAX_CHUTES:
+            raise ParameterError("chutes", len(chutes), f"at most {MAX_CHUTES} parachutes")
         set_ = object.__setattr__
         set_(self, "chutes", tuple(c._validated(f"chute[{i + 1}]") for i, c in enumerate(chutes)))
         for i, chute in enumerate(self.chutes):
@@ -755,6 +855,7 @@ class Parameters:
                         "that canopy inflates from zero drag area, so the system has no "
                         "equilibrium at the start (to start in equilibrium, open it from the "
                         "start: fill_start < 0, in reefed stage 1 if it has reef_stages)")
+        _check_capsule(self)
         _check_riser_step(self)   # the smallest RK4 step the risers may ask for
         if self.ground.altitude >= self.init.h:   # the run would end before it starts
             raise ParameterError("ground.altitude", self.ground.altitude,
@@ -768,8 +869,27 @@ class Parameters:
 
     @property
     def total_mass(self) -> float:
-        """Mass of capsule and canopies [kg]."""
-        return self.capsule.mass + sum(c.mass for c in self.chutes)
+        """Mass of capsule, canopies and a harness's confluence [kg]."""
+        confluence = self.harness.confluence_mass if self.has_harness else 0.0
+        return self.capsule.mass + sum(c.mass for c in self.chutes) + confluence
+
+    @property
+    def rigid_capsule(self) -> bool:
+        """Whether the capsule is a rigid body (``capsule.model = rigid``)."""
+        return self.capsule.model == CapsuleModel.RIGID
+
+    @property
+    def has_harness(self) -> bool:
+        """Whether the risers end at a harness's confluence (``harness.legs`` > 0)."""
+        return self.harness.legs > 0
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """The capsule's inertia tensor about its CG in body axes [kg m2] (3 x 3)."""
+        c = self.capsule
+        return np.array([[c.inertia_xx, -c.inertia_xy, -c.inertia_xz],
+                         [-c.inertia_xy, c.inertia_yy, -c.inertia_yz],
+                         [-c.inertia_xz, -c.inertia_yz, c.inertia_zz]])
 
     def with_values(self, values: dict[str, Any]) -> "Parameters":
         """A copy with values given by their FMU names (``chute[1].CA``, ``init.h``…)."""
@@ -842,6 +962,68 @@ def table_rows(params: "Parameters", name: str) -> tuple:
     return getattr(getattr(params, prefix), key)
 
 
+def _needs_rigid(params: "Parameters") -> None:
+    """What only a rigid capsule has: refused on a point capsule, naming the value."""
+    rigid = "capsule.model = 1 (rigid): a point capsule has no attitude"
+    for i, chute in enumerate(params.chutes, start=1):
+        if chute.attach != AttachPoint.CG:
+            raise ParameterError(f"chute[{i}].attach", chute.attach,
+                                 f"0 (the CG) with a point capsule, or {rigid} and no "
+                                 "attach points")
+    if params.harness.legs:
+        raise ParameterError("harness.legs", params.harness.legs, f"0 (no harness), or {rigid}")
+    if params.capsule.aero_table:
+        raise ParameterError("capsule.aero_table_points", len(params.capsule.aero_table),
+                             f"0 (no capsule aerodynamics), or {rigid}")
+    for key in ("phi", "theta", "psi", "p", "q", "r"):
+        if getattr(params.init, key) != 0.0:
+            raise ParameterError(f"init.{key}", getattr(params.init, key), f"0, or {rigid}")
+
+
+def _check_capsule(params: "Parameters") -> None:
+    """A capsule model whose parts fit together: attach points that exist, a harness of
+    at least two legs on them, an inertia tensor a body can have, the aerodynamics'
+    reference values (see :mod:`.capsule`)."""
+    if not params.rigid_capsule:
+        _needs_rigid(params)
+        return
+    if params.riser.model == RiserModel.LOCKED:
+        raise ParameterError("riser.model", params.riser.model,
+                             "0 (rigid) or 1 (elastic) with capsule.model = 1 (rigid): the "
+                             "locked system moves every body with the centre of mass, a "
+                             "point-mass model")
+    points = len(params.capsule.attach)
+    legs = params.harness.legs
+    for i, chute in enumerate(params.chutes, start=1):
+        if chute.attach > points:
+            raise ParameterError(f"chute[{i}].attach", chute.attach,
+                                 f"0 (the CG) .. {points}, the rows of capsule.attach")
+        if legs and chute.attach != AttachPoint.CG:
+            raise ParameterError(f"chute[{i}].attach", chute.attach,
+                                 f"0 with harness.legs = {legs}: every riser ends at the "
+                                 "harness's confluence")
+    if legs == 1 or legs > points:
+        raise ParameterError("harness.legs", legs,
+                             f"0 (no harness) or 2 .. {points} (rows of capsule.attach"
+                             f"{'' if points else ': none given'}): the legs start at "
+                             "attach points 1..L, and one leg cannot hold a capsule's "
+                             "attitude")
+    moments = np.linalg.eigvalsh(params.inertia)
+    if not (moments[0] > 0.0 and moments[0] + moments[1] >= moments[2] * (1.0 - 1e-12)):
+        c = params.capsule
+        raise ParameterError(
+            "capsule.inertia_xx", c.inertia_xx,
+            "an inertia tensor a body can have: positive principal moments, none above "
+            "the sum of the other two (the tensor [[Ixx, -Ixy, -Ixz], [-Ixy, Iyy, -Iyz], "
+            f"[-Ixz, -Iyz, Izz]] has the principal moments {', '.join(f'{m:.6g}' for m in moments)} kg m2)")
+    if params.capsule.aero_table:
+        for key in ("aero_ref_area", "aero_ref_length"):
+            if getattr(params.capsule, key) <= 0.0:
+                raise ParameterError(f"capsule.{key}", getattr(params.capsule, key),
+                                     "> 0 with a capsule.aero_table: the coefficients' "
+                                     "reference")
+
+
 def _check_table(name: str, rows) -> tuple:
     capacity, columns = TABLES[name]
     width = len(columns)
@@ -860,7 +1042,7 @@ def _check_table(name: str, rows) -> tuple:
             if not lo <= v <= hi:
                 raise ParameterError(where, row, what + f"; {column}" + validity_text(
                     lo, hi, {"unit": unit}, why))
-        if out and values[0] <= out[-1][0]:
+        if out and values[0] <= out[-1][0] and name not in UNORDERED_TABLES:
             raise ParameterError(where, row, "first column strictly increasing down the table")
         out.append(values)
     if len(out) > capacity:
@@ -909,11 +1091,50 @@ def riser_rates(params: "Parameters") -> tuple[float, float, int]:
     along its riser, before it inflates (the air's scale is then 0), so the bound holds
     over the whole run. 0, 0 for rigid or locked risers.
     """
-    if params.riser.model != RiserModel.ELASTIC:
+    if params.rigid_capsule:
+        return _rigid_capsule_rates(params)
+    if params.riser.model != RiserModel.ELASTIC or not params.chutes:
         return 0.0, 0.0, 0
     return _rates(params.capsule.mass, [c.mass for c in params.chutes],
                   [c.riser_stiffness for c in params.chutes],
                   [c.riser_damping for c in params.chutes])
+
+
+def _rigid_capsule_rates(params: "Parameters") -> tuple[float, float, int]:
+    """:func:`riser_rates` of a rigid capsule: the same Gershgorin bound over every
+    spring of the system, the elastic risers (canopy i to its lower end) and a
+    harness's legs (the confluence to an attach point). A point of the capsule at ρ
+    from the CG moves, under a unit force, by at most 1/m_0 + |ρ|²/I_min (I_min the
+    smallest principal moment): that is its mobility here. Spring s, of stiffness k_s
+    between ends of mobilities a_s and b_s, bounds its row by k_s·(a_s + b_s) +
+    √k_s·Σ_(t≠s) √k_t·μ, μ the largest mobility of a shared end (the risers' lower end;
+    with a harness also the capsule, which the legs share). The index is the spring's:
+    canopy 0..N-1, or N + k for leg k."""
+    c = params.capsule
+    reach = max((math.sqrt(x * x + y * y + z * z) for x, y, z in c.attach), default=0.0)
+    capsule = 1.0 / c.mass + reach ** 2 / float(np.linalg.eigvalsh(params.inertia)[0])
+    end = 1.0 / params.harness.confluence_mass if params.has_harness else capsule
+    springs = []   # (stiffness, damping, mobility of each end)
+    if params.riser.model == RiserModel.ELASTIC:
+        springs += [(ch.riser_stiffness, ch.riser_damping, 1.0 / ch.mass, end)
+                    for ch in params.chutes]
+    shared = end
+    if params.has_harness:
+        h = params.harness
+        springs += [(h.leg_stiffness, h.leg_damping, capsule, end)] * h.legs
+        shared = max(end, capsule)
+    if not springs:
+        return 0.0, 0.0, 0
+
+    def bound(value):   # value(spring) -> its k (or c)
+        total = sum(math.sqrt(value(t)) for t in springs)
+        return [value(s) * (s[2] + s[3]) + math.sqrt(value(s)) * (total - math.sqrt(value(s)))
+                * shared for s in springs]
+
+    omega2, gamma = bound(lambda s: s[0]), bound(lambda s: s[1])
+    omega, rate = math.sqrt(max(omega2)), max(gamma)
+    which = omega2.index(max(omega2)) if omega >= rate else gamma.index(rate)
+    return omega, rate, which
 
 
 def _rates(m0, masses, stiffness, damping) -> tuple[float, float, int]:
@@ -965,6 +1186,15 @@ def _check_riser_step(params: "Parameters") -> None:
         return
     omega, gamma, i = riser_rates(params)
     key, unit = (("riser_stiffness", "N/m") if omega >= gamma else ("riser_damping", "N.s/m"))
+    if params.rigid_capsule:   # the bound over risers and legs: the value that sets it
+        leg = i >= params.n_chutes
+        name = (f"harness.{key.replace('riser', 'leg')}" if leg else f"chute[{i + 1}].{key}")
+        value = getattr(params.harness if leg else params.chutes[i],
+                        key.replace("riser", "leg") if leg else key)
+        raise ParameterError(
+            name, value, f"smaller, or heavier bodies: the risers' and legs' fastest mode, "
+            f"|lambda| <= {max(omega, gamma):.4g} 1/s, needs RK4 steps of {step:.3g} s, below "
+            f"the {MIN_RISER_STEP:g} s the integrator takes at least")
     m0, chutes = params.capsule.mass, params.chutes
     values = {name: [getattr(c, name) for c in chutes]
               for name in ("mass", "riser_stiffness", "riser_damping")}
@@ -1026,8 +1256,9 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     chutes : ndarray, shape (N, len(C))
         Per-chute scalars, indexed by :data:`C`; ``area``, ``D0`` and
         ``ref_length`` are the derived values (see :class:`ChuteParameters`).
-    tables : ndarray, shape (2, K, 4)
-        The wind profile and the aerodynamic table, NaN-padded (see :mod:`.tables`).
+    tables : ndarray, shape (4, K, 4)
+        The wind profile, the aerodynamic table, the capsule's attach points and its
+        aerodynamic table, NaN-padded (see :mod:`.tables`).
     """
     glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
     glob[G.solver_max_step] = params.internal_step   # what the risers need, if smaller
@@ -1037,4 +1268,5 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         row[C.area] = chute.reference_area
         row[C.D0] = chute.nominal_diameter
         row[C.ref_length] = chute.damping_length
-    return glob, chutes, pack_tables(params.windfield.profile, params.aero.table)
+    return glob, chutes, pack_tables(params.windfield.profile, params.aero.table,
+                                     params.capsule.attach, params.capsule.aero_table)

@@ -14,9 +14,10 @@ import numpy as np
 
 from .initial import initial_state
 from .integrator import (DOMAIN_ALTITUDE_HIGH, DOMAIN_ALTITUDE_LOW, DOMAIN_HORIZONTAL,
-                         DOMAIN_SPEED, DOMAIN_TENSION, GROUND, NON_FINITE, OK, advance,
+                         DOMAIN_RATE, DOMAIN_SPEED, DOMAIN_TENSION, GROUND, NON_FINITE, OK, advance,
                          run_steps, stepper_workspace)
-from .layout import body_name, positions, state_names, state_size, velocities
+from .layout import (N_INPUTS, body_count, body_name, positions, state_names, state_size,
+                     velocities)
 from .outputs import compute_outputs, output_names
 from .parameters import RISER_STEP_RATE, Parameters, riser_rates
 from .workspace import W
@@ -55,11 +56,18 @@ class Simulator:
     start_time : float
         [s]
     wind : array_like, shape (3,)
-        External wind input (N, E, D) [m/s] at the start.
+        External wind input (N, E, D) [m/s] at the start (or all N_INPUTS = 9 inputs:
+        the wind, then the external force at the capsule's CG (N, E, D) [N] and
+        moment, body axes [N m]: :data:`.interface.INPUTS`).
+    loads : array_like, shape (6,), optional
+        The external force [N] and moment [N m] inputs at the start (0).
     """
 
-    def __init__(self, params: Parameters, start_time: float = 0.0, wind=(0.0, 0.0, 0.0)):
+    def __init__(self, params: Parameters, start_time: float = 0.0, wind=(0.0, 0.0, 0.0),
+                 loads=None):
         self._arrays(params, start_time, wind)
+        if loads is not None:
+            self.u[3:] = loads
         self.x = initial_state(params, self.u, self.time)
         ground = params.ground.altitude
         message = domain_violation(self.x, ground=ground)
@@ -76,7 +84,7 @@ class Simulator:
         self.params = params
         self.glob, self.chutes, self.tables = params.packed
         self.names = [name for name, _, _ in output_names(params.n_chutes)]
-        self.u = np.array(wind, dtype=float)
+        self.u = inputs_vector(wind)
         self.time = float(time)
         self.y = np.empty(len(self.names))
         self.workspace = stepper_workspace(params.n_chutes)
@@ -134,7 +142,14 @@ class Simulator:
 
     def set_wind(self, wind) -> None:
         """Set the external wind input (N, E, D) [m/s], held until changed."""
-        self.u[:] = wind
+        self.u[:3] = wind
+        self.update_outputs()
+
+    def set_loads(self, force=(0.0, 0.0, 0.0), moment=(0.0, 0.0, 0.0)) -> None:
+        """Set the external force at the capsule's CG (N, E, D) [N] and the moment on a
+        rigid capsule (body axes) [N m], held until changed."""
+        self.u[3:6] = force
+        self.u[6:9] = moment
         self.update_outputs()
 
     def step(self, dt: float) -> None:
@@ -194,10 +209,11 @@ class Simulator:
 
         Parameters
         ----------
-        wind : array_like, shape (K, 3)
-            Wind input (N, E, D) [m/s]: row k is held over step k, from
-            t_k = t_0 + k·step to t_(k+1) (a host setting ``wind.*`` before each
-            ``fmi2DoStep``). K steps are taken.
+        wind : array_like, shape (K, 3) or (K, 9)
+            Wind input (N, E, D) [m/s] (or every input, :data:`.interface.INPUTS`: the
+            wind, the external force [N] and moment [N m]): row k is held over step
+            k, from t_k = t_0 + k·step to t_(k+1) (a host setting the inputs before
+            each ``fmi2DoStep``). K steps are taken.
         step : float
             Communication step [s].
 
@@ -213,14 +229,16 @@ class Simulator:
             A step would leave the domain (its ``partial`` holds the points reached).
         """
         wind = np.asarray(wind, dtype=float)
-        if wind.ndim != 2 or wind.shape[1] != 3 or not np.all(np.isfinite(wind)):
-            raise ValueError(f"wind: a finite (K, 3) array of N, E, D [m/s], got shape "
-                             f"{wind.shape}")
+        if wind.ndim != 2 or wind.shape[1] not in (3, N_INPUTS) \
+                or not np.all(np.isfinite(wind)):
+            raise ValueError(f"wind: a finite (K, 3) array of N, E, D [m/s] (or (K, "
+                             f"{N_INPUTS}) of every input), got shape {wind.shape}")
+        width = wind.shape[1]
         table = self._table(len(wind), step)
         done, status = 0, OK
         max_step = self.params.internal_step
         for k in range(len(wind)):   # about 5 us a step: the step's own microsecond and
-            self.u[:] = wind[k]      # the compiled function's dispatch
+            self.u[:width] = wind[k]   # the compiled function's dispatch
             status = advance(table[k, 0], self.x, table[k + 1, 0] - table[k, 0], max_step,
                              self.u, self.glob, self.chutes, self.tables, *self.workspace,
                              self.y)
@@ -230,6 +248,18 @@ class Simulator:
             done = k + 1
         self.time = table[done, 0]
         return self._records(table, done, status, step)
+
+
+def inputs_vector(wind) -> np.ndarray:
+    """The model's input vector u (:data:`.layout.N_INPUTS` values) of a wind (N, E, D)
+    [m/s], the loads 0, or of every input given."""
+    given = np.array(wind, dtype=float).ravel()
+    if given.size not in (3, N_INPUTS):
+        raise ValueError(f"inputs: the wind (N, E, D) [m/s] or all {N_INPUTS} inputs, got "
+                         f"{given.size} values")
+    u = np.zeros(N_INPUTS)
+    u[:given.size] = given
+    return u
 
 
 def _refused(time: float, step: float, status: int, partial=None) -> DomainError:
@@ -292,9 +322,10 @@ def restored_violation(params: Parameters, time: float, x: np.ndarray, wind: np.
     :meth:`Simulator.restored`, naming the value and its accepted range, or None. Its
     outputs are checked there."""
     n = params.n_chutes
-    if x.shape != (state_size(n),) or peak_tension.shape != (n,) or wind.shape != (3,):
-        return (f"a state of {x.size} values, {wind.size} wind inputs and "
-                f"{peak_tension.size} peak tensions, where {state_size(n)}, 3 and {n} were "
+    size = state_size(n, params.has_harness, params.rigid_capsule)
+    if x.shape != (size,) or peak_tension.shape != (n,) or wind.shape not in ((3,), (N_INPUTS,)):
+        return (f"a state of {x.size} values, {wind.size} inputs and "
+                f"{peak_tension.size} peak tensions, where {size}, {N_INPUTS} and {n} were "
                 "expected")
     if not math.isfinite(time):
         return f"time = {time!r} s is not accepted: a finite number"
@@ -303,17 +334,27 @@ def restored_violation(params: Parameters, time: float, x: np.ndarray, wind: np.
         if not 0.0 <= elapsed <= RESTORED_RUN_TIME:
             return _out_of("time", time, "s", f"from the run's start time {start_time!r} s to "
                            f"{RESTORED_RUN_TIME:g} s after it", RESTORED_RUN_TIME_WHY)
-    names = [name for name, _, _ in state_names(n)]
+    names = [name for name, _, _ in state_names(n, params.has_harness, params.rigid_capsule)]
     for k, value in enumerate(x.tolist()):
         if not math.isfinite(value):
             return f"{names[k]} = {value!r} is not accepted: a finite number"
-    message = _speed_violation("the wind input", [f"wind.{a}" for a in "ned"], wind.tolist())
+    message = _speed_violation("the wind input", [f"wind.{a}" for a in "ned"],
+                               wind.tolist()[:3])
     if message:
         return message
+    for name, value in zip(names, x.tolist()):   # a rigid capsule's attitude
+        if name.startswith("capsule.quat_") and not abs(value) <= 2.0:
+            return _out_of(name, value, "", "within +-2 (a unit quaternion's parts are "
+                           "within +-1)", "the attitude quaternion is unit")
+        if name in ("capsule.p", "capsule.q", "capsule.r") and not abs(value) <= DOMAIN_RATE:
+            return _out_of(name, value, "rad/s", f"within +-{DOMAIN_RATE:g} rad/s",
+                           "a capsule spinning faster has blown up")
     low, high = RESTORED_ALTITUDE
     ground = params.ground.altitude
-    for b, (r, v) in enumerate(zip(positions(x).tolist(), velocities(x).tolist())):
-        body = body_name(b)
+    count = body_count(n, params.has_harness)
+    for b, (r, v) in enumerate(zip(positions(x, count).tolist(),
+                                   velocities(x, count).tolist())):
+        body = body_name(b, n)
         for axis, value in zip("ne", r[:2]):
             if not abs(value) <= RESTORED_HORIZONTAL:
                 return _out_of(f"{body}.r_{axis}", value, "m",

@@ -1,11 +1,16 @@
-"""Tables of the numerical core: the wind profile and the canopy aerodynamics.
+"""Tables of the numerical core: the wind profile, the canopy aerodynamics, a rigid
+capsule's attach points and its aerodynamics.
 
-Both live in one array ``tables`` of shape (2, K, 4), rows padded with NaN:
+All live in one array ``tables`` of shape (4, K, 4), rows padded with NaN:
 
 ``tables[PROFILE]``
     rows (h [m], wind n, e, d [m/s]), h increasing;
 ``tables[AERO]``
-    rows (alpha [rad], C_A, C_N, unused), alpha increasing.
+    rows (alpha [rad], C_A, C_N, unused), alpha increasing;
+``tables[ATTACH]``
+    rows (x, y, z [m], unused): the capsule's attach points in body axes, from its CG;
+``tables[CAPSULE_AERO]``
+    rows (alpha_T [rad], C_A, C_N, C_m), alpha_T increasing.
 
 Lookups are linear between rows and held at the end rows outside the table. The
 kernels index the whole array (:func:`count_rows`, :func:`interpolate`): a table taken
@@ -19,17 +24,17 @@ import numpy as np
 
 from .jit import inline
 
-PROFILE, AERO = 0, 1
+PROFILE, AERO, ATTACH, CAPSULE_AERO = 0, 1, 2, 3
 
 
-def pack_tables(profile, aero) -> np.ndarray:
-    """The NaN-padded (2, K, 4) array of the two tables (K ≥ 1)."""
-    size = max(1, len(profile), len(aero))
-    tables = np.full((2, size, 4), np.nan)
-    for k, row in enumerate(profile):
-        tables[PROFILE, k, :4] = row
-    for k, row in enumerate(aero):
-        tables[AERO, k, :3] = row
+def pack_tables(profile, aero, attach=(), capsule_aero=()) -> np.ndarray:
+    """The NaN-padded (4, K, 4) array of the four tables (K ≥ 1)."""
+    size = max(1, len(profile), len(aero), len(attach), len(capsule_aero))
+    tables = np.full((4, size, 4), np.nan)
+    for which, rows_ in ((PROFILE, profile), (AERO, aero), (ATTACH, attach),
+                         (CAPSULE_AERO, capsule_aero)):
+        for k, row in enumerate(rows_):
+            tables[which, k, :len(row)] = row
     return tables
 
 

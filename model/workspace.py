@@ -13,9 +13,14 @@ an array view, costs more than a canopy's whole force computation):
     flow's turning in the C_Nα̇ term and the canopy's velocity relative to the air;
     and, not scratch but the run's memory (kept by :mod:`.integrator`), each riser's
     peak tension so far (``peak_tension``) and the peak including the step under way
-    (``peak_trial``, equal to it between steps).
-``acc`` ((N+1) × 3)
-    body accelerations, capsule first.
+    (``peak_trial``, equal to it between steps); with a rigid capsule, the position
+    and velocity of the riser's lower end (its attach point, or the confluence).
+``acc`` ((N + 1 + len(A)) × 3)
+    body accelerations, capsule first, then the canopies'; then (a rigid capsule only,
+    rows N + 1 + :data:`A`): the confluence's acceleration, the capsule's angular
+    acceleration (body axes), the capsule's own loads (aerodynamic and external force
+    at the CG, NED; moment, body axes), its total angle of attack and drag, the
+    load at each attach point (body axes) and the harness legs' tensions.
 ``matrix`` (N·N)
     the rigid-riser system, row by row.
 
@@ -36,7 +41,16 @@ W = IntEnum("W", {name: k for k, name in enumerate((
     "force_n", "force_e", "force_d", "axis_n", "axis_e", "axis_d",
     "rate_n", "rate_e", "rate_d", "length", "alpha", "q", "rho", "tension",
     "wind_n", "wind_e", "wind_d", "air_axial", "air_normal", "couple_n", "couple_e",
-    "couple_d", "turn_gain", "flow_n", "flow_e", "flow_d", "peak_tension", "peak_trial"))})
+    "couple_d", "turn_gain", "flow_n", "flow_e", "flow_d", "peak_tension", "peak_trial",
+    "end_n", "end_e", "end_d", "end_vn", "end_ve", "end_vd"))})
+
+
+#: The rows of ``acc`` after the bodies' (row N + 1 + A.x): a rigid capsule's scratch.
+#: ``aero`` holds (alpha_T [rad], drag [N], 0); ``legs1..3`` the leg tensions 1..8 [N],
+#: three a row; ``attach1..8`` the load at attach point k [N], body axes.
+A = IntEnum("A", {name: k for k, name in enumerate(
+    ["confluence", "angular", "load_force", "load_moment", "aero", "legs1", "legs2", "legs3"]
+    + [f"attach{k}" for k in range(1, 9)])})
 
 
 def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -44,7 +58,7 @@ def workspace(n_chutes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     at -inf (nothing seen yet)."""
     work = np.zeros((n_chutes, len(W)))
     work[:, W.peak_tension] = work[:, W.peak_trial] = -np.inf
-    return work, np.zeros((n_chutes + 1, 3)), np.zeros(n_chutes * n_chutes)
+    return work, np.zeros((n_chutes + 1 + len(A), 3)), np.zeros(n_chutes * n_chutes)
 
 
 if JIT:
