@@ -81,7 +81,8 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
     out_dir : path
         Destination folder (created if needed).
     chutes : int
-        Number of parachutes N (1 .. ``MAX_CHUTES``), fixed in the FMU.
+        Number of parachutes N (0 .. ``MAX_CHUTES``; 0: a free capsule, before
+        deployment or after a cut-away), fixed in the FMU.
     progress : callable
         Receives one-line progress messages.
 
@@ -93,8 +94,8 @@ def build_fmu(out_dir="dist", chutes: int = 2, progress=print) -> Path:
     import tempfile
     import shutil
 
-    if not isinstance(chutes, int) or isinstance(chutes, bool) or not 1 <= chutes <= MAX_CHUTES:
-        raise ValueError(f"--chutes = {chutes!r}: accepted an integer 1..{MAX_CHUTES}")
+    if not isinstance(chutes, int) or isinstance(chutes, bool) or not 0 <= chutes <= MAX_CHUTES:
+        raise ValueError(f"--chutes = {chutes!r}: accepted an integer 0..{MAX_CHUTES} (0: a free capsule)")
     with tempfile.TemporaryDirectory(prefix="parafmu-core-") as tmp:
         core = Path(tmp)
         for path in core_files():

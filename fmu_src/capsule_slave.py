@@ -120,7 +120,7 @@ class CapsuleParachutesSlave(Fmi2Slave):
         interface = importlib.import_module(core.__name__ + ".interface")
         self._wind = [self.declare(name, "Real", "input", "continuous", 0.0,
                                    f"{text} [{unit}]", unit=unit)
-                      for name, unit, text in interface.WIND_INPUTS]
+                      for name, unit, text in interface.INPUTS]
         self._outputs = [self.declare(name, "Real", "output", "continuous", None,
                                       f"{text} [{unit}]", unit=unit, initial="calculated")
                          for name, unit, text in outputs.output_names(self.n_chutes)]
@@ -185,8 +185,9 @@ class CapsuleParachutesSlave(Fmi2Slave):
     # -- the simulator and its buffers ----------------------------------------------
 
     def _wind_view(self) -> np.ndarray:
+        """Every input (the wind, the external force and moment): the model's u."""
         first = self._wind[0].index
-        return self.reals[first:first + 3]
+        return self.reals[first:first + len(self._wind)]
 
     def _output_view(self) -> np.ndarray:
         first = self._outputs[0].index
@@ -217,12 +218,14 @@ class CapsuleParachutesSlave(Fmi2Slave):
         an FMU state's), or SlaveError ``failed: why``."""
         pm = self._pm
         first = self._wind[0].index
-        wind = reals[first:first + 3]
+        wind = reals[first:first + len(self._wind)]
         try:
             params = self._parameters_of(reals, integers, booleans)
             if not np.all(np.isfinite(wind)):
-                raise pm.ParameterError("|".join(v.name for v in self._wind), wind.tolist(),
-                                        "finite numbers [m/s]")
+                bad = [v.name for v, value in zip(self._wind, wind.tolist())
+                       if not np.isfinite(value)]
+                raise pm.ParameterError("|".join(bad), wind.tolist(),
+                                        "finite numbers [m/s, N, N.m]")
             return self._sim_mod.Simulator(params, start_time=start_time, wind=wind.copy())
         except (pm.ParameterError, self._sim_mod.DomainError) as exc:
             raise SlaveError(f"{failed}: {exc}") from None
@@ -250,8 +253,8 @@ class CapsuleParachutesSlave(Fmi2Slave):
         if code == cstep.BAD_INPUT:
             bad = ", ".join(f"{v.name} = {value!r}" for v, value in
                             zip(self._wind, self._wind_view().tolist()) if not np.isfinite(value))
-            self.log(f"{where}: the wind input {bad} is not finite; accepted finite numbers "
-                     f"[m/s]", Status.DISCARD)
+            self.log(f"{where}: the input {bad} is not finite; accepted finite numbers "
+                     f"[m/s, N, N.m]", Status.DISCARD)
             return Status.DISCARD
         if code == cstep.TOO_MANY_SUBSTEPS:
             max_step, internal = sim.params.solver.max_step, sim.params.internal_step
@@ -310,22 +313,23 @@ class CapsuleParachutesSlave(Fmi2Slave):
             self._build_of(state.reals, state.integers, state.booleans, state.start_time,
                            f"{refused}: its values would not initialise")
             return state
-        expected = [6 * (self.n_chutes + 1), self.n_chutes]   # x, the peak tensions
+        try:
+            params = self._parameters_of(state.reals, state.integers, state.booleans)
+        except self._pm.ParameterError as exc:
+            raise SlaveError(f"{refused}: it holds a refused parameter: {exc}") from None
+        size = self._sim_mod.state_size(self.n_chutes, params.has_harness, params.rigid_capsule)
+        expected = [size, self.n_chutes]   # x, the peak tensions
         if [a.size for a in state.arrays] != expected:
             raise SlaveError("not an FMU state of this CapsuleParachutes FMU: model state "
                              f"of {' + '.join(str(a.size) for a in state.arrays) or 0} "
                              f"values, {' + '.join(map(str, expected))} expected (state, "
                              "peak tensions)")
         sim_mod = self._sim_mod
-        try:
-            params = self._parameters_of(state.reals, state.integers, state.booleans)
-        except self._pm.ParameterError as exc:
-            raise SlaveError(f"{refused}: it holds a refused parameter: {exc}") from None
         x, peak_tension = state.arrays
         first = self._wind[0].index
         try:
             state.checked = sim_mod.Simulator.restored(
-                params, state.clock, x, state.reals[first:first + 3], peak_tension,
+                params, state.clock, x, state.reals[first:first + len(self._wind)], peak_tension,
                 start_time=state.start_time)
         except sim_mod.DomainError as exc:
             raise SlaveError(f"{refused}: {exc}") from None

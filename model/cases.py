@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .parameters import (GEOMETRY_RTOL, GROUPS, MAX_CHUTES, RULES, TABLE_VALID, TABLES,
-                         ChuteParameters, ParameterError, Parameters)
+                         UNORDERED_TABLES, ChuteParameters, ParameterError, Parameters)
 from .units import Reading, UnitError, check_unit, decimals_tolerance, read
 from .units import shown as _shown
 
@@ -249,18 +249,49 @@ class _Loader:
     def group(self, section: str, table, cls, fmu_prefix: str) -> dict:
         """SI field values of one parameter table (``section`` as in the file)."""
         table = _table(f"{self.path}: {section}", table)
+        shown = {}   # a key's name in the file, where it is not "section key"
+        if cls is GROUPS["capsule"]:
+            table, shown = self.capsule_keys(table)
         declared = {name: meta for name, meta, _ in cls.declared()}
         tables = _TABLES.get(cls, {})
         _unknown(f"{self.path}: {section}", table, set(declared) | set(tables))
         values = {}
         for key, raw in table.items():
-            name = f"{section} {key}"
+            name = shown.get(key, f"{section} {key}")
             self.sources[f"{fmu_prefix}.{key}"] = (name, raw)
             if key in tables:
                 values[key] = self.rows(name, raw, f"{GROUPS_BY_CLASS[cls]}.{key}")
             else:
                 values[key] = self.value(name, raw, declared[key])
         return values
+
+    def capsule_keys(self, table: dict) -> tuple[dict, dict]:
+        """``[capsule]`` with its sub-tables as the parameters' fields: ``[capsule.aero]``
+        keys as ``aero_<key>`` (its ``table`` as ``aero_table``), the
+        ``[[capsule.attach]]`` tables (x, y, z) as the rows of ``attach``; and the names
+        the file gives them."""
+        table = dict(table)
+        shown = {}
+        aero = table.pop("aero", None)
+        if aero is not None:
+            aero = _table(f"{self.path}: [capsule.aero]", aero)
+            _unknown(f"{self.path}: [capsule.aero]", aero,
+                     {"ref_area", "ref_length", "Cmq", "table"})
+            for key, raw in aero.items():
+                table[f"aero_{key}"] = raw
+                shown[f"aero_{key}"] = f"[capsule.aero] {key}"
+        attach = table.get("attach")
+        if attach is not None:
+            if not isinstance(attach, list) or not all(isinstance(a, dict) for a in attach):
+                self.fail(f"[[capsule.attach]]: expected tables of x, y, z [m] (one "
+                          f"[[capsule.attach]] per point), got {_shown(attach)}")
+            rows = []
+            for k, point in enumerate(attach, start=1):
+                _unknown(f"{self.path}: [[capsule.attach]] {k}", point, {"x", "y", "z"})
+                rows.append([point.get(axis, 0.0) for axis in "xyz"])
+            table["attach"] = rows
+            shown["attach"] = "[[capsule.attach]]"
+        return table, shown
 
     def value(self, name: str, raw, meta: dict):
         kind = meta["kind"]
@@ -304,7 +335,7 @@ class _Loader:
                 if problem:
                     self.fail(f"{where} {column} = {_shown(cell)}: {problem}")
                 values.append(reading.value)
-            if out and values[0] <= out[-1][0]:
+            if out and values[0] <= out[-1][0] and table not in UNORDERED_TABLES:
                 self.fail(f"{where} {columns[0][0]} = {_shown(row[0])}: the first column must "
                           f"increase strictly down the table")
             out.append(tuple(values))
@@ -415,8 +446,9 @@ class _Loader:
         system = _table(f"{self.path}: [system]", data.get("system", {}))
         _unknown(f"{self.path}: [system]", system, {"chutes"})
         n = system.get("chutes", 2)
-        if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_CHUTES:
-            self.fail(f"[system] chutes = {_shown(n)}: an integer 1..{MAX_CHUTES}")
+        if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= MAX_CHUTES:
+            self.fail(f"[system] chutes = {_shown(n)}: an integer 0..{MAX_CHUTES} (0: a free "
+                      "capsule, before deployment or after a cut-away)")
         params = self.parameters(data, n)
         stop_time, step = self.run(data)
         reference = self.reference(data)

@@ -1263,7 +1263,7 @@ def pack(params: Parameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     glob = np.array([float(getattr(getattr(params, p), n)) for p, n in _global_fields()])
     glob[G.solver_max_step] = params.internal_step   # what the risers need, if smaller
     chutes = np.array([[float(getattr(c, n)) for n, _, _ in ChuteParameters.declared()]
-                       for c in params.chutes])
+                       for c in params.chutes]).reshape(params.n_chutes, len(C))
     for row, chute in zip(chutes, params.chutes):   # the derived geometry
         row[C.area] = chute.reference_area
         row[C.D0] = chute.nominal_diameter
