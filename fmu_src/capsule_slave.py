@@ -251,10 +251,12 @@ class CapsuleParachutesSlave(Fmi2Slave):
         sim, cstep = self._sim, self._cstep
         where = f"fmi2DoStep from t = {current_time:.6g} s over {step_size:.6g} s"
         if code == cstep.BAD_INPUT:
-            bad = ", ".join(f"{v.name} = {value!r}" for v, value in
-                            zip(self._wind, self._wind_view().tolist()) if not np.isfinite(value))
-            self.log(f"{where}: the input {bad} is not finite; accepted finite numbers "
-                     f"[m/s, N, N.m]", Status.DISCARD)
+            bad = [(v, value) for v, value in zip(self._wind, self._wind_view().tolist())
+                   if not np.isfinite(value)]
+            kind = "wind input" if bad[0][0].name.startswith("wind.") else "load input"
+            shown = ", ".join(f"{v.name} = {value!r}" for v, value in bad)
+            self.log(f"{where}: the {kind} {shown} is not finite; accepted finite numbers "
+                     f"[{bad[0][0].unit}]", Status.DISCARD)
             return Status.DISCARD
         if code == cstep.TOO_MANY_SUBSTEPS:
             max_step, internal = sim.params.solver.max_step, sim.params.internal_step

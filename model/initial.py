@@ -25,6 +25,7 @@ with the centre of mass still at ``init.v_*``. Without rates the start is the
 equilibrium itself.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ import numpy as np
 from .choices import RiserModel
 from .layout import Q, S, attitude, body_count, positions, state_size, velocities
 from .outputs import evaluate_kernel
-from .workspace import W, workspace
+from .workspace import A, W, workspace
 from .parameters import G, ParameterError, Parameters
 
 
@@ -61,10 +62,12 @@ def quaternion_matrix(q) -> np.ndarray:
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def _rigid_frame(params: Parameters):
-    """A rigid capsule's initial R and body rates in NED, ω_n = R·ω."""
+def _rigid_frame(params: Parameters, angles=None):
+    """A rigid capsule's initial R and body rates in NED, ω_n = R·ω (at the Euler
+    ``angles`` (φ, θ, ψ) if given, else ``init.phi|theta|psi``)."""
     init = params.init
-    R = quaternion_matrix(euler_to_quaternion(init.phi, init.theta, init.psi))
+    angles = (init.phi, init.theta, init.psi) if angles is None else angles
+    R = quaternion_matrix(euler_to_quaternion(*angles))
     return R, R @ np.array([init.p, init.q, init.r])
 
 
@@ -111,23 +114,25 @@ def _assemble(params: Parameters, axes, lengths, rel_velocities, load: float = 0
     return x
 
 
-def _assemble_rigid(params, axes, lengths, rel_velocities, load) -> np.ndarray:
-    """:func:`_assemble` for a rigid capsule (see there)."""
+def _assemble_rigid(params, axes, lengths, rel_velocities, load, angles=None,
+                    confluence=None) -> np.ndarray:
+    """:func:`_assemble` for a rigid capsule (see there); at the Euler ``angles`` (φ, θ,
+    ψ) and with the confluence at ``confluence`` from the CG (NED) where given."""
     n = params.n_chutes
     harness = params.has_harness
     x = np.zeros(state_size(n, harness, True))
     count = body_count(n, harness)
     r, v = positions(x, count), velocities(x, count)
-    R, omega = _rigid_frame(params)
+    R, omega = _rigid_frame(params, angles)
     q = attitude(x, n, harness)
-    q[Q.quat_w:Q.quat_z + 1] = euler_to_quaternion(params.init.phi, params.init.theta,
-                                                    params.init.psi)
+    q[Q.quat_w:Q.quat_z + 1] = euler_to_quaternion(
+        *((params.init.phi, params.init.theta, params.init.psi) if angles is None else angles))
     q[Q.p:Q.r + 1] = params.init.p, params.init.q, params.init.r
     r[0, S.r_d] = -params.init.h
     ends = []
     masses, relative = [], []   # each body's velocity relative to the capsule's CG
     if harness:
-        offset = _confluence_offset(params, R, load)
+        offset = _confluence_offset(params, R, load) if confluence is None else confluence
         r[n + 1] = r[0] + offset
         ends = [offset] * n
         masses.append(params.harness.confluence_mass)
@@ -175,9 +180,7 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
     u = np.asarray(u, dtype=float)
     if params.init.equilibrium and model != RiserModel.LOCKED:
         if params.rigid_capsule:
-            raise ParameterError("init.equilibrium", True,
-                                 "false with capsule.model = 1 (rigid): the hang attitude's "
-                                 "solve is not there yet; give init.phi, init.theta")
+            return _equilibrium_rigid(params, u, t, axes, lengths)
         return _equilibrium(params, u, t, axes, lengths)
     x = _assemble(params, axes, lengths, rates)
     if params.has_harness:   # the legs stretched to carry the risers' pull
@@ -260,6 +263,86 @@ def _equilibrium(params, u, t, axes, lengths):
                              f"{np.max(np.abs(res)):.3g} m/s2 after the solve)")
     dirs, lens = unpack(sol.x)
     return _assemble(params, dirs, lens, _kicks(params, dirs, lens))
+
+
+def _equilibrium_rigid(params, u, t, axes, lengths):
+    """:func:`_equilibrium` with a rigid capsule: its hang attitude (roll and pitch; the
+    yaw stays ``init.psi``) and a harness's confluence are solved with the canopies'
+    directions and stretches, so that no body accelerates relative to the capsule and
+    the capsule does not turn (a least-squares root: the yaw moment is a residual too,
+    0 for a symmetric system; more residuals than unknowns)."""
+    from scipy.optimize import least_squares
+
+    n = params.n_chutes
+    glob, chutes, tables = params.packed
+    elastic = params.riser.model == RiserModel.ELASTIC
+    harness = params.has_harness
+    per = 3 if elastic else 2
+    zero = [np.zeros(3)] * n
+    work, acc, matrix = workspace(n)
+    scale = [max(c.riser_stiffness, 1.0) for c in params.chutes]
+    start = initial_state(dataclasses.replace(
+        params, init=dataclasses.replace(params.init, equilibrium=False)), u, t)
+    count = body_count(n, harness)
+    r0 = positions(start, count)
+    # the turn's residual as an acceleration at the attach points' distance
+    reach = max([1.0] + [float(np.linalg.norm(p)) for p in params.capsule.attach])
+    psi = params.init.psi
+
+    def unpack(z):
+        dirs, lens = [], []
+        for i in range(n):
+            a, b = z[per * i], z[per * i + 1]
+            dirs.append(np.array([a, b, -1.0]) / math.sqrt(1.0 + a * a + b * b))
+            lens.append(lengths[i] + (z[per * i + 2] / scale[i] if elastic else 0.0))
+        k = per * n
+        angles = (z[k], z[k + 1], psi)
+        confluence = np.array(z[k + 2:k + 5]) if harness else None
+        return dirs, lens, angles, confluence
+
+    def state(z):
+        dirs, lens, angles, confluence = unpack(z)
+        return _assemble_rigid(params, dirs, lens, zero, 0.0, angles, confluence)
+
+    def residual(z):
+        x = state(z)
+        evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix)
+        out = []
+        for i in range(n):
+            rel = acc[i + 1] - acc[0]
+            out.append(rel if elastic else _tangent(work[i, W.axis_n:W.axis_d + 1]) @ rel)
+        out.append(acc[n + 1 + A.angular] * reach)
+        if harness:
+            out.append(acc[n + 1] - acc[0])
+        return np.concatenate(out)
+
+    z0 = []
+    for i in range(n):
+        e = axes[i]
+        if e[2] >= 0.0:
+            raise ParameterError(f"chute[{i + 1}].init_flyout", math.degrees(math.acos(-e[2])),
+                                 "below 90 deg when init.equilibrium is true")
+        z0 += [e[0] / -e[2], e[1] / -e[2]]
+        if elastic:
+            z0.append(0.0)
+    if elastic:   # the stretches the start carries
+        tension = _rigid_tensions(params, start, u, t)
+        for i in range(n):
+            z0[per * i + 2] = max(tension[i], 0.0)
+    z0 += [params.init.phi, params.init.theta]
+    if harness:
+        z0 += list(r0[n + 1] - r0[0])
+    sol = least_squares(residual, np.array(z0, dtype=float), method="lm", xtol=1e-15,
+                        ftol=1e-15, gtol=1e-15, max_nfev=2000 * len(z0))
+    res = residual(sol.x)
+    if not np.all(np.isfinite(res)) or np.max(np.abs(res)) > 1e-8:
+        raise ParameterError("init.equilibrium", True,
+                             f"an equilibrium near the given init angles and attitude "
+                             f"(residual {np.max(np.abs(res)):.3g} m/s2 after the solve, the "
+                             "capsule's turn counted at its attach points)")
+    dirs, lens, angles, confluence = unpack(sol.x)
+    return _assemble_rigid(params, dirs, lens, _kicks(params, dirs, lens), 0.0, angles,
+                           confluence)
 
 
 def _kicks(params, dirs, lengths) -> list:

@@ -320,14 +320,17 @@ def _inertia(default: float, axes: str, principal: bool):
 @dataclass(frozen=True)
 class CapsuleParameters(_Group):
     """The load: a point mass carrying the riser attach point, or a rigid body with
-    attach points, a harness and aerodynamics of its own (``model``; :mod:`.capsule`)."""
+    attach points, a harness and aerodynamics of its own (``model``; :mod:`.capsule`).
+    A case file writes the ``aero_*`` keys in a ``[capsule.aero]`` table without their
+    prefix (``ref_area``, ``ref_length``, ``Cmq``, ``table``) and the attach points as
+    ``[[capsule.attach]]`` tables of ``x``, ``y``, ``z``."""
 
-    model: int = choice(CapsuleModel.POINT, "what the load is: point, a point mass at which "
-                        "every riser ends; rigid, a rigid body with attitude, attach points "
-                        "and its own aerodynamics")
     mass: float = real(20862.9 * LBM, "kg", "capsule (load) mass",
                        low=0.0, low_open=True, valid=(0.1, 1e6),
                        why="parachute loads weigh 100 g to 1000 t")
+    model: int = choice(CapsuleModel.POINT, "what the load is: point, a point mass at which "
+                        "every riser ends; rigid, a rigid body with attitude, attach points "
+                        "and its own aerodynamics")
     inertia_xx: float = _inertia(2.2e4, "Ixx", True)
     inertia_yy: float = _inertia(2.2e4, "Iyy", True)
     inertia_zz: float = _inertia(2.6e4, "Izz (about the symmetry axis)", True)
@@ -973,8 +976,8 @@ def _needs_rigid(params: "Parameters") -> None:
     if params.harness.legs:
         raise ParameterError("harness.legs", params.harness.legs, f"0 (no harness), or {rigid}")
     if params.capsule.aero_table:
-        raise ParameterError("capsule.aero_table_points", len(params.capsule.aero_table),
-                             f"0 (no capsule aerodynamics), or {rigid}")
+        raise ParameterError("capsule.aero_table", params.capsule.aero_table,
+                             f"no rows (no capsule aerodynamics), or {rigid}")
     for key in ("phi", "theta", "psi", "p", "q", "r"):
         if getattr(params.init, key) != 0.0:
             raise ParameterError(f"init.{key}", getattr(params.init, key), f"0, or {rigid}")
@@ -1011,8 +1014,15 @@ def _check_capsule(params: "Parameters") -> None:
     moments = np.linalg.eigvalsh(params.inertia)
     if not (moments[0] > 0.0 and moments[0] + moments[1] >= moments[2] * (1.0 - 1e-12)):
         c = params.capsule
+        # name what makes it impossible: the largest product of inertia, or the moment
+        # above the sum of the other two
+        products = {k: abs(getattr(c, f"inertia_{k}")) for k in ("xy", "xz", "yz")}
+        diagonal = {k: getattr(c, f"inertia_{k}") for k in ("xx", "yy", "zz")}
+        worst = max(diagonal, key=diagonal.get)
+        if 2.0 * diagonal[worst] <= sum(diagonal.values()) and max(products.values()) > 0.0:
+            worst = max(products, key=products.get)
         raise ParameterError(
-            "capsule.inertia_xx", c.inertia_xx,
+            f"capsule.inertia_{worst}", getattr(c, f"inertia_{worst}"),
             "an inertia tensor a body can have: positive principal moments, none above "
             "the sum of the other two (the tensor [[Ixx, -Ixy, -Ixz], [-Ixy, Iyy, -Iyz], "
             f"[-Ixz, -Iyz, Izz]] has the principal moments {', '.join(f'{m:.6g}' for m in moments)} kg m2)")

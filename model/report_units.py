@@ -44,6 +44,8 @@ UNITS = {
     "rad": ("Angle", {"rad": 1}, (("deg", DEG),)),
     "rad/s": ("AngularVelocity", {"rad": 1, "s": -1}, (("deg/s", DEG),)),
     "1/rad": ("PerAngle", {"rad": -1}, (("1/deg", 1.0 / DEG),)),
+    "kg.m2": ("MomentOfInertia", {"kg": 1, "m": 2}, (("slug.ft2", SLUG * FT**2),)),
+    "N.m": ("Torque", {"kg": 1, "m": 2, "s": -2}, (("lbf.ft", LBF * FT),)),
     "s": ("Time", {"s": 1}, ()),
     "1": ("Coefficient", {}, ()),
 }

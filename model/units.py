@@ -59,6 +59,7 @@ _KINDS = {
     "N.s/m": ("a damping coefficient", "lbf*s/ft"), "1/m": ("an inverse length", "1/ft"),
     "rad": ("an angle", "deg"), "rad/s": ("an angular rate", "deg/s"),
     "1/s": ("a rate", "1/s"), "1/rad": ("a coefficient per angle", "1/deg"),
+    "kg.m2": ("a moment of inertia", "slug*ft^2"), "N.m": ("a moment", "lbf*ft"),
 }
 
 

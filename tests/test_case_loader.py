@@ -80,7 +80,7 @@ v_d = "34.19 fps"
     ("[init]\nh = \"3 kg\"", "[init] h = 3 kg: kg is not a unit of a length in m"),
     ("[chute]\nalpha_trim = 13.33", "[chute] alpha_trim = 13.33: needs a unit (an angle in rad"),
     ("[chute.3]\nCA = 0.8", "[chute.3]: no such parachute"),
-    ("[system]\nchutes = 0", "[system] chutes = 0"),
+    ("[system]\nchutes = 17", "[system] chutes = 17"),
     ("[expected.x]\nfigure = \"q_start\"", "[expected.x]: figure and value are required"),
 ])
 def test_bad_case_files_name_the_key(tmp_path, text, message):
@@ -167,7 +167,7 @@ REPRODUCTIONS = [
     ('capsule = "heavy"', "[capsule]: expected a table (a [section] of keys), got heavy"),
     ('[[capsule]]\nmass = "1 lb"', "[capsule]: expected a table (a [section] of keys), got a list"),
     ('[init]\nequilibrium = "yes"', "[init] equilibrium = yes: must be true or false"),
-    ('[system]\nchutes = true', "[system] chutes = true: an integer 1..16"),
+    ('[system]\nchutes = true', "[system] chutes = true: an integer 0..16"),
     ('[windfield]\nprofile = [["0 ft", "1 ft/s", "0 ft/s"]]',
      "[windfield] profile[1]: expected a row of 4 values (h, n, e, d), got 3 values"),
     ('[windfield]\nprofile = ["0 ft"]', "[windfield] profile[1]: expected a row of 4 values"),

@@ -127,9 +127,10 @@ def test_report_units_are_the_si_values_converted_exactly(capsys, tmp_path, fmu)
     head_si, data_si = read_csv(si)
     head_rep, data_rep = read_csv(report)
     factors = {"s": 1.0, "m": FT, "m2": FT**2, "m/s": FT, "m/s2": FT, "N": LBF, "Pa": PSF,
-               "kg/m3": SLUG_PER_FT3, "rad": math.pi / 180.0, "1": 1.0}
+               "kg/m3": SLUG_PER_FT3, "rad": math.pi / 180.0, "rad/s": math.pi / 180.0,
+               "1": 1.0}
     names = {"s": "s", "m": "ft", "m2": "ft2", "m/s": "ft/s", "m/s2": "ft/s2", "N": "lbf",
-             "Pa": "psf", "kg/m3": "slug/ft3", "rad": "deg", "1": "1"}
+             "Pa": "psf", "kg/m3": "slug/ft3", "rad": "deg", "rad/s": "deg/s", "1": "1"}
     assert len(head_si) == len(head_rep) == 1 + len(output_names(2))
     for k, (a, b) in enumerate(zip(head_si, head_rep)):
         name, unit = a[:-1].split(" [")

@@ -8,7 +8,8 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from parafmu.model.outputs import output_names
-from parafmu.model.parameters import ChuteParameters, Parameters
+from parafmu.model.interface import INPUTS
+from parafmu.model.parameters import TABLES, ChuteParameters, Parameters
 
 from conftest import fmutool_check, mode
 
@@ -60,10 +61,10 @@ def test_variables_are_generated_from_the_parameter_object(description):
     for name, unit, _ in output_names(2):
         v = names.pop(name)
         assert v.causality == "output" and v.initial == "calculated" and v.unit == unit
-    for axis in "ned":
-        assert names.pop(f"wind.{axis}").causality == "input"
+    for name, _, _ in INPUTS:
+        assert names.pop(name).causality == "input"
     # what is left are the table parameters
-    assert names and all(n.startswith(("windfield.profile", "aero.table")) for n in names)
+    assert names and all(n.startswith(tuple(TABLES)) for n in names)
 
 
 def test_every_variable_is_described_and_every_real_has_a_unit(description):

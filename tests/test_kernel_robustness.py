@@ -332,7 +332,13 @@ def test_random_parameter_sets_keep_the_invariant():
             assert named in values or named in TABLES or result.name in (
                 "init.equilibrium",) or result.name.endswith("init_flyout") or (
                 result.name.endswith(("_disreef", ".CA", "_ratio"))
-                and f"{chute}.reef_stages" in values), (values, result)
+                and f"{chute}.reef_stages" in values) or (
+                # a rigid capsule's: its inertia tensor as a whole, its aerodynamics'
+                # reference values for a table
+                result.name.startswith("capsule.inertia")
+                and any(k.startswith("capsule.inertia") for k in values)) or (
+                result.name.startswith("capsule.aero_ref") and "capsule.aero_table" in values
+            ), (values, result)
     # the draws exercise all three outcomes
     assert all(count >= 10 for count in counts.values()), counts
 

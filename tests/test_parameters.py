@@ -64,7 +64,7 @@ def test_packed_arrays_follow_the_declarations():
     assert glob[G.capsule_mass] == 123.0
     assert chutes[:, C.area].tolist() == [10.0, 20.0]
     assert chutes[0, C.ref_length] == p.chutes[0].nominal_diameter and chutes[1, C.ref_length] == 3.0
-    assert tables.shape == (2, 1, 4) and np.isnan(tables).all()   # no rows in use
+    assert tables.shape == (4, 1, 4) and np.isnan(tables).all()   # no rows in use
 
 
 def test_profile_rows_must_increase_in_altitude():

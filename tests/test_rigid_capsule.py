@@ -278,9 +278,10 @@ def test_rigid_capsule_with_its_risers_at_the_cg_moves_like_the_point_capsule():
 
 @pytest.mark.parametrize("change, name", [
     (dict(capsule=dataclasses.replace(CapsuleParameters(), aero_table=((0.0, 1.0, 0.0, 0.0),))),
-     "capsule.aero_table_points"),
+     "capsule.aero_table"),
     (dict(init=dataclasses.replace(InitParameters(), theta=0.1)), "init.theta"),
-    (dict(capsule=rigid(inertia=(1000.0, 1000.0, 2500.0))), "capsule.inertia_xx"),
+    (dict(capsule=rigid(inertia=(1000.0, 1000.0, 2500.0))), "capsule.inertia_zz"),
+    (dict(capsule=rigid(inertia_xy=3e4)), "capsule.inertia_xy"),
     (dict(capsule=rigid(), riser=RiserParameters(model=2)), "riser.model"),
     (dict(capsule=rigid(), chutes=(dataclasses.replace(ChuteParameters(), attach=1),)),
      "chute[1].attach"),
@@ -289,3 +290,21 @@ def test_what_the_point_capsule_or_a_body_cannot_have_is_refused_by_name(change,
     with pytest.raises(ParameterError) as error:
         Parameters(**change)
     assert error.value.name == name
+
+
+@pytest.mark.parametrize("riser", [0, 1])
+def test_equilibrium_start_hangs_a_capsule_with_an_offset_attach_point_below_it(riser):
+    """Statics: the riser's line passes through the CG, so a capsule whose attach point
+    sits δ across and l above its CG (body axes) hangs pitched by atan(δ/l)."""
+    offset, height = 0.4, 1.6
+    chute = dataclasses.replace(ChuteParameters(), attach=1, init_flyout=0.05)
+    init = dataclasses.replace(InitParameters(), v_d=30.0, equilibrium=True)
+    params = Parameters(chutes=(chute,), init=init, riser=RiserParameters(model=riser),
+                        capsule=rigid(attach=((offset, 0.0, -height),)))
+    sim = Simulator(params)
+    y = dict(zip(sim.names, sim.y))
+    assert y["capsule.theta"] == pytest.approx(math.atan2(offset, height), abs=1e-9)
+    assert abs(y["capsule.phi"]) < 1e-9 and y["chute[1].flyout"] < 1e-9
+    # and it stays there: no body accelerates relative to another
+    run = sim.run(5.0, 0.05)
+    assert np.max(np.abs(run["capsule.theta"] - math.atan2(offset, height))) < 1e-8
