@@ -308,3 +308,39 @@ def test_equilibrium_start_hangs_a_capsule_with_an_offset_attach_point_below_it(
     # and it stays there: no body accelerates relative to another
     run = sim.run(5.0, 0.05)
     assert np.max(np.abs(run["capsule.theta"] - math.atan2(offset, height))) < 1e-8
+
+
+def harnessed(leg_stiffness):
+    """The hanging capsule with its riser on a 3-leg harness: legs of 2 m from attach
+    points 1 m across and 1 m above the CG, so that the confluence, the pivot, is
+    1 + √3 m above the CG (a light one, 10 g, to leave the legs' compliance alone)."""
+    params, q_bar = hanging(0.15, 0.0)
+    points = tuple((math.cos(a), math.sin(a), -1.0) for a in np.radians([0.0, 120.0, 240.0]))
+    from parafmu.model.parameters import HarnessParameters
+    chute = dataclasses.replace(params.chutes[0], attach=0)
+    return dataclasses.replace(
+        params, chutes=(chute,), capsule=dataclasses.replace(params.capsule, attach=points),
+        harness=HarnessParameters(legs=3, leg_length=2.0, leg_stiffness=leg_stiffness,
+                                  leg_damping=0.0, confluence_mass=0.01)), q_bar
+
+
+@pytest.mark.slow
+def test_a_harnessed_capsule_pivots_about_its_confluence_within_the_legs_compliance():
+    """With stiff legs the capsule hangs from the confluence as from an attach point
+    1 + √3 m above its CG: the pitch follows the planar reference with l = that height,
+    the difference falling as the legs' compliance 1/k (tenfold per decade)."""
+    errors = []
+    for stiffness in (1e6, 1e7):
+        params, q_bar = harnessed(stiffness)
+        run = Simulator(params).run(10.0, 0.05)
+        truth = ref.hanging_capsule_nonlinear(HANG["m0"], HANG["I_yy"], HANG["m1"], HANG["L"],
+                                              1.0 + math.sqrt(3.0), q_bar, HANG["S"],
+                                              HANG["CA"], HANG["CN_alpha"], G0, 0.15, 0.0,
+                                              run["time"])
+        errors.append(np.max(np.abs(run["capsule.theta"] - truth["theta"])))
+        # the legs carry the riser's pull between them
+        legs = sum(run[f"harness.leg[{k}].tension"] for k in (1, 2, 3))
+        assert np.all(legs > 0.0)
+    scale = np.max(np.abs(truth["theta"]))
+    assert errors[1] < 0.15 * errors[0]          # first order in the compliance
+    assert errors[1] < 0.05 * scale
