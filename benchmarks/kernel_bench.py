@@ -8,7 +8,15 @@ two scenarios of ``benchmarks/bench.py``:
 
 * ``descent``: the default system (two canopies, elastic risers), equilibrium start
   at 30 km, ``init.v_d`` = 10.42 m/s;
-* ``flyout``: case 7 (``cases/case07_flyout.toml``) with elastic risers, from 30 km.
+* ``flyout``: case 7 (``cases/case07_flyout.toml``) with elastic risers, from 30 km;
+
+and the rigid capsule (issue 26), its cost printed as a ratio to ``descent``, measured in
+the same process:
+
+* ``rigid``: ``descent`` with a rigid capsule (attitude, the two risers at attach points
+  1.2 m above the CG, the capsule's aerodynamics table), started 0.1 rad pitched;
+* ``harness``: ``rigid`` with its risers on a 3-leg harness (legs of 10^6 N/m, a 5 kg
+  confluence: the legs' bounce asks for RK4 substeps of about 2.6 ms, four per step).
 
 The simulator is built outside the timing (initial state, workspace); each timing is
 the best of ``--repeat`` runs after one warm-up run (compilation), printed as µs per
@@ -49,7 +57,22 @@ def scenarios():
                                         "riser.model": RiserModel.ELASTIC, "init.equilibrium": True})
     flyout = load_case(ROOT / "cases" / "case07_flyout.toml")
     flyout = flyout.params.with_values({"riser.model": RiserModel.ELASTIC, "init.h": 30000.0})
-    return [("descent", descent), ("flyout", flyout)]
+    return [("descent", descent), ("flyout", flyout)] + rigid_scenarios(descent)
+
+
+def rigid_scenarios(descent):
+    """The rigid capsule's scenarios (see the module text), from ``descent``."""
+    import math
+    points = tuple((1.0 * math.cos(a), 1.0 * math.sin(a), -1.2)
+                   for a in (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0))
+    values = {"capsule.model": 1, "capsule.attach": points, "init.equilibrium": False,
+              "init.theta": 0.1, "capsule.aero_ref_area": 19.6, "capsule.aero_ref_length": 5.0,
+              "capsule.aero_Cmq": -0.2,
+              "capsule.aero_table": ((0.0, 1.3, 0.0, 0.0), (0.5, 1.2, 0.2, -0.1),
+                                     (math.pi, 0.9, 0.0, 0.0))}
+    rigid = descent.with_values({**values, "chute[1].attach": 1, "chute[2].attach": 2})
+    harness = descent.with_values({**values, "harness.legs": 3})
+    return [("rigid", rigid), ("harness", harness)]
 
 
 def time_run(params, repeat: int) -> float:
@@ -201,10 +224,14 @@ def main(argv=None) -> int:
                         help="also time the FMU's compiled step as a host calls it")
     args = parser.parse_args(argv)
     steps = int(round(STOP / STEP))
+    point = None
     for name, params in scenarios():
         seconds = time_run(params, args.repeat)
+        point = seconds if name == "descent" else point
         line = (f"{name:8s} {seconds * 1e3:8.2f} ms for {steps} steps = "
                 f"{seconds / steps * 1e6:6.3f} us/step (best of {args.repeat})")
+        if params.rigid_capsule:
+            line += f", {seconds / point:.2f} x descent's"
         if args.profile:
             parts = profile(params, args.repeat)
             line += "; " + ", ".join(f"{k} {v:.0f} ns/call" for k, v in parts.items())

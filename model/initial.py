@@ -210,6 +210,42 @@ def _carrying_lengths(params, x, u, t) -> list:
             for i, c in enumerate(params.chutes)]
 
 
+def _canopies_of(z, lengths, scale, elastic):
+    """The canopies' riser directions and lengths of the unknowns z (per canopy the
+    riser's horizontal slopes a, b, e ∝ (a, b, −1), and with elastic risers its tension
+    over its stiffness); the rest of z after them."""
+    per = 3 if elastic else 2
+    dirs, lens = [], []
+    for i in range(len(lengths)):
+        a, b = z[per * i], z[per * i + 1]
+        dirs.append(np.array([a, b, -1.0]) / math.sqrt(1.0 + a * a + b * b))
+        lens.append(lengths[i] + (z[per * i + 2] / scale[i] if elastic else 0.0))
+    return dirs, lens, z[per * len(lengths):]
+
+
+def _canopy_guess(axes, tensions, elastic) -> list:
+    """The canopies' unknowns at the given directions (and riser tensions)."""
+    z0 = []
+    for i, e in enumerate(axes):
+        if e[2] >= 0.0:
+            raise ParameterError(f"chute[{i + 1}].init_flyout", math.degrees(math.acos(-e[2])),
+                                 "below 90 deg when init.equilibrium is true")
+        z0 += [e[0] / -e[2], e[1] / -e[2]]
+        if elastic:
+            z0.append(max(tensions[i], 0.0))
+    return z0
+
+
+def _relative_accelerations(n, acc, work, elastic) -> list:
+    """Each canopy's acceleration relative to the capsule (rigid risers: the two parts
+    across the riser; the part along it vanishes by the constraint)."""
+    out = []
+    for i in range(n):
+        rel = acc[i + 1] - acc[0]
+        out.append(rel if elastic else _tangent(work[i, W.axis_n:W.axis_d + 1]) @ rel)
+    return out
+
+
 def _equilibrium(params, u, t, axes, lengths):
     # imported here: hosts that never ask for an equilibrium start need not load scipy
     from scipy.optimize import root
@@ -217,51 +253,27 @@ def _equilibrium(params, u, t, axes, lengths):
     n = params.n_chutes
     glob, chutes, tables = params.packed
     elastic = params.riser.model == RiserModel.ELASTIC
-    per = 3 if elastic else 2
     zero = [np.zeros(3)] * n
     work, acc, matrix = workspace(n)
     scale = [max(c.riser_stiffness, 1.0) for c in params.chutes]
 
-    def unpack(z):
-        dirs, lens = [], []
-        for i in range(n):
-            a, b = z[per * i], z[per * i + 1]
-            e = np.array([a, b, -1.0]) / math.sqrt(1.0 + a * a + b * b)
-            dirs.append(e)
-            lens.append(lengths[i] + (z[per * i + 2] / scale[i] if elastic else 0.0))
-        return dirs, lens
-
     def residual(z):
-        dirs, lens = unpack(z)
+        dirs, lens, _ = _canopies_of(z, lengths, scale, elastic)
         x = _assemble(params, dirs, lens, zero)
         evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix)
-        out = []
-        for i in range(n):
-            rel = acc[i + 1] - acc[0]
-            # rigid risers: the along-riser part vanishes by the constraint, keep two
-            out.append(rel if elastic else _tangent(work[i, W.axis_n:W.axis_d + 1]) @ rel)
-        return np.concatenate(out)
+        return np.concatenate(_relative_accelerations(n, acc, work, elastic))
 
-    z0 = []
-    for i in range(n):
-        e = axes[i]
-        if e[2] >= 0.0:
-            raise ParameterError(f"chute[{i + 1}].init_flyout", math.degrees(math.acos(-e[2])),
-                                 "below 90 deg when init.equilibrium is true")
-        z0 += [e[0] / -e[2], e[1] / -e[2]]
-        if elastic:
-            z0.append(0.0)
-    if elastic:  # start the stretches at the tensions rigid risers would carry
-        tension = _rigid_tensions(params, _assemble(params, axes, lengths, zero), u, t)
-        for i in range(n):
-            z0[per * i + 2] = max(tension[i], 0.0)
-    sol = root(residual, np.array(z0), method="hybr", options={"xtol": 1e-14})
+    # elastic: start the stretches at the tensions rigid risers would carry
+    tension = (_rigid_tensions(params, _assemble(params, axes, lengths, zero), u, t)
+               if elastic else None)
+    sol = root(residual, np.array(_canopy_guess(axes, tension, elastic)), method="hybr",
+               options={"xtol": 1e-14})
     res = residual(sol.x)
     if not np.all(np.isfinite(res)) or np.max(np.abs(res)) > 1e-8:
         raise ParameterError("init.equilibrium", True,
                              f"an equilibrium near the given init angles (residual "
                              f"{np.max(np.abs(res)):.3g} m/s2 after the solve)")
-    dirs, lens = unpack(sol.x)
+    dirs, lens, _ = _canopies_of(sol.x, lengths, scale, elastic)
     return _assemble(params, dirs, lens, _kicks(params, dirs, lens))
 
 
@@ -277,59 +289,32 @@ def _equilibrium_rigid(params, u, t, axes, lengths):
     glob, chutes, tables = params.packed
     elastic = params.riser.model == RiserModel.ELASTIC
     harness = params.has_harness
-    per = 3 if elastic else 2
     zero = [np.zeros(3)] * n
     work, acc, matrix = workspace(n)
     scale = [max(c.riser_stiffness, 1.0) for c in params.chutes]
     start = initial_state(dataclasses.replace(
         params, init=dataclasses.replace(params.init, equilibrium=False)), u, t)
-    count = body_count(n, harness)
-    r0 = positions(start, count)
+    r0 = positions(start, body_count(n, harness))
     # the turn's residual as an acceleration at the attach points' distance
     reach = max([1.0] + [float(np.linalg.norm(p)) for p in params.capsule.attach])
-    psi = params.init.psi
-
-    def unpack(z):
-        dirs, lens = [], []
-        for i in range(n):
-            a, b = z[per * i], z[per * i + 1]
-            dirs.append(np.array([a, b, -1.0]) / math.sqrt(1.0 + a * a + b * b))
-            lens.append(lengths[i] + (z[per * i + 2] / scale[i] if elastic else 0.0))
-        k = per * n
-        angles = (z[k], z[k + 1], psi)
-        confluence = np.array(z[k + 2:k + 5]) if harness else None
-        return dirs, lens, angles, confluence
 
     def state(z):
-        dirs, lens, angles, confluence = unpack(z)
-        return _assemble_rigid(params, dirs, lens, zero, 0.0, angles, confluence)
+        dirs, lens, rest = _canopies_of(z, lengths, scale, elastic)
+        confluence = np.array(rest[2:5]) if harness else None
+        return dirs, lens, (rest[0], rest[1], params.init.psi), confluence
 
     def residual(z):
-        x = state(z)
+        dirs, lens, angles, confluence = state(z)
+        x = _assemble_rigid(params, dirs, lens, zero, 0.0, angles, confluence)
         evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix)
-        out = []
-        for i in range(n):
-            rel = acc[i + 1] - acc[0]
-            out.append(rel if elastic else _tangent(work[i, W.axis_n:W.axis_d + 1]) @ rel)
+        out = _relative_accelerations(n, acc, work, elastic)
         out.append(acc[n + 1 + A.angular] * reach)
         if harness:
             out.append(acc[n + 1] - acc[0])
         return np.concatenate(out)
 
-    z0 = []
-    for i in range(n):
-        e = axes[i]
-        if e[2] >= 0.0:
-            raise ParameterError(f"chute[{i + 1}].init_flyout", math.degrees(math.acos(-e[2])),
-                                 "below 90 deg when init.equilibrium is true")
-        z0 += [e[0] / -e[2], e[1] / -e[2]]
-        if elastic:
-            z0.append(0.0)
-    if elastic:   # the stretches the start carries
-        tension = _rigid_tensions(params, start, u, t)
-        for i in range(n):
-            z0[per * i + 2] = max(tension[i], 0.0)
-    z0 += [params.init.phi, params.init.theta]
+    tension = _rigid_tensions(params, start, u, t) if elastic else None
+    z0 = _canopy_guess(axes, tension, elastic) + [params.init.phi, params.init.theta]
     if harness:
         z0 += list(r0[n + 1] - r0[0])
     sol = least_squares(residual, np.array(z0, dtype=float), method="lm", xtol=1e-15,
@@ -340,7 +325,7 @@ def _equilibrium_rigid(params, u, t, axes, lengths):
                              f"an equilibrium near the given init angles and attitude "
                              f"(residual {np.max(np.abs(res)):.3g} m/s2 after the solve, the "
                              "capsule's turn counted at its attach points)")
-    dirs, lens, angles, confluence = unpack(sol.x)
+    dirs, lens, angles, confluence = state(sol.x)
     return _assemble_rigid(params, dirs, lens, _kicks(params, dirs, lens), 0.0, angles,
                            confluence)
 
