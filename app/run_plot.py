@@ -5,13 +5,45 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-#: (title, y-axis label, columns: a name, or a pattern over the canopies ``{i}``)
+#: (title, y-axis label, columns: a name, a tuple of names, or a pattern over the
+#: canopies ``{i}`` or the harness legs ``{k}``)
 PANELS = (
     ("Altitude of the capsule", "altitude", "h"),
     ("Descent rate of the capsule", "descent rate (Down velocity)", "capsule.v_d"),
     ("Riser angle from the vertical (flyout angle)", "flyout angle", "chute[{i}].flyout"),
     ("Riser tension", "tension", "chute[{i}].tension"),
 )
+#: The panels of a rigid capsule (``capsule.model = rigid``), after those; a harness's
+#: leg tensions too.
+RIGID_PANELS = (
+    ("Capsule attitude (3-2-1 Euler angles)", "angle",
+     ("capsule.phi", "capsule.theta", "capsule.psi")),
+    ("Capsule hang angle and total angle of attack", "angle",
+     ("capsule.tilt", "capsule.alpha_total")),
+)
+LEG_PANEL = ("Harness leg tension", "tension", "harness.leg[{k}].tension")
+
+
+def panels(table) -> list:
+    """The panels of a run's table: every run's, less the canopies' without canopies,
+    plus a rigid capsule's attitude and a harness's legs."""
+    n = table.attrs["n_chutes"]
+    chosen = [p for p in PANELS if n > 0 or "{i}" not in p[2]]
+    if table.attrs.get("rigid_capsule"):
+        chosen += list(RIGID_PANELS)
+        if table.attrs.get("harness_legs"):
+            chosen.append(LEG_PANEL)
+    return chosen
+
+
+def _columns(pattern, table) -> list[str]:
+    if isinstance(pattern, tuple):
+        return list(pattern)
+    if "{i}" in pattern:
+        return [pattern.format(i=i) for i in range(1, table.attrs["n_chutes"] + 1)]
+    if "{k}" in pattern:
+        return [pattern.format(k=k) for k in range(1, table.attrs["harness_legs"] + 1)]
+    return [pattern]
 
 
 def time_window(text: str, stop_time: float) -> tuple[float, float]:
@@ -35,7 +67,8 @@ def time_window(text: str, stop_time: float) -> tuple[float, float]:
 
 
 def plot_histories(table, path, title: str = "", window=None) -> Path:
-    """Draw altitude, descent rate, each canopy's flyout angle and riser tension
+    """Draw altitude, descent rate, each canopy's flyout angle and riser tension (and a
+    rigid capsule's attitude, hang angle, angle of attack and harness legs: :func:`panels`)
     against time from a results ``table`` (see :mod:`.results`) into ``path`` (PNG).
 
     The units are the table's (``table.attrs["units"]``); a touchdown is marked.
@@ -52,14 +85,17 @@ def plot_histories(table, path, title: str = "", window=None) -> Path:
             raise ValueError(f"--window {window[0]:g}:{window[1]:g}: no results in that "
                              "time (the run ended before it)")
     units = table.attrs["units"]
-    n = table.attrs["n_chutes"]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
-    for ax, (heading, label, pattern) in zip(axes.flat, PANELS):
-        names = [pattern.format(i=i) for i in range(1, n + 1)] if "{i}" in pattern \
-            else [pattern]
+    chosen = panels(table)
+    rows = (len(chosen) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.75 * rows), sharex=True, squeeze=False)
+    for ax in axes.flat[len(chosen):]:
+        ax.set_visible(False)
+    for ax, (heading, label, pattern) in zip(axes.flat, chosen):
+        names = _columns(pattern, table)
         for name in names:
             ax.plot(table["time"], table[name],
-                    label=name.split(".")[0] if len(names) > 1 else None)
+                    label=(name if isinstance(pattern, tuple) else name.split(".")[0])
+                    if len(names) > 1 else None)
         ax.set_title(heading)
         _readable_limits(ax, table[names].to_numpy())
         ax.set_ylabel(f"{label} [{units[names[0]]}]")

@@ -344,3 +344,22 @@ def test_a_harnessed_capsule_pivots_about_its_confluence_within_the_legs_complia
     scale = np.max(np.abs(truth["theta"]))
     assert errors[1] < 0.15 * errors[0]          # first order in the compliance
     assert errors[1] < 0.05 * scale
+
+
+@pytest.mark.parametrize("chutes, rigid_model, legs, expected", [
+    (2, False, 0, ["Altitude", "Descent rate", "Riser angle", "Riser tension"]),
+    (0, True, 0, ["Altitude", "Descent rate", "Capsule attitude", "Capsule hang angle"]),
+    (3, True, 3, ["Altitude", "Descent rate", "Riser angle", "Riser tension",
+                  "Capsule attitude", "Capsule hang angle", "Harness leg tension"]),
+])
+def test_the_run_plot_draws_what_the_system_has(chutes, rigid_model, legs, expected):
+    import pandas as pd
+
+    from parafmu.app.run_plot import _columns, panels
+    table = pd.DataFrame()
+    table.attrs.update(n_chutes=chutes, rigid_capsule=rigid_model, harness_legs=legs)
+    chosen = panels(table)
+    assert [next(e for e in expected if title.startswith(e)) for title, _, _ in chosen] \
+        == expected
+    if legs:
+        assert _columns(chosen[-1][2], table) == [f"harness.leg[{k}].tension" for k in (1, 2, 3)]
