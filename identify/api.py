@@ -46,8 +46,9 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
     case : parafmu.model.cases.Case
         The model: its parameters (start values of the free ones) and its step.
     free : list of str
-        Free parameters: ``chute.X`` (all canopies), ``chute[i].X``, ``group.X``,
-        ``bias.SIGNAL`` (see :mod:`parafmu.identify.free`).
+        Free parameters: ``chute.X`` (all canopies), ``chute[i].X``, ``group.X``
+        (``capsule.inertia_yy`` of a rigid capsule), table cells
+        (``capsule.attach[1].z``), ``bias.SIGNAL`` (see :mod:`parafmu.identify.free`).
     method : {"oe", "ee"}
         Output-error maximum likelihood, or equation-error least squares.
     start : {"auto", "ee", "case"}
@@ -78,9 +79,11 @@ def identify(test: TestData, case, free, *, method: str = "oe", start: str = "au
     Raises
     ------
     ValueError
-        An unknown free parameter or option, data that do not fit the model
-        (:class:`parafmu.identify.DataError`), equation error asked for where it does
-        not apply.
+        An unknown free parameter or option, one the model does not use (a rigid
+        capsule's on a point capsule: :mod:`parafmu.identify.capsule`), data that do
+        not fit the model (:class:`parafmu.identify.DataError`: also a signal the model
+        holds at zero, a point capsule's attitude), equation error asked for where it
+        does not apply.
     """
     if method not in ("oe", "ee"):
         raise ValueError(f"method = {method!r}: accepted oe (output error) or ee "

@@ -188,7 +188,8 @@ def add_parsers(sub) -> None:
                         "test in order (each drop's initial state)")
     p.add_argument("--free", required=True, metavar="A,B,...",
                    help="free parameters: chute.X (all canopies), chute[i].X, group.X "
-                        "(e.g. init.v_e), bias.SIGNAL")
+                        "(e.g. init.v_e, capsule.inertia_yy), TABLE[k].COLUMN (e.g. "
+                        "capsule.attach[1].z), bias.SIGNAL")
     p.add_argument("--method", choices=("oe", "ee"), default="oe",
                    help="oe: output-error maximum likelihood (default); ee: equation error")
     p.add_argument("--start", choices=("auto", "ee", "case"), default="auto",

@@ -90,6 +90,18 @@ def check_signals(test: TestData, n_chutes: int) -> None:
             raise DataError(f"{test.source}: column {name}: no samples (all empty or NaN)")
 
 
+def check_model_signals(test: TestData, params) -> None:
+    """Raise :class:`DataError` if a signal is an output the model ``params`` holds at
+    zero: a rigid capsule's attitude, rates, aerodynamics or attach loads on a point
+    capsule, an attach point or harness leg the case does not have
+    (:func:`parafmu.identify.capsule.signal_problem`)."""
+    from .capsule import signal_problem
+    for name in test.signals:
+        problem = signal_problem(params, name)
+        if problem:
+            raise DataError(f"{test.source}: column {name}: {problem}")
+
+
 def _outputs_hint(n_chutes: int) -> str:
     names = [name for name, _, _ in output_names(n_chutes)]
     return "accepted: " + ", ".join(names[:6]) + f", … ({len(names)} in all)"

@@ -12,7 +12,12 @@ A free parameter is written as
   with the measurement;
 * ``TABLE[k].COLUMN``: a cell of a row the case's table has, e.g.
   ``windfield.profile[3].e`` (the wind along the descent as nuisance parameters: see
-  :func:`parafmu.identify.wind_nuisance`) or ``aero.table[2].CN``.
+  :func:`parafmu.identify.wind_nuisance`) or ``aero.table[2].CN``;
+* a rigid capsule's inertia ``capsule.inertia_yy``, attach geometry
+  ``capsule.attach[1].z`` and aerodynamics ``capsule.aero_Cmq``,
+  ``capsule.aero_table[2].Cm``: refused, with the reason, where the case's model does
+  not use them (a point capsule, an attach row no riser ends at, no aerodynamic table:
+  :mod:`.capsule`).
 
 Any *real* parameter declared in :mod:`parafmu.model.parameters` may be freed (the
 names are read from the declarations, so a parameter added there is free-able at
@@ -28,6 +33,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import capsule
 from ..model.parameters import (GROUPS, TABLE_VALID, TABLES, ChuteParameters, Parameters,
                                 table_rows)
 
@@ -106,8 +112,10 @@ def accepted_names(params: Parameters) -> str:
     """The forms a free parameter may take, with examples, for error messages."""
     chute = ", ".join(sorted(_real_fields(ChuteParameters))[:6])
     return (f"chute.X (all canopies) or chute[1..{params.n_chutes}].X with X a real canopy "
-            f"parameter ({chute}, …), group.X for capsule, init, … (e.g. init.v_e), or "
-            f"bias.SIGNAL for a measured signal (e.g. bias.capsule.a_d)")
+            f"parameter ({chute}, …), group.X for capsule, init, … (e.g. init.v_e, "
+            f"capsule.inertia_yy of a rigid capsule), TABLE[k].COLUMN for a table cell "
+            f"(e.g. capsule.attach[1].z), or bias.SIGNAL for a measured signal (e.g. "
+            f"bias.capsule.a_d)")
 
 
 def resolve(params: Parameters, names, signals=(), bounds=None) -> list[Free]:
@@ -178,6 +186,21 @@ def table_cell(name: str):
 
 
 def _one(params: Parameters, name: str, signals: set) -> Free:
+    # a capsule's parameter the model does not use is refused first (a point capsule's
+    # tables have no rows: the reason is its model, not the row count)
+    problem = capsule.parameter_problem(params, name)
+    if problem:
+        raise ValueError(f"free parameter {name}: {problem}")
+    free = _declared(params, name, signals)
+    if name in capsule.POSITIVE_WITH_TABLE and params.capsule.aero_table:
+        # the coefficients' reference: the model refuses 0 with a table
+        low = max(free.low, 1e-9 * max(1.0, abs(free.start)))
+        free = Free(free.name, free.targets, None, free.unit, free.start, low, free.high)
+    return free
+
+
+def _declared(params: Parameters, name: str, signals: set) -> Free:
+    """The free parameter ``name`` with its declared unit, start value and bounds."""
     cell = table_cell(name)
     if cell is not None:
         table, row, column = cell

@@ -5,6 +5,13 @@ run) is run from t = 0 to the last sample at the case's communication step; each
 signal is read at its own sample times by linear interpolation (exact on the step
 grid, where synthetic sensors sample). A bias parameter adds to its signal.
 
+Angles on a circle (:data:`CIRCULAR`: a rigid capsule's roll ``capsule.phi`` and yaw
+``capsule.psi`` and a canopy's azimuth, each in (−π, π]) are compared modulo 2π: the
+model's history is unwrapped before it is interpolated, and its value at a sample is
+taken within π of the measurement, so that a yaw through ±π or a measurement noisy
+across it leaves a residual of the noise, not of 2π; their sensitivities are the
+differences wrapped likewise.
+
 Output sensitivities are central differences,
 
     ∂y/∂θ_j ≈ [y(θ + h_j e_j) − y(θ − h_j e_j)] / (2 h_j),   h_j = δ·max(|θ_j|, 1),
@@ -24,17 +31,20 @@ from __future__ import annotations
 
 import concurrent.futures as futures
 import dataclasses
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..model.parameters import ParameterError, Parameters, table_rows
 from ..model.simulation import DomainError, Simulator
-from .data import TestData
+from .data import TestData, check_model_signals
 from .free import Free, FreeVectors, table_cell
 
 #: Relative step of the central differences.
 DELTA = 1e-4
+#: Outputs that are angles on a circle, (−π, π] (compared modulo 2π).
+CIRCULAR = re.compile(r"^(capsule\.phi|capsule\.psi|chute\[\d+\]\.azimuth)$")
 #: The pools a problem may run its simulations in.
 EXECUTORS = ("threads", "processes", "serial")
 
@@ -83,6 +93,20 @@ def with_cells(params: Parameters, cells: dict) -> Parameters:
     return params
 
 
+def wrapped(angle):
+    """``angle`` [rad] brought into [−π, π)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def at_times(times, run: dict, name: str) -> np.ndarray:
+    """Signal ``name`` of a run (``time`` and the outputs on the step grid) at ``times``
+    by linear interpolation, an angle on a circle unwrapped first."""
+    values = run[name]
+    if CIRCULAR.match(name):
+        values = np.unwrap(values)
+    return np.interp(times, run["time"], values)
+
+
 @dataclass
 class Predicted:
     """The model's signals at the samples: name → values (one per sample)."""
@@ -111,6 +135,7 @@ class Problem(FreeVectors):
                  executor: str = "serial", workers: int = 2):
         if executor not in EXECUTORS:
             raise ValueError(f"executor = {executor!r}: accepted {', '.join(EXECUTORS)}")
+        check_model_signals(test, params)
         self.params, self.free, self.test, self.step = params, free, test, step
         self.signals = test.names
         self.times = {n: test.samples(n)[0] for n in self.signals}
@@ -141,7 +166,10 @@ class Problem(FreeVectors):
     # -- runs -------------------------------------------------------------------------
 
     def _sample(self, run: dict, theta) -> Predicted:
-        out = {n: np.interp(self.times[n], run["time"], run[n]) for n in self.signals}
+        out = {n: at_times(self.times[n], run, n) for n in self.signals}
+        for n in self.signals:
+            if CIRCULAR.match(n):    # the turn nearest the measurement
+                out[n] = self.measured[n] + wrapped(out[n] - self.measured[n])
         for f, v in zip(self.free, theta):
             if f.is_bias:
                 out[f.signal] = out[f.signal] + v
@@ -221,8 +249,8 @@ class Problem(FreeVectors):
         for k, (j, width) in enumerate(points):
             up, down = runs[1 + 2 * k], runs[2 + 2 * k]
             for n in self.signals:
-                sens[n][:, j] = (np.interp(self.times[n], up["time"], up[n])
-                                 - np.interp(self.times[n], down["time"], down[n])) / width
+                change = at_times(self.times[n], up, n) - at_times(self.times[n], down, n)
+                sens[n][:, j] = (wrapped(change) if CIRCULAR.match(n) else change) / width
         for j, f in enumerate(self.free):
             if f.is_bias:
                 sens[f.signal][:, j] = 1.0

@@ -122,7 +122,18 @@ def simulate_test(case, sensors: list[Sensor], seed: int, *, turbulence: float =
     -------
     TestData
         The sampled signals (rows where some sensor samples).
+
+    Raises
+    ------
+    ValueError
+        A sensor of an output the case holds at zero (a point capsule's attitude:
+        :func:`parafmu.identify.capsule.signal_problem`).
     """
+    from .capsule import signal_problem
+    for sensor in sensors:
+        problem = signal_problem(case.params, sensor.signal)
+        if problem:
+            raise ValueError(f"sensor {sensor.signal}: {problem}")
     noise_rng, turbulence_rng = seed_streams(seed)
     wind = turbulence_input(case, turbulence, turbulence_rng) if turbulence else None
     if fmu is None:   # as parafmu run does (identify may not import app: layers go down)
