@@ -47,8 +47,9 @@ geometric, from the riser; wind, from the canopy's velocity relative to the case
 wind field — turbulence unknown to it); q is ``aero.q_fixed`` or
 ½ρ|v_rel|² with ρ from the case's atmosphere at the canopy. Canopies not tracked are
 taken to be where the tracked ones are (exact for the merged canopies of case 6).
-Added and enclosed air mass and the capsule's aerodynamics are neglected: these are
-start values, refined by output error.
+Added and enclosed air mass, the capsule's aerodynamics and a rigid capsule's attach
+offset and rotation (the canopy taken at a_L + L ë from the CG) are neglected: these
+are start values, refined by output error.
 """
 
 from __future__ import annotations

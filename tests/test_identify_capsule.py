@@ -149,6 +149,36 @@ def test_a_yaw_through_pi_is_compared_modulo_2_pi(drop):
     assert est.noise_std["capsule.psi"] == pytest.approx(yaw.sigma, rel=0.1)
 
 
+#: The capsule's own aerodynamics (a 4 m heat shield): (alpha_T, C_A, C_N, C_m) rows.
+CAPSULE_AERO = dict(aero_table=((0.0, 1.3, 0.0, 0.0), (0.35, 1.25, 0.1, -0.06),
+                                (0.7, 1.1, 0.2, -0.12), (1.2, 0.8, 0.3, -0.15)),
+                    aero_ref_area=12.6, aero_ref_length=4.0, aero_Cmq=-0.3)
+
+
+def test_the_capsules_pitch_damping_is_recovered_with_its_inertia(drop, fmu_factory):
+    """The drop with the physical (wind-angle) aerodynamics and the capsule's own, at
+    its terminal 15.3 m/s: the capsule's C_mq (-0.3) and inertia from 10 % and 100 %
+    off (measured: C_mq -0.3042 +- 0.0022, 0.73 %; I_yy 0.053 %, correlated -0.957
+    with C_N_alphadot, which the wind-angle swing leaves at 11 %: the warning)."""
+    case, sensors, _ = drop
+    params = dataclasses.replace(
+        case.params, capsule=dataclasses.replace(case.params.capsule, **CAPSULE_AERO),
+        aero=dataclasses.replace(case.params.aero, angle=0, q_fixed=0.0))
+    truth = dataclasses.replace(case, params=params.with_values({"init.v_d": 15.3}))
+    run = truth_run(truth, fmu_factory(1))
+    assert run["capsule.v_d"][-1] == pytest.approx(15.3, abs=0.05)      # terminal
+    assert np.degrees(run["capsule.alpha_total"].max()) > 10.0            # it rocks
+    test = add_noise(run, sensors, case.step, np.random.default_rng(0))
+    free = ["capsule.inertia_yy", "capsule.aero_Cmq", "chute.CN_alpha", "chute.CN_alphadot"]
+    start = truth.params.with_values({"capsule.inertia_yy": 3300.0, "capsule.aero_Cmq": 0.0,
+                                      "chute[1].CN_alpha": 0.5, "chute[1].CN_alphadot": 0.2})
+    est = identify(test, dataclasses.replace(truth, params=start), free, start="case")
+    assert est.converged
+    expected = np.array([TRUE_IYY, -0.3, 0.6, 0.1])
+    assert np.all(np.abs(est.values - expected) < 3 * est.std), (est.values, est.std)
+    assert est.std[0] < 1e-3 * TRUE_IYY and est.std[1] < 0.01 * 0.3
+
+
 # ---------------------------------------------------------------------------------
 # What can be freed and measured, and the errors
 # ---------------------------------------------------------------------------------
@@ -216,6 +246,10 @@ def test_a_point_capsules_attitude_is_no_measurement(drop):
                                         r"this model: no riser or harness leg ends at "
                                         r"capsule.attach\[2\]"):
         identify(loads, case, ["capsule.inertia_yy"], start="case")
+    used = Sensor("capsule.attach[1].force_x", 50.0, 50.0)     # the riser's load cell
+    cell = add_noise(run, [used], case.step, np.random.default_rng(7))
+    problem = Problem(case.params, resolve(case.params, FREE), cell, case.step)
+    assert problem.signals == ["capsule.attach[1].force_x"]
 
 
 @pytest.mark.slow
