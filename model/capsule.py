@@ -78,7 +78,7 @@ def harness_legs(glob):
     return int(glob[G.harness_legs])
 
 
-@inline
+@kernel
 def dcm(w, x, y, z):
     """R(q) of the quaternion (w, x, y, z), normalised: nine floats, row by row."""
     s = 2.0 / (w * w + x * x + y * y + z * z)
@@ -87,26 +87,26 @@ def dcm(w, x, y, z):
             s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y))
 
 
-@inline
+@kernel
 def _rotate(R, a, b, c):
     """R·(a, b, c)."""
     return (R[0] * a + R[1] * b + R[2] * c, R[3] * a + R[4] * b + R[5] * c,
             R[6] * a + R[7] * b + R[8] * c)
 
 
-@inline
+@kernel
 def _rotate_back(R, a, b, c):
     """Rᵀ·(a, b, c)."""
     return (R[0] * a + R[3] * b + R[6] * c, R[1] * a + R[4] * b + R[7] * c,
             R[2] * a + R[5] * b + R[8] * c)
 
 
-@inline
+@kernel
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@inline
+@kernel
 def _attitude(X, r, n, glob):
     """R (nine floats) and the body rates (p, q, r) of the capsule in row r of X."""
     at = attitude_start(n, harness_legs(glob) > 0)
@@ -115,7 +115,7 @@ def _attitude(X, r, n, glob):
     return R, X[r, at + Q.p], X[r, at + Q.q], X[r, at + Q.r]
 
 
-@inline
+@kernel
 def _inertia_solve(glob, b0, b1, b2):
     """I⁻¹·b, body axes (I = [[Ixx, −Ixy, −Ixz], [−Ixy, Iyy, −Iyz], [−Ixz, −Iyz, Izz]])."""
     return solve3(glob[G.capsule_inertia_xx], -glob[G.capsule_inertia_xy],
@@ -123,7 +123,7 @@ def _inertia_solve(glob, b0, b1, b2):
                   -glob[G.capsule_inertia_yz], glob[G.capsule_inertia_zz], b0, b1, b2)
 
 
-@inline
+@kernel
 def _inertia_times(glob, w0, w1, w2):
     """I·ω, body axes."""
     return (glob[G.capsule_inertia_xx] * w0 - glob[G.capsule_inertia_xy] * w1
@@ -134,7 +134,7 @@ def _inertia_times(glob, w0, w1, w2):
             + glob[G.capsule_inertia_zz] * w2)
 
 
-@inline
+@kernel
 def _attach_point(tables, k, R):
     """Attach point k's offset from the CG in NED, R·ρ_k (0 for k = 0, the CG)."""
     if k == 0:
@@ -208,14 +208,14 @@ def capsule_loads(t, X, r, u, glob, chutes, tables, work, acc):
                                                                               drag, 0.0)
 
 
-@inline
+@kernel
 def _air_velocity(t, X, r, u, glob, tables, R):
     """The capsule's velocity relative to the air, body axes."""
     w0, w1, w2 = wind_at(t, -X[r, S.r_d], u, glob, tables)
     return _rotate_back(R, X[r, S.v_n] - w0, X[r, S.v_e] - w1, X[r, S.v_d] - w2)
 
 
-@inline
+@kernel
 def _flow_angle(t, X, r, u, glob, tables, R):
     """α_T [rad] of the capsule (0 at rest relative to the air) and no drag."""
     b0, b1, b2 = _air_velocity(t, X, r, u, glob, tables, R)
@@ -335,12 +335,11 @@ def capsule_accelerations(glob, chutes, tables, work, acc, X, r):
 
 
 @kernel
-def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix, couples):
+def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix):
     """Inextensible risers ending at a rigid capsule's attach points or at the
-    confluence: the tensions that keep every |d_i| = ℓ_i (Baumgarte-stabilised, the
-    constraint of :mod:`.dynamics`, with the lower ends' accelerations of the module
-    text). ``couples`` (s0, s1, s2): the canopies' air-mass couples' sum, which the
-    capsule takes with the opposite sign."""
+    confluence: the linear system of the tensions that keep every |d_i| = ℓ_i
+    (Baumgarte-stabilised, the constraint of :mod:`.dynamics`, with the lower ends'
+    accelerations of the module text), into ``matrix`` and work[:, W.tension]."""
     n = chutes.shape[0]
     extra = n + 1
     beta = 5.0   # dynamics.CONSTRAINT_RATE
@@ -368,9 +367,13 @@ def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix, couple
     else:
         mobility = 1.0 / glob[G.capsule_mass]
         # the capsule's accelerations from everything but the risers
-        fo0 = acc[extra + A.load_force, 0] - couples[0]
-        fo1 = acc[extra + A.load_force, 1] - couples[1]
-        fo2 = acc[extra + A.load_force, 2] - couples[2]
+        fo0, fo1, fo2 = (acc[extra + A.load_force, 0], acc[extra + A.load_force, 1],
+                         acc[extra + A.load_force, 2])
+        for i in range(n):   # the capsule takes −Σ F_couple of the canopies' air masses
+            if has_air_mass(chutes, i):
+                fo0 -= work[i, W.couple_n]
+                fo1 -= work[i, W.couple_e]
+                fo2 -= work[i, W.couple_d]
         h0, h1, h2 = _inertia_times(glob, p, q, rr)
         g0, g1, g2 = _cross(p, q, rr, h0, h1, h2)
         ab0, ab1, ab2 = _inertia_solve(glob, acc[extra + A.load_moment, 0] - g0,
@@ -415,7 +418,7 @@ def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix, couple
             matrix[i * n + k] = entry + (work[i, W.length] / mi if k == i else 0.0)
 
 
-@inline
+@kernel
 def attitude_rates(X, r, out, n, glob, acc):
     """The attitude's derivative into row ``out`` of X: q̇ = ½·q ⊗ (0, ω) and ω̇."""
     at = attitude_start(n, harness_legs(glob) > 0)
@@ -430,7 +433,7 @@ def attitude_rates(X, r, out, n, glob, acc):
         X[out, at + Q.p + j] = acc[n + 1 + A.angular, j]
 
 
-@inline
+@kernel
 def euler_angles(X, r, n, glob):
     """(φ, θ, ψ) 3-2-1 Euler angles [rad] and the tilt of body −z from the vertical."""
     R, _, _, _ = _attitude(X, r, n, glob)

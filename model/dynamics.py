@@ -364,9 +364,10 @@ def elastic_tensions(X, r, glob, chutes, work):
 
 
 @inline
-def rigid_tensions(X, r, glob, chutes, work, matrix):
-    """Inextensible risers: the tensions that keep every |d_i| = ℓ_i, Baumgarte-
-    stabilised (see the module text)."""
+def rigid_tension_system(X, r, glob, chutes, work, matrix):
+    """Inextensible risers: the linear system of the tensions that keep every
+    |d_i| = ℓ_i, Baumgarte-stabilised (see the module text): the matrix into ``matrix``,
+    the right-hand side into work[:, W.tension] (:func:`_solve` solves it there)."""
     n = chutes.shape[0]
     m0 = glob[G.capsule_mass]
     beta = CONSTRAINT_RATE
@@ -389,7 +390,6 @@ def rigid_tensions(X, r, glob, chutes, work, matrix):
         for k in range(n):
             dot = d0 * work[k, W.axis_n] + d1 * work[k, W.axis_e] + d2 * work[k, W.axis_d]
             matrix[i * n + k] = dot / m0 + (work[i, W.length] / mi if k == i else 0.0)
-    _solve(matrix, work, W.tension)
 
 
 @inline
@@ -509,14 +509,14 @@ def riser_tensions(X, r, u, glob, chutes, tables, work, acc, matrix):
     model = int(glob[G.riser_model])
     if model == RiserModel.ELASTIC:
         elastic_tensions(X, r, glob, chutes, work)
-    elif model == RiserModel.RIGID and is_rigid(glob):
-        s0, s1, s2, _ = _couple_sum(chutes, work)
-        couples = (s0, s1, s2)
-        rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix, couples)
-        if chutes.shape[0] > 0:
-            _solve(matrix, work, W.tension)
     elif model == RiserModel.RIGID:
-        rigid_tensions(X, r, glob, chutes, work, matrix)
+        # the constraint's system (a rigid capsule's: its attach points turn with it),
+        # then one solve for both
+        if is_rigid(glob):
+            rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix)
+        else:
+            rigid_tension_system(X, r, glob, chutes, work, matrix)
+        _solve(matrix, work, W.tension)
     else:
         locked_tensions(glob, chutes, work, u)
 

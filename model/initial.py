@@ -283,7 +283,7 @@ def _equilibrium_rigid(params, u, t, axes, lengths):
     directions and stretches, so that no body accelerates relative to the capsule and
     the capsule does not turn (a least-squares root: the yaw moment is a residual too,
     0 for a symmetric system; more residuals than unknowns)."""
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares, root
 
     n = params.n_chutes
     glob, chutes, tables = params.packed
@@ -319,6 +319,15 @@ def _equilibrium_rigid(params, u, t, axes, lengths):
         z0 += list(r0[n + 1] - r0[0])
     sol = least_squares(residual, np.array(z0, dtype=float), method="lm", xtol=1e-15,
                         ftol=1e-15, gtol=1e-15, max_nfev=2000 * len(z0))
+    # then Newton's method on the square system without the yaw moment (least squares
+    # on finite differences stalls near 1e-8): it polishes the root to rounding
+    yaw = 3 * n if elastic else 2 * n
+    yaw += 2   # the angular acceleration's z, after its x and y
+    square = root(lambda z: np.delete(residual(z), yaw), sol.x, method="hybr",
+                  options={"xtol": 1e-14})
+    best = square.x if np.max(np.abs(residual(square.x))) < np.max(np.abs(residual(sol.x))) \
+        else sol.x
+    sol.x = best
     res = residual(sol.x)
     if not np.all(np.isfinite(res)) or np.max(np.abs(res)) > 1e-8:
         raise ParameterError("init.equilibrium", True,

@@ -8,6 +8,8 @@ Definitions:
   ``rho`` air density at the capsule.
 * ``chute[i].flyout`` riser angle from the vertical (0..π, unsigned);
   ``chute[i].azimuth`` χ = atan2(Δr_e, Δr_n), canopy relative to capsule (Appendix H);
+  both of the canopy relative to its riser's lower end (the capsule; a rigid capsule's
+  attach point, or a harness's confluence);
   ``swing`` the angle of the cluster's mean riser vector from the vertical.
 * ``chute[i].prox_distance`` distance to the nearest other canopy;
   ``chute[i].prox_angle`` Appendix J: φ_prox = atan2(Δr·ĵ, Δr·k̂), Δr = r_i − r_other,
@@ -174,7 +176,7 @@ def write_outputs(t, X, r, u, glob, chutes, tables, work, acc, y, start):
     _capsule_outputs(X, r, glob, chutes, acc, y, start, X[r, S.v_n] - air0,
                      X[r, S.v_e] - air1, X[r, S.v_d] - air2)
     for i in range(n):
-        _chute_outputs(t, X, r, i, chutes, work, y, start + chute_block(i + 1))
+        _chute_outputs(t, X, r, i, glob, chutes, work, y, start + chute_block(i + 1))
 
 
 @inline
@@ -212,16 +214,21 @@ def _capsule_outputs(X, r, glob, chutes, acc, y, start, vrel_n, vrel_e, vrel_d):
 
 
 @inline
-def _chute_outputs(t, X, r, i, chutes, work, y, k):
+def _chute_outputs(t, X, r, i, glob, chutes, work, y, k):
     """Canopy i's (0-based) outputs into y[k:k + N_CHUTE]."""
     n = work.shape[0]
     b = body(i + 1)
     for j in range(3):
         y[k + OC.r_n + j] = X[r, b + S.r_n + j]
         y[k + OC.v_n + j] = X[r, b + VELOCITY + j]
-    dn = X[r, b + S.r_n] - X[r, S.r_n]
-    de = X[r, b + S.r_e] - X[r, S.r_e]
-    dd = X[r, b + S.r_d] - X[r, S.r_d]
+    if is_rigid(glob):   # from the riser's lower end: an attach point, the confluence
+        dn = X[r, b + S.r_n] - work[i, W.end_n]
+        de = X[r, b + S.r_e] - work[i, W.end_e]
+        dd = X[r, b + S.r_d] - work[i, W.end_d]
+    else:
+        dn = X[r, b + S.r_n] - X[r, S.r_n]
+        de = X[r, b + S.r_e] - X[r, S.r_e]
+        dd = X[r, b + S.r_d] - X[r, S.r_d]
     y[k + OC.alpha] = work[i, W.alpha]
     y[k + OC.flyout] = _angle_from_vertical(dn, de, dd)
     y[k + OC.azimuth] = math.atan2(de, dn)

@@ -1124,14 +1124,16 @@ def _rigid_capsule_rates(params: "Parameters") -> tuple[float, float, int]:
     reach = max((math.sqrt(x * x + y * y + z * z) for x, y, z in c.attach), default=0.0)
     capsule = 1.0 / c.mass + reach ** 2 / float(np.linalg.eigvalsh(params.inertia)[0])
     end = 1.0 / params.harness.confluence_mass if params.has_harness else capsule
-    springs = []   # (stiffness, damping, mobility of each end)
+    springs, index = [], []   # (stiffness, damping, mobility of each end); its index
     if params.riser.model == RiserModel.ELASTIC:
         springs += [(ch.riser_stiffness, ch.riser_damping, 1.0 / ch.mass, end)
                     for ch in params.chutes]
+        index += list(range(params.n_chutes))
     shared = end
     if params.has_harness:
         h = params.harness
         springs += [(h.leg_stiffness, h.leg_damping, capsule, end)] * h.legs
+        index += [params.n_chutes + k for k in range(h.legs)]
         shared = max(end, capsule)
     if not springs:
         return 0.0, 0.0, 0
@@ -1144,7 +1146,7 @@ def _rigid_capsule_rates(params: "Parameters") -> tuple[float, float, int]:
     omega2, gamma = bound(lambda s: s[0]), bound(lambda s: s[1])
     omega, rate = math.sqrt(max(omega2)), max(gamma)
     which = omega2.index(max(omega2)) if omega >= rate else gamma.index(rate)
-    return omega, rate, which
+    return omega, rate, index[which]
 
 
 def _rates(m0, masses, stiffness, damping) -> tuple[float, float, int]:

@@ -412,14 +412,22 @@ def substep_note(params: Parameters, step: float | None = None) -> str | None:
                                 and substeps(step, internal) == substeps(step, max_step)):
         return None
     omega, gamma, i = riser_rates(params)
-    chute = params.chutes[i]
-    prefix = f"chute[{i + 1}]"
-    if omega >= gamma:
-        cause = f"{prefix}.riser_stiffness = {chute.riser_stiffness:g} N/m"
+    if i >= params.n_chutes:   # a harness's legs set it (a rigid capsule's index)
+        h = params.harness
+        cause = (f"harness.leg_stiffness = {h.leg_stiffness:g} N/m" if omega >= gamma else
+                 f"harness.leg_damping = {h.leg_damping:g} N*s/m")
+        cause += (f" on a {h.confluence_mass:g} kg confluence (harness.confluence_mass) and "
+                  f"a {params.capsule.mass:g} kg capsule")
     else:
-        cause = f"{prefix}.riser_damping = {chute.riser_damping:g} N*s/m"
-    text = (f"{cause} on a {chute.mass:g} kg canopy (its air left out) and a "
-            f"{params.capsule.mass:g} kg capsule: the risers' fastest mode, |lambda| <= "
+        chute = params.chutes[i]
+        prefix = f"chute[{i + 1}]"
+        if omega >= gamma:
+            cause = f"{prefix}.riser_stiffness = {chute.riser_stiffness:g} N/m"
+        else:
+            cause = f"{prefix}.riser_damping = {chute.riser_damping:g} N*s/m"
+        cause += (f" on a {chute.mass:g} kg canopy (its air left out) and a "
+                  f"{params.capsule.mass:g} kg capsule")
+    text = (f"{cause}: the risers' fastest mode, |lambda| <= "
             f"{max(omega, gamma):.4g} 1/s, is stable with RK4 steps of at most "
             f"{internal:.4g} s (|lambda| h <= {RISER_STEP_RATE:g}), less than "
             f"solver.max_step = {max_step:g} s: ")

@@ -363,3 +363,26 @@ def test_the_run_plot_draws_what_the_system_has(chutes, rigid_model, legs, expec
         == expected
     if legs:
         assert _columns(chosen[-1][2], table) == [f"harness.leg[{k}].tension" for k in (1, 2, 3)]
+
+
+def test_the_substep_note_names_the_harness_legs_when_they_set_the_step():
+    from parafmu.model.simulation import substep_note
+    params, _ = harnessed(1e7)
+    params = dataclasses.replace(params, solver=SolverParameters(max_step=0.01))
+    note = substep_note(params, 0.05)
+    assert note.startswith("harness.leg_stiffness = 1e+07 N/m on a 0.01 kg confluence")
+    assert note.endswith(f"RK4 substeps per communication step of 0.05 s, where "
+                         "solver.max_step alone gives 5")
+
+
+def test_a_rigid_capsules_flyout_is_its_risers_angle_from_the_attach_point():
+    params = two_point_capsule()
+    sim = Simulator(params)
+    y = dict(zip(sim.names, sim.y))
+    R = ref.quat_to_dcm(attitude(sim.x, 2)[:4])
+    for k, point in enumerate(params.capsule.attach, start=1):
+        end = np.array([y[f"capsule.r_{a}"] for a in "ned"]) + R @ np.array(point)
+        d = np.array([y[f"chute[{k}].r_{a}"] for a in "ned"]) - end
+        assert y[f"chute[{k}].flyout"] == pytest.approx(math.atan2(math.hypot(d[0], d[1]), -d[2]),
+                                                        rel=1e-12)
+        assert y[f"chute[{k}].azimuth"] == pytest.approx(math.atan2(d[1], d[0]), rel=1e-12)
