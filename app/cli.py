@@ -93,13 +93,13 @@ def _run(args) -> int:
 def _verify(args) -> int:
     from ..model.cases import case_files, load_case
     from .runner import check_fmu_fits, read_description
-    from .verify import verify
+    from .verify import FIGURES_ONLY, verify
     # what verify needs of each case, said before any run
     description = read_description(args.fmu) if args.fmu else None
     for path in args.cases or case_files():
         case = load_case(path)
-        # kind = "none": a system with no closed form, run for its figures
-        needed = ("kind",) if case.reference.get("kind") == "none" else ("kind", "compare")
+        # kind = "none" or "steady_state": run for its figures, no history compared
+        needed = ("kind",) if case.reference.get("kind") in FIGURES_ONLY else ("kind", "compare")
         missing = [k for k in needed if k not in case.reference]
         if missing:
             raise ValueError(

@@ -5,6 +5,13 @@ parameters, and returns the figure in SI together with its SI unit; the report
 converts to the stated unit. Oscillation figures come from the extrema of the
 history (parabolic refinement): successive extrema of e^(−ζω t)·sin(ω_d t) are π/ω_d
 apart and shrink by e^(−ζπ/√(1−ζ²)), which gives ω_d, ζ and ω_n = ω_d/√(1−ζ²).
+
+A rigid capsule's figures read its outputs: the attach loads ``capsule.attach[k].force_*``
+(body axes) turned into NED by its 3-2-1 Euler angles, v_NED = Rz(ψ)·Ry(θ)·Rx(φ)·v_body,
+give the harness legs' upward pull on it; its confluence is where the legs end, each
+from its attach point along its load's direction over ℓ + T/k_l (the legs' damping left
+out: figures of a steady state), and the risers' upward pull on it is Σ T_i·(Up part of
+the direction from the confluence to canopy i).
 """
 
 from __future__ import annotations
@@ -102,6 +109,77 @@ def _terminal_rate(r, p):
     return math.sqrt(2.0 * p.total_mass * p.environment.gravity / (r["rho"][-1] * drag_area))
 
 
+def body_to_ned(phi, theta, psi) -> np.ndarray:
+    """R = Rz(ψ)·Ry(θ)·Rx(φ) of 3-2-1 Euler angles [rad]: v_NED = R·v_body (the
+    matrices of a history stacked on the first axis)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    return np.moveaxis(np.array([
+        [ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+        [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+        [-st, sf * ct, cf * ct]]), (0, 1), (-2, -1))
+
+
+def _attach_loads_ned(r, k: int, legs: int) -> np.ndarray:
+    """The loads [N] (NED, shape (L, 3)) the capsule's attach points 1..``legs`` feel
+    at sample ``k``: the ``capsule.attach[j].force_*`` outputs (body axes) turned by
+    the capsule's attitude."""
+    R = body_to_ned(r["capsule.phi"][k], r["capsule.theta"][k], r["capsule.psi"][k])
+    return np.array([R @ [r[f"capsule.attach[{j}].force_{a}"][k] for a in "xyz"]
+                     for j in range(1, legs + 1)])
+
+
+def legs_vertical(r, p, k: int = -1) -> float:
+    """Upward pull [N] of the harness legs on the capsule at sample ``k``: the sum of
+    the attach loads' Up components."""
+    return float(-np.sum(_attach_loads_ned(r, k, p.harness.legs)[:, 2]))
+
+
+def confluence_position(r, p, k: int = -1) -> np.ndarray:
+    """Where the harness's confluence is at sample ``k`` (NED) [m], from the outputs:
+    each leg runs from its attach point along its load's direction over its length
+    stretched by its tension, ℓ + T/k_l (the legs' damping ignored: a steady state),
+    averaged over the legs."""
+    h, legs = p.harness, p.harness.legs
+    loads = _attach_loads_ned(r, k, legs)
+    R = body_to_ned(r["capsule.phi"][k], r["capsule.theta"][k], r["capsule.psi"][k])
+    cg = np.array([r["capsule.r_n"][k], r["capsule.r_e"][k], r["capsule.r_d"][k]])
+    ends = []
+    for j in range(legs):
+        tension = np.linalg.norm(loads[j])
+        ends.append(cg + R @ np.asarray(p.capsule.attach[j])
+                    + loads[j] / tension * (h.leg_length + tension / h.leg_stiffness))
+    return np.mean(ends, axis=0)
+
+
+def risers_vertical(r, p, k: int = -1) -> float:
+    """Upward pull [N] of the risers on the harness's confluence at sample ``k``: each
+    riser's tension times the Up component of its direction from the confluence
+    (:func:`confluence_position`) to its canopy."""
+    below = confluence_position(r, p, k)
+    total = 0.0
+    for i in range(1, p.n_chutes + 1):
+        d = np.array([r[f"chute[{i}].r_{a}"][k] for a in "ned"]) - below
+        total += r[f"chute[{i}].tension"][k] * -d[2] / np.linalg.norm(d)
+    return float(total)
+
+
+def _leg_tensions(r, p) -> np.ndarray:
+    """The harness legs' tension histories [N], shape (L, samples)."""
+    return np.array([r[f"harness.leg[{k}].tension"] for k in range(1, p.harness.legs + 1)])
+
+
+def _terminal_rate_capsule(r, p):
+    """√(2W/(ρ·(Σ C_A·S0 + C_A,c·S_c))) [m/s] at the end's density: the steady rate of
+    the canopies' full drag areas pulling straight up plus the capsule's heat-shield-first
+    drag area (its table's first row, α_T = 0)."""
+    c = p.capsule
+    capsule_area = c.aero_table[0][1] * c.aero_ref_area if c.aero_table else 0.0
+    drag_area = sum(ch.CA * ch.reference_area for ch in p.chutes) + capsule_area
+    return math.sqrt(2.0 * p.total_mass * p.environment.gravity / (r["rho"][-1] * drag_area))
+
+
 #: name → (function(result, params) → SI value, SI unit, meaning)
 FIGURES = {
     "peak_tension_stage1": (lambda r, p: _stage_peak(r, 1), "N",
@@ -159,6 +237,29 @@ FIGURES = {
                      "largest East-Down swing angle of the run"),
     "swing_n_peak": (lambda r, p: np.max(np.abs(history(r, "swing_n"))), "rad",
                      "largest North-Down swing angle of the run"),
+    "h_end": (lambda r, p: r["h"][-1], "m", "capsule altitude at the end"),
+    "terminal_rate_capsule": (_terminal_rate_capsule, "m/s",
+                              "steady descent rate of the canopies' and the capsule's drag "
+                              "areas pulling straight up, at the end's density"),
+    "canopy_alpha_end": (lambda r, p: np.mean([r[f"chute[{i}].alpha"][-1]
+                                               for i in range(1, _canopies(r) + 1)]), "rad",
+                         "mean angle of attack of the canopies at the end"),
+    "hang_angle_end": (lambda r, p: r["capsule.tilt"][-1], "rad",
+                       "hang angle of the capsule (body -z from the vertical) at the end"),
+    "hang_angle_peak": (lambda r, p: np.max(r["capsule.tilt"]), "rad",
+                        "largest hang angle of the run"),
+    "capsule_drag_end": (lambda r, p: r["capsule.drag"][-1], "N",
+                         "capsule aerodynamic drag at the end"),
+    "leg_tension_end": (lambda r, p: float(np.mean(_leg_tensions(r, p)[:, -1])), "N",
+                        "mean harness leg tension at the end"),
+    "leg_tension_spread_end": (lambda r, p: float(np.ptp(_leg_tensions(r, p)[:, -1])), "N",
+                               "largest minus smallest harness leg tension at the end"),
+    "leg_tension_peak": (lambda r, p: float(np.max(_leg_tensions(r, p))), "N",
+                         "largest harness leg tension of the run"),
+    "legs_vertical_end": (legs_vertical, "N",
+                          "upward pull of the harness legs on the capsule at the end"),
+    "risers_vertical_end": (risers_vertical, "N",
+                            "upward pull of the risers on the confluence at the end"),
 }
 
 

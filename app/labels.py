@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..model.choices import MAX_ATTACH_POINTS
 from ..model.outputs import CHUTE_OUTPUTS, GLOBAL_OUTPUTS
 from ..model import report_units
 from ..model.report_units import UNITS, report_unit
@@ -60,7 +61,17 @@ LABELS = {
     "chute[{i}].drag_area": "canopy {i} drag area",
     "chute[{i}].stage": "canopy {i} reefing stage",
     "chute[{i}].peak_tension": "riser {i} peak tension so far",
-}
+    "capsule.phi": "capsule roll",
+    "capsule.theta": "capsule pitch",
+    "capsule.psi": "capsule yaw",
+    "capsule.p": "capsule roll rate",
+    "capsule.q": "capsule pitch rate",
+    "capsule.r": "capsule yaw rate",
+    "capsule.tilt": "capsule hang angle",
+    "capsule.alpha_total": "capsule total angle of attack",
+    "capsule.drag": "capsule drag",
+} | {f"harness.leg[{k}].tension": f"harness leg {k} tension"
+    for k in range(1, MAX_ATTACH_POINTS + 1)}
 
 _SI_UNITS = {name: unit for name, unit, _ in GLOBAL_OUTPUTS + CHUTE_OUTPUTS} | DERIVED_UNITS
 _CANOPY = re.compile(r"chute\[(\d+)\]")

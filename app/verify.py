@@ -6,7 +6,10 @@ magnitude), compute the stated figures in the stated units, and write
 ``report/<case>.png`` and ``report/summary.md`` (+ ``summary.json``). A case with
 ``[reference] kind = "none"`` (a realistic system with no closed form) is run, its
 figure shows its histories (:mod:`.system_figure`) and its notes quote the figures of
-its run.
+its run. A case with ``kind = "steady_state"`` has no history to compare either: its
+closed forms hold once it is steady, and its ``[expected]`` figures, taken at the run's
+end, are those closed forms. A case with a rigid capsule is drawn by
+:mod:`.capsule_figure` (attitude, hang angle, leg tensions, capsule drag).
 """
 
 from __future__ import annotations
@@ -18,10 +21,16 @@ from ..model import references
 from ..model.cases import case_files, load_case
 from ..model.units import convert
 from .figures import figure, relative_errors
+from .capsule_figure import capsule_figure
 from .report import case_figure
 from .summary import check_quotes, write_summary
 from .system_figure import system_figure
 from .runner import run_case_fmu
+
+#: ``[reference] kind``s without reference histories: a system with no closed form
+#: (``none``), and one whose closed forms are those of its steady state, stated as its
+#: ``[expected]`` figures at the run's end (``steady_state``)
+FIGURES_ONLY = ("none", "steady_state")
 
 
 def verify_case(case, fmu) -> dict:
@@ -29,8 +38,8 @@ def verify_case(case, fmu) -> dict:
     from ..fmu_src.build import variable_units
 
     result = run_case_fmu(case, fmu)
-    # a case without a closed form (no [reference]) is run and its figures computed
-    closed_form = case.reference["kind"] != "none"
+    # a case without reference histories is run and its figures computed
+    closed_form = case.reference["kind"] not in FIGURES_ONLY
     reference = references.histories(case, result["time"]) if closed_form else {}
     names = list(case.reference.get("compare", []))
     errors = relative_errors(result, reference, names, case.reference.get("metric", "magnitude"))
@@ -57,6 +66,10 @@ def verify(cases=None, fmu=None, report_dir="report", progress=print) -> int:
     loaded = [load_case(p) for p in paths]
     for case in loaded:     # a bad quote in a note fails before any run
         check_quotes(case)
+        if case.reference.get("kind") == "steady_state" and not case.expected:
+            raise ValueError(f"{case.path}: [reference] kind = \"steady_state\" states its "
+                             "closed forms as [expected.<name>] figures, and it has none "
+                             "(see cases/case14_rigid_capsule_harness.toml)")
     report = Path(report_dir)
     report.mkdir(parents=True, exist_ok=True)
     fmus = {}
@@ -71,12 +84,16 @@ def verify(cases=None, fmu=None, report_dir="report", progress=print) -> int:
         start = time.perf_counter()
         progress(f"[{k}/{len(loaded)}] {case.id}: {case.title} ...")
         row = verify_case(case, fmus[n])
+        figure_path = report / f"{case.id}.png"
         if row["errors"]:
-            case_figure(case, row["result"], row["reference"], report / f"{case.id}.png")
+            case_figure(case, row["result"], row["reference"], figure_path)
             detail = f"max rel. error {max(row['errors'].values()):.1e}"
         else:
-            system_figure(case, row["result"], report / f"{case.id}.png")
-            detail = "no closed form: its figures computed"
+            if case.params.rigid_capsule:
+                capsule_figure(case, row["result"], figure_path)
+            else:
+                system_figure(case, row["result"], figure_path)
+            detail = _figures_detail(case, row["figures"])
         progress(f"[{k}/{len(loaded)}] {case.id}: {'ok' if row['ok'] else 'FAILED'} "
                  f"({detail}, {time.perf_counter() - start:.1f} s)")
         rows.append(row)
@@ -86,3 +103,11 @@ def verify(cases=None, fmu=None, report_dir="report", progress=print) -> int:
              + (f"FAILED: {', '.join(failed)}" if failed else f"all {len(rows)} cases pass"))
     return 1 if failed else 0
 
+
+
+def _figures_detail(case, figures) -> str:
+    """What the progress line says of a case without reference histories."""
+    if case.reference["kind"] == "steady_state":
+        passed = sum(f["ok"] for f in figures)
+        return f"steady-state closed forms: {passed} of {len(figures)} figures within tolerance"
+    return "no closed form: its figures computed"
