@@ -125,6 +125,8 @@ def frame(times, rows, units: dict, params, touched_down: bool):
     table.insert(0, "time", np.asarray(times, dtype=float))
     table.attrs["units"] = {"time": "s", **units}
     table.attrs["n_chutes"] = params.n_chutes
+    table.attrs["rigid_capsule"] = params.rigid_capsule
+    table.attrs["harness_legs"] = params.harness.legs
     table.attrs["touchdown"] = None
     if touched_down:
         table.attrs["touchdown"] = touchdown(table)

@@ -1,4 +1,9 @@
-"""``parafmu run --plot``: the main histories of a run, in plain words with units."""
+"""``parafmu run --plot``: the main histories of a run, in plain words with units.
+
+Altitude, descent rate, each canopy's flyout angle and riser tension; with a rigid
+capsule also its attitude (3-2-1 Euler angles), its hang angle, its harness legs'
+tensions (or, without a harness, nothing more there) and its own drag.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,30 @@ PANELS = (
     ("Riser angle from the vertical (flyout angle)", "flyout angle", "chute[{i}].flyout"),
     ("Riser tension", "tension", "chute[{i}].tension"),
 )
+#: the panels a rigid capsule adds (``{k}``: a harness leg)
+RIGID_PANELS = (
+    ("Attitude of the capsule (3-2-1 Euler angles)", "angle",
+     ("capsule.phi", "capsule.theta", "capsule.psi")),
+    ("Hang angle (body -z from the vertical)", "hang angle", ("capsule.tilt",)),
+    ("Harness leg tension", "tension", ("harness.leg[{k}].tension",)),
+    ("Capsule drag", "drag", ("capsule.drag",)),
+)
+
+
+def _panels(attrs) -> list[tuple[str, str, list[str]]]:
+    """(title, y label, column names) of each panel of a results table (see the
+    module text)."""
+    n = attrs["n_chutes"]
+    panels = [(title, label, [pattern.format(i=i) for i in range(1, n + 1)]
+               if "{i}" in pattern else [pattern]) for title, label, pattern in PANELS]
+    if attrs.get("rigid_capsule"):
+        legs = attrs.get("harness_legs", 0)
+        for title, label, patterns in RIGID_PANELS:
+            names = [p.format(k=k) for p in patterns
+                     for k in (range(1, legs + 1) if "{k}" in p else (None,))]
+            if names:
+                panels.append((title, label, names))
+    return panels
 
 
 def time_window(text: str, stop_time: float) -> tuple[float, float]:
@@ -52,22 +81,24 @@ def plot_histories(table, path, title: str = "", window=None) -> Path:
             raise ValueError(f"--window {window[0]:g}:{window[1]:g}: no results in that "
                              "time (the run ended before it)")
     units = table.attrs["units"]
-    n = table.attrs["n_chutes"]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
-    for ax, (heading, label, pattern) in zip(axes.flat, PANELS):
-        names = [pattern.format(i=i) for i in range(1, n + 1)] if "{i}" in pattern \
-            else [pattern]
+    panels = _panels(table.attrs)
+    rows = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.75 * rows), sharex=True, squeeze=False)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, (heading, label, names) in zip(axes.flat, panels):
         for name in names:
-            ax.plot(table["time"], table[name],
-                    label=name.split(".")[0] if len(names) > 1 else None)
+            ax.plot(table["time"], table[name], label=_legend(name) if len(names) > 1 else None)
         ax.set_title(heading)
         _readable_limits(ax, table[names].to_numpy())
         ax.set_ylabel(f"{label} [{units[names[0]]}]")
         ax.grid(True, alpha=0.3)
         if len(names) > 1:
             ax.legend(fontsize="small")
-    for ax in axes[-1]:
+    for column in axes.T:   # the lowest panel of each column carries the time axis
+        ax = [a for a in column if a.get_visible()][-1]
         ax.set_xlabel("time [s]")
+        ax.tick_params(labelbottom=True)
         if window is not None:
             ax.set_xlim(*window)
     td = table.attrs.get("touchdown")
@@ -83,6 +114,14 @@ def plot_histories(table, path, title: str = "", window=None) -> Path:
     fig.savefig(target, dpi=110)
     plt.close(fig)
     return target
+
+
+def _legend(name: str) -> str:
+    """A line's legend: its canopy or leg (``chute[2]``, ``leg[1]``) or its last part
+    (``phi``)."""
+    if name.startswith("chute["):
+        return name.split(".")[0]
+    return name.split(".")[1] if name.startswith("harness.") else name.split(".")[-1]
 
 
 def _readable_limits(ax, values) -> None:
