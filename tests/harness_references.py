@@ -8,9 +8,10 @@ nothing of parafmu.
 
 The system, in steady vertical descent at speed V through still air
 ---------------------------------------------------------------------
-* US Standard Atmosphere 1976 below 11 km: geopotential H = r0·h/(r0 + h), T = T0 +
-  L·H, ρ = ρ0·(T/T0)^(−g0/(R·L) − 1) (T0 = 288.15 K, L = −0.0065 K/m, ρ0 = 1.2250
-  kg/m3, R = 287.05287 J/(kg K), g0 = 9.80665 m/s2, r0 = 6,356,766 m).
+* US Standard Atmosphere 1976 below 11 km, as the standard defines it: geopotential
+  H = r0·h/(r0 + h), T = T0 + L·H, P = P0·(T/T0)^(−g0·M0/(R*·L)), ρ = P·M0/(R*·T)
+  (T0 = 288.15 K, P0 = 101,325 Pa, L = −0.0065 K/m, R* = 8.31432 J/(mol K),
+  M0 = 28.9644 g/mol, g0 = 9.80665 m/s2, r0 = 6,356,766 m).
 * The capsule (mass m0) hangs level (hang angle 0, heat shield down: α_T = 0), so its
   own aerodynamic force is the drag D0 = ½·ρ(h)·V²·S_c·C_A(0) straight up.
 * L legs from attach points on a circle of radius a (a distance z_a above the CG)
@@ -49,8 +50,8 @@ import math
 from scipy.optimize import brentq
 
 G0 = 9.80665
-_R_AIR = 287.05287
-_T0, _LAPSE, _RHO0 = 288.15, -0.0065, 1.2250
+_R_STAR, _M0 = 8.31432, 28.9644e-3
+_T0, _P0, _LAPSE = 288.15, 101325.0, -0.0065
 _EARTH = 6356766.0
 
 
@@ -60,7 +61,8 @@ def us1976_density(h: float) -> float:
         raise ValueError(f"h = {h} m: this reference holds in the troposphere only")
     geopotential = _EARTH * h / (_EARTH + h)
     temperature = _T0 + _LAPSE * geopotential
-    return _RHO0 * (temperature / _T0) ** (-G0 / (_R_AIR * _LAPSE) - 1.0)
+    pressure = _P0 * (temperature / _T0) ** (-G0 * _M0 / (_R_STAR * _LAPSE))
+    return pressure * _M0 / (_R_STAR * temperature)
 
 
 def harness_steady_descent(h, *, m0, S_c, CA_c, m_c, legs, radius, z_attach, leg_length,

@@ -240,7 +240,8 @@ def test_shipped_quantities_read_as_pint_reads_them():
     import tomllib
     ureg = pint.UnitRegistry()
     ureg.define("psf = pound_force / foot ** 2")
-    fmi = {"m2": "m**2", "m3": "m**3", "kg/m3": "kg/m**3", "N.s/m": "N*s/m", "m/s2": "m/s**2", "1": "dimensionless"}
+    fmi = {"m2": "m**2", "m3": "m**3", "kg/m3": "kg/m**3", "N.s/m": "N*s/m", "m/s2": "m/s**2",
+           "kg.m2": "kg*m**2", "1": "dimensionless"}
     from parafmu.model.parameters import GROUPS, ChuteParameters
     units = {name: meta["unit"] for cls in [*GROUPS.values(), ChuteParameters]
              for name, meta, _ in cls.declared() if meta["kind"] == "real"}
