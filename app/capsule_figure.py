@@ -35,6 +35,8 @@ def _gust_time(case) -> float | None:
 
 
 def _panel(ax, t, result, names, labels, ylabel) -> None:
+    """Draw the outputs ``names`` of ``result`` against time ``t`` on ``ax`` in the
+    report's units, labelled ``labels``, the y axis ``ylabel [unit]``."""
     unit = None
     for name, label in zip(names, labels):
         values, unit = to_report(np.asarray(result[name]), describe(name).si_unit)
