@@ -107,6 +107,10 @@ class Variable:
     description: str
     unit: str | None = None
     initial: str | None = None
+    #: An output's knowns, by name: the inputs (and parameters) its value is computed
+    #: from at once, written as the model structure's ``dependencies``; None: not
+    #: stated (FMI 2.0 then assumes it depends on all of them)
+    depends_on: tuple | None = None
 
     @property
     def kind(self) -> Kind:
@@ -142,6 +146,12 @@ class Fmi2Slave:
         The host's ``loggingOn``.
     """
 
+    #: True: an output is a direct feedthrough of an input (declared with
+    #: ``depends_on``), so the binary calls :meth:`calculate_values` before an
+    #: ``fmi2Get*`` that follows an ``fmi2Set*`` in step complete too, not only in
+    #: initialization mode: a get after a set sees the inputs just set.
+    feedthrough = False
+
     def __init__(self, instance_name: str, resources: str, logging_on: bool = False):
         self.instance_name = instance_name
         self.resources = resources
@@ -172,9 +182,17 @@ class Fmi2Slave:
     # -- declarations --------------------------------------------------------------
 
     def declare(self, name: str, type: str, causality: str, variability: str, start,
-                description: str, unit: str | None = None, initial: str | None = None
-                ) -> Variable:
-        """Declare a variable; value references are given in declaration order."""
+                description: str, unit: str | None = None, initial: str | None = None,
+                depends_on: tuple | None = None) -> Variable:
+        """Declare a variable; value references are given in declaration order.
+
+        ``depends_on`` (outputs only): the names of the inputs and parameters the
+        output is computed from directly (:attr:`Variable.depends_on`; the model
+        description's ``Outputs`` list the inputs among them, its ``InitialUnknowns``
+        all of them); None leaves the dependencies unstated."""
+        if depends_on is not None and causality != "output":
+            raise ValueError(f"{name}: depends_on is declared for outputs only, not for "
+                             f"a {causality}")
         if self.reals is not None:
             raise RuntimeError("variables are declared in __init__ only")
         if name in self.by_name:
@@ -182,7 +200,8 @@ class Fmi2Slave:
         if self._shared is not None:
             raise RuntimeError("declare after declarations() or share_declarations")
         variable = Variable(name, len(self.variables), type, self._counts[type], causality,
-                            variability, start, description, unit, initial)
+                            variability, start, description, unit, initial,
+                            None if depends_on is None else tuple(depends_on))
         self._counts[type] += 1
         self.variables.append(variable)
         self.by_name[name] = variable
@@ -277,7 +296,8 @@ class Fmi2Slave:
         """Called on fmi2EnterInitializationMode."""
 
     def calculate_values(self):
-        """Compute outputs from the values set so far (initialization mode)."""
+        """Compute outputs from the values set so far (initialization mode, and step
+        complete for a :attr:`feedthrough` slave)."""
 
     def exit_initialization_mode(self):
         """Called on fmi2ExitInitializationMode: raise :class:`SlaveError` to refuse."""
@@ -462,8 +482,8 @@ class Fmi2Slave:
         return (address(self.reals), self.reals.size, address(self.integers), self.integers.size,
                 address(self.booleans), self.booleans.size, address(self._table),
                 len(self.variables), address(self.clock), address(self.stop), step,
-                0 if dims is None else address(dims), len(buffers),
-                *(address(b) for b in buffers))
+                0 if dims is None else address(dims), int(bool(self.feedthrough)),
+                len(buffers), *(address(b) for b in buffers))
 
 
 def build_info(package: Path) -> dict:

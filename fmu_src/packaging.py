@@ -220,14 +220,39 @@ def model_description(slave: fmi2.Fmi2Slave, *, model_identifier: str, guid: str
             typed["start"] = documentation.start_text(v)
         ET.SubElement(element, v.type, typed)
     structure = ET.SubElement(root, "ModelStructure")
-    outputs = [k + 1 for k, v in enumerate(slave.variables) if v.causality == "output"]
-    for tag in ("Outputs", "InitialUnknowns"):
+    outputs = [v for v in slave.variables if v.causality == "output"]
+    for tag, knowns in (("Outputs", ("input",)), ("InitialUnknowns", ("input", "parameter"))):
         group = ET.SubElement(structure, tag)
-        for index in outputs:
-            ET.SubElement(group, "Unknown", index=str(index))
+        for v in outputs:
+            ET.SubElement(group, "Unknown", index=str(v.vr + 1),
+                          **_dependencies(slave, v, knowns))
     xml = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
         indent="  ", encoding="UTF-8")
     return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+
+
+def _dependencies(slave: fmi2.Fmi2Slave, output: fmi2.Variable, knowns: tuple) -> dict:
+    """The ``dependencies`` and ``dependenciesKind`` attributes of an output's
+    ``Unknown`` (none where its :attr:`~.fmi2.Variable.depends_on` is not stated): the
+    variables it depends on whose causality is one of ``knowns``, by ScalarVariable
+    index (1-based, ascending), each ``dependent`` (no particular structure). FMI 2.0
+    section 2.2.8: at communication points the knowns are the inputs, in initialization
+    mode the inputs and the variables with initial = exact (the parameters)."""
+    if output.depends_on is None:
+        return {}
+    indices = []
+    for name in output.depends_on:
+        known = slave.by_name.get(name)
+        if known is None or known.causality not in ("input", "parameter"):
+            what = ("not a variable" if known is None else
+                    f"{'an' if known.causality[0] in 'aeiou' else 'a'} {known.causality}")
+            raise ValueError(f"{output.name} depends on {name}, which is {what}: accepted "
+                             f"the names of inputs and parameters")
+        if known.causality in knowns:
+            indices.append(known.vr + 1)
+    indices = sorted(set(indices))
+    return {"dependencies": " ".join(map(str, indices)),
+            "dependenciesKind": " ".join(["dependent"] * len(indices))}
 
 
 def _staged_slave(package: Path, module: str, cls: str, resources: str) -> fmi2.Fmi2Slave:

@@ -384,6 +384,7 @@ typedef struct {
     int32_t *variables;
     int64_t n_variables;
     int dirty;  /* values set since the outputs were last calculated */
+    int feedthrough; /* outputs depend directly on inputs: calculated in step mode too */
     int refused; /* the last step was refused: fmi2Terminated reports it */
     /* the compiled step */
     StepFunction step;
@@ -561,8 +562,8 @@ static fmi2Status slave_status(Instance *inst, const char *call, PyObject *resul
 
 /* Read the buffer layout the slave declares: a sequence of integers
  * (reals, n_reals, integers, n_integers, booleans, n_booleans, variables, n_variables,
- *  clock, stop, step, step_dims, n_step_buffers, buffer_0, ...). */
-#define LAYOUT_HEAD 13
+ *  clock, stop, step, step_dims, feedthrough, n_step_buffers, buffer_0, ...). */
+#define LAYOUT_HEAD 14
 static int read_layout(Instance *inst, char *problem, size_t size) {
     PyObject *layout = p_PyObject_CallMethod(inst->slave, "_fmi_layout", NULL);
     if (!layout) {
@@ -596,6 +597,7 @@ static int read_layout(Instance *inst, char *problem, size_t size) {
     inst->stop = (double *)(intptr_t)values[9];
     inst->step = (StepFunction)(intptr_t)values[10];
     inst->step_dims = (int64_t *)(intptr_t)values[11];
+    inst->feedthrough = values[12] != 0;
     for (long long k = 0; k < values[LAYOUT_HEAD - 1]; k++)
         inst->step_buffers[k] = (double *)(intptr_t)values[LAYOUT_HEAD + k];
     return 1;
@@ -828,9 +830,13 @@ static int variable_index(Instance *inst, const char *call, fmi2ValueReference v
     return inst->variables[3 * vr + 1];
 }
 
-/* Outputs calculated from the values set (in initialization mode, on demand). */
+/* Outputs calculated from the values set, on demand: in initialization mode, and for
+ * a slave whose outputs are a direct feedthrough of its inputs (its `feedthrough`) in
+ * step complete too, so that a get after a set sees the inputs just set. */
 static fmi2Status calculate(Instance *inst, const char *call) {
-    if (!inst->dirty || inst->state != INITIALIZATION_MODE) return fmi2OK;
+    if (!inst->dirty) return fmi2OK;
+    if (inst->state != INITIALIZATION_MODE && !(inst->feedthrough && inst->state == STEP_COMPLETE))
+        return fmi2OK;
     fmi2Status status;
     CALL_SLAVE(status, inst, call, "", "calculate_values");
     if (status <= fmi2Warning) {
