@@ -1,5 +1,6 @@
 """Shared fixtures: each FMU is built once per test session from the working tree
-(``fmu``, ``fmu_factory(n)``, ``wind_fmu``), for every test file.
+(``fmu``, ``fmu_factory(n)``, ``wind_fmu``, ``yaw_damper_fmu``), for every test
+file.
 
 Markers (pyproject.toml): ``fmu`` (builds or runs an FMU: given here to every test
 using the ``fmu`` or ``fmu_factory`` fixture, and by ``pytestmark`` to tests building
@@ -63,10 +64,21 @@ def wind_fmu(tmp_path_factory) -> Path:
     return out / "WindGust.fmu"
 
 
+@pytest.fixture(scope="session")
+def yaw_damper_fmu(tmp_path_factory) -> Path:
+    """``YawDamper.fmu``, built once for the session the documented way
+    (``python -m parafmu.fmu_src.build_yaw_damper DIR``)."""
+    out = tmp_path_factory.mktemp("yaw_damper")
+    subprocess.run([sys.executable, "-m", "parafmu.fmu_src.build_yaw_damper", str(out)],
+                   check=True, capture_output=True, text=True, timeout=300)
+    return out / "YawDamper.fmu"
+
+
 def pytest_collection_modifyitems(items):
     """Mark ``fmu`` every test that asks for a built FMU."""
     for item in items:
-        if {"fmu", "fmu_factory", "wind_fmu"} & set(getattr(item, "fixturenames", ())):
+        if {"fmu", "fmu_factory", "wind_fmu", "yaw_damper_fmu"} & set(
+                getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.fmu)
 
 
