@@ -16,6 +16,9 @@ in :func:`parafmu.app.masters.build_system`. Any OSP tool reads the file: libcos
 (``cosim run OspSystemStructure.xml`` or ``CosimExecution.from_osp_config_file``), the
 OSP GUI, or :func:`run_osp_system` here. Copy the file with the two FMUs beside it (or
 keep the relative paths) to move the system elsewhere.
+
+:func:`write_system` and :func:`run_system_file` do the same for any system of
+:class:`parafmu.app.masters.System` (the yaw-damper loop of :mod:`.yaw_control`).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from ..model.files import atomic_file
-from .masters import (CAPSULE, MasterError, _libcosim, _libcosim_error, _recorded,
+from .masters import (MasterError, _libcosim, _libcosim_error, _recorded,
                       build_system, preflight, run_libcosim_execution)
 
 NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -45,11 +48,19 @@ def _value_text(kind: str, value) -> str:
 def write_osp_system(path, capsule_fmu, wind_fmu, case) -> Path:
     """Write the connected system for ``case`` to ``path`` (an ``.xml`` file name, or a
     folder that receives ``OspSystemStructure.xml``); returns the file written."""
+    return write_system(path, build_system(case, capsule_fmu, wind_fmu))
+
+
+def write_system(path, system) -> Path:
+    """Write ``system`` (:class:`parafmu.app.masters.System`: its models with their
+    start values, its connections, its case's stop time and step) to ``path`` (an
+    ``.xml`` file name, or a folder that receives ``OspSystemStructure.xml``); returns
+    the file written."""
     path = Path(path)
     if path.suffix.lower() != ".xml":
         path = path / "OspSystemStructure.xml"
     path.parent.mkdir(parents=True, exist_ok=True)
-    system = build_system(case, capsule_fmu, wind_fmu)
+    case = system.case
     ET.register_namespace("", NAMESPACE)
     q = lambda tag: f"{{{NAMESPACE}}}{tag}"  # noqa: E731
     root = ET.Element(q("OspSystemStructure"), version="0.1")
@@ -89,17 +100,26 @@ def run_osp_system(osp_path, case, capsule_fmu, wind_fmu, output=None):
     start values libcosim applied are read back and compared with them, and the
     initialisation is checked in advance (:func:`parafmu.app.masters.preflight`).
     """
-    execution_mod, _, _, _ = _libcosim()
     system = build_system(case, capsule_fmu, wind_fmu)
     names, recorded = _recorded(system, output)
     preflight(system)
+    return run_system_file(osp_path, system, names, recorded)
+
+
+def run_system_file(osp_path, system, names, recorded):
+    """Load ``osp_path`` with libcosim and run it as ``system`` (what the file is
+    expected to hold, checked in advance with its preflight): the capsule's variables
+    ``recorded``, returned as ``names`` (:func:`parafmu.app.masters.run_libcosim_execution`);
+    after the run the start values libcosim applied are compared with the system's."""
+    execution_mod, _, _, _ = _libcosim()
     try:
         execution = execution_mod.CosimExecution.from_osp_config_file(str(osp_path))
     except AssertionError as exc:
         raise MasterError(f"libcosim cannot load {osp_path}: {_libcosim_error()}") from exc
     if execution.num_slaves() != len(system.models):
         raise MasterError(f"{osp_path}: {execution.num_slaves()} simulators, expected "
-                          f"{len(system.models)} ({CAPSULE} and the wind source)")
+                          f"{len(system.models)} "
+                          f"({', '.join(m.name for m in system.models)})")
     try:
         return run_libcosim_execution(execution, system, names, recorded, system.models)
     finally:
