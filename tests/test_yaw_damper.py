@@ -6,6 +6,7 @@
 * the output is -gain * r clipped to +-moment_limit, a direct feedthrough of the
   input as last set: read after a set (initialization mode and between steps) and
   after a step;
+* it runs in the project's C host;
 * a refused parameter is fmi2Error at initialisation naming it and its range, and a
   non-finite input fmi2Error where the output is read, fmi2Discard where a step is
   taken; an FMU state holding a refused parameter is refused;
@@ -136,6 +137,19 @@ def test_simulate_fmu_with_an_input_signal(yaw_damper_fmu):
     assert len(result) == 11 and result["moment_z"][0] == 0.0
     assert np.allclose(result["moment_z"][1:], -500.0 * np.sin(3 * result["time"][:-1]),
                        rtol=1e-12, atol=1e-9)
+
+
+def test_runs_in_a_c_host(yaw_damper_fmu, tmp_path):
+    """The project's C host (no Python of its own, nothing preloaded): r set at the
+    start and held, the output the law of it at every point, the initial one too."""
+    from parafmu.fmu_src.chost import build_host, clean_env, run_host
+
+    run = run_host(yaw_damper_fmu, stop=1.0, step=0.1,
+                   start_values={"gain": GAIN, "moment_limit": LIMIT, "r": 0.4},
+                   env=clean_env(), host=build_host(tmp_path / "chost"), timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert run.result.dtype.names == ("time", "moment_z") and len(run.result) == 11
+    assert np.all(run.result["moment_z"] == -GAIN * 0.4)
 
 
 # -- refusals -------------------------------------------------------------------------
