@@ -43,7 +43,7 @@ import numpy as np
 from ..fmu_src.yaw_damper_slave import moment, refused
 from .masters import (CAPSULE, MasterError, System, _libcosim_build, _model,
                       communication_steps, preflight, run_libcosim_execution)
-from .runner import start_values
+from .runner import IncompleteRun, start_values
 
 #: Instance name of the damper in libcosim and in the OSP file.
 DAMPER = "damper"
@@ -276,6 +276,7 @@ def main(argv=None) -> int:
     [--osp DIR]``: the convergence table; with ``--osp`` the OSP file of the loop at
     the first step as well."""
     import argparse
+    import sys
 
     parser = argparse.ArgumentParser(
         prog="python -m parafmu.app.yaw_control",
@@ -304,6 +305,9 @@ def main(argv=None) -> int:
             print(write_yaw_osp_system(args.osp, spin, steps[0], args.capsule, args.damper))
     except (ValueError, MasterError) as exc:
         parser.error(str(exc))
+    except IncompleteRun as exc:      # a run the capsule FMU stopped early
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 1
     print(convergence_table(spin, rows))
     return 0
 
