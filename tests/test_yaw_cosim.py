@@ -138,7 +138,7 @@ def test_command_line_prints_the_table_and_writes_the_osp_file(capsule, yaw_damp
                  "0.1,0.05", "--osp", str(tmp_path / "osp")]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "osp" / "OspSystemStructure.xml") in out
-    assert "| 0.1 |" in out and "| 0.05 |" in out and "| 2.04" in out
+    assert "| 0.1 |" in out and "| 0.05 |" in out and "| 2.0206 |" in out
     with pytest.raises(SystemExit) as exit_:
         main(["--capsule", str(tmp_path / "missing.fmu"), "--damper", str(yaw_damper_fmu)])
     assert exit_.value.code == 2
