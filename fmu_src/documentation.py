@@ -6,7 +6,8 @@ run it (an fmpy call and a C host's command line made from its default experimen
 its own variables; what it needs from Python; what hosts are known to get wrong), what
 its statuses mean, its log categories, every variable with its type, causality,
 variability, unit, start value and description (and, where the build gives them, the
-accepted ranges), and its units with their display units. The full guide is
+accepted ranges; where an output states them, the inputs and parameters it depends on
+directly), and its units with their display units. The full guide is
 ``docs/fmu.md`` in parafmu's sources, which the FMU does not carry; the page points
 there.
 """
@@ -199,8 +200,10 @@ def index_html(slave, *, model_identifier: str, description: str, guid: str, ver
         if not group:
             continue
         with_ranges = any(v.name in accepted for v in group)
+        with_dependencies = any(v.depends_on is not None for v in group)
         header = ("vr", "name", "type", "causality", "variability", "unit", "start",
-                  "description") + (("accepted",) if with_ranges else ())
+                  "description") + (("accepted",) if with_ranges else ()) + (
+                  ("depends directly on",) if with_dependencies else ())
         rows = []
         for v in group:
             row = [{"id": f"var-{v.name}"}, str(v.vr), _code(v.name), v.type, v.causality,
@@ -208,6 +211,9 @@ def index_html(slave, *, model_identifier: str, description: str, guid: str, ver
                    escape(v.description)]
             if with_ranges:
                 row.append(escape(accepted.get(v.name, "")))
+            if with_dependencies:
+                row.append("not stated (every input)" if v.depends_on is None else
+                           ", ".join(_code(name) for name in v.depends_on) or "nothing")
             rows.append(tuple(row))
         parts.append(f'<h3 id="{anchor}">{title} ({len(group)})</h3>\n')
         parts.append(_table(header, rows, numeric=(0, 6)))

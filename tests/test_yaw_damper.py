@@ -84,11 +84,14 @@ def test_variables_units_and_dependencies(unpacked):
     assert units["N.m"]["lbf.ft"] == pytest.approx(1 / (4.4482216152605 * 0.3048))
 
 
-def test_documentation_page_states_the_accepted_ranges(yaw_damper_fmu):
+def test_documentation_page_states_the_ranges_and_dependencies(yaw_damper_fmu):
     with zipfile.ZipFile(yaw_damper_fmu) as z:
         page = z.read("documentation/index.html").decode()
     assert "a finite number &gt; 0 [N.m.s/rad]" in page
     assert "a finite number &gt; 0 [N.m]" in page
+    assert "<th>depends directly on</th>" in page
+    assert ("<td><code>gain</code>, <code>moment_limit</code>, <code>r</code></td></tr>"
+            in page)
 
 
 # -- the law: -gain * r, clipped, a direct feedthrough ---------------------------------
