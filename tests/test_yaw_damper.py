@@ -202,6 +202,7 @@ def test_non_finite_input_is_refused_where_it_is_used(unpacked):
     assert status_of(inst.slave.doStep, 0.1, 0.1) == fmi2Discard
     assert any("fmi2DoStep from t = 0.1 s over 0.1 s: the input r = nan is not finite; "
                "accepted a finite number [rad/s]" in m for m in inst.log.texts())
+    assert read(inst) == -GAIN * 0.1          # step failed: the output stays
     inst.slave.freeInstance()
     inst = damper(unpacked, {"gain": GAIN})
     set_r(inst, math.inf)
