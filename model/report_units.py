@@ -36,7 +36,6 @@ UNITS = {
     "m/s2": ("Acceleration", {"m": 1, "s": -2}, (("ft/s2", FT),)),
     "kg": ("Mass", {"kg": 1}, (("lb", LBM), ("slug", SLUG))),
     "N": ("Force", {"kg": 1, "m": 1, "s": -2}, (("lbf", LBF),)),
-    "N.m": ("Torque", {"kg": 1, "m": 2, "s": -2}, (("lbf.ft", LBF * FT),)),
     "N.m.s/rad": ("RotationalDamping", {"kg": 1, "m": 2, "s": -1, "rad": -1},
                   (("lbf.ft.s/deg", LBF * FT / DEG),)),
     "N/m": ("Stiffness", {"kg": 1, "s": -2}, (("lbf/ft", LBF / FT),)),
