@@ -27,7 +27,8 @@ and the hold integrated exactly by the capsule's RK4 (ṙ is constant over a ste
 
     r_{j+1} = r_j - a r_{j-1},   r_1 = (1 - a) r0        (:func:`lagged_zoh_r`)
 
-whose closed form the co-simulation equals to rounding. Its error against r(t) at a
+whose closed form the co-simulation equals to rounding, as it equals the same loop
+closed in one process with the capsule's model (:func:`run_yaw_in_process`). Its error against r(t) at a
 fixed time T is first order in h: relative error ≈ -(3/2) (K / I_zz)² T h, so it
 halves with the step (:func:`convergence`).
 """
@@ -215,6 +216,37 @@ def lagged_zoh_r(spin: Spin, step: float, n: int) -> np.ndarray:
     up, down = (1.0 + root) / 2.0, (1.0 - root) / 2.0
     c_up, c_down = (r1 - down * r0) / (up - down), (up * r0 - r1) / (up - down)
     return np.real(c_up * up ** j + c_down * down ** j)
+
+
+def run_yaw_in_process(spin: Spin, step: float) -> np.ndarray:
+    """The same loop closed in one process: the capsule's model (the
+    :class:`parafmu.model.simulation.Simulator` the FMU runs) and the damper's law,
+    exchanging as libcosim does (the moment of step j from r_{j-1}, of the first step
+    from r0); the same result as :func:`run_yaw_libcosim`, without FMUs or a master."""
+    from ..model.simulation import Simulator
+
+    case = spin_case(spin, step)
+    why = refused(spin.damper_values())
+    if why:
+        raise ValueError(f"{case.id}: the damper refuses {why}")
+    n = communication_steps(case)
+    sim = Simulator(case.params)
+    columns = [sim.names.index(name) for name in RECORDED[:-1]]
+    rows = np.empty((n + 1, len(RECORDED)))
+    law = lambda r: moment(spin.gain, spin.moment_limit, float(r))  # noqa: E731
+    held = law(sim.y[columns[0]])              # the initialisation's exchange
+    rows[0] = [*sim.y[columns], held]
+    for k in range(n):
+        sim.set_loads(moment=(0.0, 0.0, held))
+        answer = law(sim.y[columns[0]])        # the damper reads r_k during step k
+        sim.step(step)
+        rows[k + 1] = [*sim.y[columns], held]
+        held = answer
+    result = np.empty(n + 1, dtype=[("time", float)] + [(name, float) for name in RECORDED])
+    result["time"] = step * np.arange(n + 1)
+    for j, name in enumerate(RECORDED):
+        result[name] = rows[:, j]
+    return result
 
 
 def lagged_moment(spin: Spin, r: np.ndarray) -> np.ndarray:

@@ -6,6 +6,8 @@ damper closes M_z = -K r. The co-simulation
 
 * equals the closed form of the loop through libcosim's one-step-lagged zero-order
   hold to rounding, and the capsule holds the moment that hold predicts;
+* equals the same loop closed in one process, the capsule's model with the damper's
+  law exchanging as libcosim does, to rounding;
 * converges to the loop closed continuously, r0 exp(-K t / I_zz), at first order: the
   error at T = 4 s halves with the step (h = 0.1, 0.05, 0.025 s), with the leading
   constant -(3/2) (K / I_zz)² T of the closed form's expansion;
@@ -25,8 +27,9 @@ import pytest
 from parafmu.app.masters import MasterError
 from parafmu.app.ospsystem import NAMESPACE
 from parafmu.app.yaw_control import (STEPS, Spin, continuous_r, convergence, lagged_moment,
-                                     lagged_zoh_r, main, run_yaw_libcosim,
-                                     run_yaw_osp_system, write_yaw_osp_system)
+                                     lagged_zoh_r, main, run_yaw_in_process,
+                                     run_yaw_libcosim, run_yaw_osp_system,
+                                     write_yaw_osp_system)
 
 pytestmark = [pytest.mark.fmu, pytest.mark.masters]
 
@@ -50,6 +53,21 @@ def test_cosimulation_equals_the_lagged_hold_closed_form(rows):
     for row in rows:
         assert row.discrete_difference <= ROUNDING, row
         assert abs(row.r_cosim - row.r_discrete) <= ROUNDING, row
+
+
+@pytest.mark.parametrize("h", STEPS)
+def test_cosimulation_equals_the_loop_closed_in_one_process(capsule, yaw_damper_fmu, h):
+    """The capsule's model itself (the Simulator the FMU runs) with the damper's law,
+    exchanging as libcosim does: the same history to rounding (libcosim's time is in
+    integer nanoseconds, the FMU's step compiled)."""
+    cosim = run_yaw_libcosim(SPIN, h, capsule, yaw_damper_fmu)
+    alone = run_yaw_in_process(SPIN, h)
+    assert cosim.dtype.names == alone.dtype.names and len(cosim) == len(alone)
+    assert np.allclose(cosim["time"], alone["time"], rtol=0, atol=1e-12)
+    for name in ("capsule.r", "capsule.p", "capsule.q"):
+        assert np.max(np.abs(cosim[name] - alone[name])) <= ROUNDING, name
+    assert np.allclose(cosim["capsule.moment_ext_z"], alone["capsule.moment_ext_z"],
+                       rtol=0, atol=SPIN.gain * ROUNDING)
 
 
 def test_error_against_the_continuous_loop_is_first_order(rows):
