@@ -12,8 +12,9 @@ output                      unit   input                            unit
 
 The capsule (:class:`Spin`) is a free rigid body (``chutes = 0``, ``capsule.model`` 1),
 axisymmetric (``inertia_xx = inertia_yy``), spinning about its symmetry axis, body z,
-at ``r0`` with no other rate: Euler's equations leave ``I_zz ṙ = M_z`` (no
-aerodynamics on the capsule, gravity acts at the CG), and the damper closes
+at ``r0`` with no other rate: Euler's equations leave ``I_zz ṙ = M_z`` (the capsule's
+own aerodynamics off, ``capsule.aero_ref_area`` 0; gravity acts at the CG), and the
+damper closes
 ``M_z = -K r``. Closed in one process, continuously:
 
     r(t) = r0 exp(-K t / I_zz)                          (:func:`continuous_r`)
@@ -28,9 +29,9 @@ and the hold integrated exactly by the capsule's RK4 (ṙ is constant over a ste
     r_{j+1} = r_j - a r_{j-1},   r_1 = (1 - a) r0        (:func:`lagged_zoh_r`)
 
 whose closed form the co-simulation equals to rounding, as it equals the same loop
-closed in one process with the capsule's model (:func:`run_yaw_in_process`). Its error against r(t) at a
-fixed time T is first order in h: relative error ≈ -(3/2) (K / I_zz)² T h, so it
-halves with the step (:func:`convergence`).
+closed in one process with the capsule's model (:func:`run_yaw_in_process`). Its
+error against r(t) at a fixed time T is first order in h: relative error
+≈ -(3/2) (K / I_zz)² T h, so it halves with the step (:func:`convergence`).
 """
 
 from __future__ import annotations
