@@ -36,6 +36,8 @@ UNITS = {
     "m/s2": ("Acceleration", {"m": 1, "s": -2}, (("ft/s2", FT),)),
     "kg": ("Mass", {"kg": 1}, (("lb", LBM), ("slug", SLUG))),
     "N": ("Force", {"kg": 1, "m": 1, "s": -2}, (("lbf", LBF),)),
+    "N.m.s/rad": ("RotationalDamping", {"kg": 1, "m": 2, "s": -1, "rad": -1},
+                  (("lbf.ft.s/deg", LBF * FT / DEG),)),
     "N/m": ("Stiffness", {"kg": 1, "s": -2}, (("lbf/ft", LBF / FT),)),
     "N.s/m": ("Damping", {"kg": 1, "s": -1}, (("lbf.s/ft", LBF / FT),)),
     "Pa": ("Pressure", {"kg": 1, "m": -1, "s": -2}, (("psf", LBF / FT**2),)),
