@@ -183,13 +183,30 @@ def initial_state(params: Parameters, u=(0.0, 0.0, 0.0), t: float = 0.0) -> np.n
             return _equilibrium_rigid(params, u, t, axes, lengths)
         return _equilibrium(params, u, t, axes, lengths)
     x = _assemble(params, axes, lengths, rates)
+    load = 0.0
     if params.has_harness:   # the legs stretched to carry the risers' pull
-        load = float(np.sum(np.maximum(_rigid_tensions(params, x, u, t), 0.0)))
+        load = _harness_load(params, x, u, t)
         x = _assemble(params, axes, lengths, rates, load)
     if model == RiserModel.ELASTIC:
-        load = float(np.sum(np.maximum(_rigid_tensions(params, x, u, t), 0.0)))
         x = _assemble(params, axes, _carrying_lengths(params, x, u, t), rates, load)
     return x
+
+
+def _harness_load(params, x, u, t) -> float:
+    """The pull [N] a harness's legs carry when the system moves as one body (the fixed
+    system's: exact in a steady descent): what accelerates the capsule with the
+    system's acceleration a besides its weight and own loads, |m_0·(a − g) − F_0|."""
+    glob, chutes, tables = params.packed
+    n = params.n_chutes
+    work, acc, matrix = workspace(n)
+    evaluate_kernel(t, x, u, glob, chutes, tables, work, acc, matrix)
+    gravity = np.array([0.0, 0.0, params.environment.gravity])
+    own = acc[n + 1 + A.load_force]   # the capsule's aerodynamics and external force
+    # the canopies' forces hold their weights; the capsule's and the confluence's here
+    body_masses = params.capsule.mass + params.harness.confluence_mass
+    total = own + work[:, W.force_n:W.force_d + 1].sum(axis=0) + gravity * body_masses
+    common = total / params.total_mass
+    return float(np.linalg.norm(params.capsule.mass * (common - gravity) - own))
 
 
 def _rigid_tensions(params, x, u, t) -> np.ndarray:
