@@ -77,9 +77,13 @@ import control
 import numpy as np
 
 from parafmu.model import layout
+from parafmu.model.air_mass import has_air_mass
+from parafmu.model.workspace import W
 
+from .coordinates import Coordinates, riser_ends
 from .poles import physical_poles
-from .system import derivatives, outputs, turning_to_inertial
+from .steps import linear_steps
+from .system import derivatives, evaluation, outputs, signal, turning_to_inertial
 
 #: |Im λ| ≤ REAL·|λ|: a real eigenvalue.
 REAL = 1e-6
@@ -88,6 +92,9 @@ DEGENERATE = 1e-6
 #: Round-off of a linearisation by finite differences, relative to the largest |λ|:
 #: imaginary parts and differences below NOISE·max|λ| are not resolved.
 NOISE = 1e-7
+#: A rigid capsule's (a confluence's) own mode: its rotation's (its motion's) share of
+#: the mode's kinetic energy is the largest and at least OWN_SHARE of the whole.
+OWN_SHARE = 0.1
 #: Families of modes (``Mode.family``); ``swing`` are those of the canopies' angles.
 SWING_FAMILY = "swing"
 
@@ -99,7 +106,9 @@ def linearize(trim) -> control.StateSpace:
     state 1e-5·max(1, |x_j|) (python-control's own ``linearize`` takes forward steps
     of 1e-6: its error of ~1e-6 splits the symmetry's zero eigenvalues, the
     translations and the heading of a glide, into noise of 1e-3 rad/s, where a slow
-    mode would be).
+    mode would be). A rigid capsule's model is linearised in the minimal attitude of
+    :mod:`.coordinates` (three small rotations and the body rates; the steps of
+    :func:`.steps.linear_steps`).
 
     Parameters
     ----------
@@ -109,9 +118,12 @@ def linearize(trim) -> control.StateSpace:
     Returns
     -------
     control.StateSpace
-        A, B, C, D with the states, inputs (``wind_n|e|d``) and outputs named as the
-        nonlinear system's (SI; ``.`` written ``_``).
+        A, B, C, D with the states, inputs (``wind_n|e|d``; a rigid capsule's external
+        loads too) and outputs named as the nonlinear system's (SI; ``.`` written
+        ``_``; a rigid capsule's linear states ``capsule_rot_x`` …, :mod:`.coordinates`).
     """
+    if trim.params.rigid_capsule:
+        return _linearize_rigid(trim)
     sys_ = trim.system
     x0 = np.asarray(trim.state, dtype=float)
     u0 = np.asarray(trim.inputs, dtype=float)
@@ -134,6 +146,42 @@ def linearize(trim) -> control.StateSpace:
     B, D = jacobian(rhs, u0, x0, False), jacobian(out, u0, x0, False)
     return control.ss(A, B, C, D, states=sys_.state_labels, inputs=sys_.input_labels,
                       outputs=sys_.output_labels, name="linear")
+
+
+def _linearize_rigid(trim) -> control.StateSpace:
+    """:func:`linearize` of a rigid capsule's system, in the linear state ξ of
+    :mod:`.coordinates` about the trim's attitude: ξ̇ = ξ̇(x(ξ), f(x(ξ))), each step
+    the one the floating-point state really takes, (ξ_j + h) − ξ_j."""
+    sys_ = trim.system
+    coords = Coordinates(trim.params, trim.state)
+    xi0 = coords.to_linear(trim.state)
+    u0 = np.asarray(trim.inputs, dtype=float)
+
+    def rhs(xi, u):
+        x = coords.to_full(xi)
+        return coords.linear_rate(x, derivatives(0.0, x, u, trim.params, trim.rate))
+
+    def out(xi, u):
+        return outputs(0.0, coords.to_full(xi), u, trim.params, trim.rate)
+
+    def jacobian(fun, z0, other, first, steps):
+        columns = []
+        for j in range(len(z0)):
+            up, down = z0.copy(), z0.copy()
+            up[j] += steps[j]
+            down[j] -= steps[j]
+            a, b = (fun(up, other), fun(down, other)) if first else \
+                (fun(other, up), fun(other, down))
+            columns.append((a - b) / (up[j] - down[j]))
+        return np.column_stack(columns)
+
+    state_steps, input_steps = linear_steps(trim, coords)
+    A = jacobian(rhs, xi0, u0, True, state_steps)
+    C = jacobian(out, xi0, u0, True, state_steps)
+    B = jacobian(rhs, u0, xi0, False, input_steps)
+    D = jacobian(out, u0, xi0, False, input_steps)
+    return control.ss(A, B, C, D, states=[signal(s) for s in coords.names()],
+                      inputs=sys_.input_labels, outputs=sys_.output_labels, name="linear")
 
 
 @dataclass(frozen=True)
@@ -176,14 +224,25 @@ class _Geometry:
     or canopies on one vertical); ``symmetric`` says whether the cluster's symmetry
     operators (rotation by 2π/N and the mirror through canopy 1's plane for a cone;
     exchanging canopies and the mirror North ↦ −North on one vertical) commute with the
-    linear model, so that its eigenspaces split by them.
+    linear model, so that its eigenspaces split by them. With a rigid capsule the risers
+    are taken from their lower ends (attach point or confluence), the operators turn
+    the capsule's attitude with the bodies (a pseudovector: −M for a mirror M, in the
+    body axes of the trim's attitude) and, on one vertical, the mirror East ↦ −East
+    splits the patterns further (roll from pitch and yaw); whether they are symmetries
+    of the model is checked on each split (:func:`_split`).
     """
 
     def __init__(self, x, params, rate):
         n = self.n = params.n_chutes
-        self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes])
+        self.coords = Coordinates(params, x)
+        self.rigid, self.harness = params.rigid_capsule, params.has_harness
+        self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes]
+                               + ([params.harness.confluence_mass] if self.harness else []))
         self.frames, self.azimuths, self.flyouts = [], [], []
-        relative = layout.positions(x)[1:] - layout.positions(x)[0]   # d_i, per canopy
+        self.R0 = self.coords.rotation_of(x)
+        self.ends = riser_ends(x, params)[0]
+        # each riser from its lower end: d_i, per canopy
+        relative = self.coords.positions(x)[1:n + 1] - self.ends
         for d in relative:
             e = d / np.linalg.norm(d)
             horizontal = math.hypot(e[0], e[1])
@@ -206,7 +265,7 @@ class _Geometry:
         same = all(all(math.isclose(getattr(c, f), getattr(params.chutes[0], f),
                                     rel_tol=1e-12, abs_tol=1e-15) for f in _CHUTE_FIELDS)
                    for c in params.chutes)
-        v = layout.velocities(x)[0]
+        v = self.coords.velocities(x)[0]
         level = math.hypot(v[0], v[1]) <= 1e-9 * max(np.linalg.norm(v), 1e-12)
         self.mirror_ok = rate == 0.0       # a turning frame's Coriolis force has a sense
         if self.layout == "cone":
@@ -220,13 +279,69 @@ class _Geometry:
             # North -> -North needs no North velocity (true of every trim kind)
             self.symmetric = same and abs(v[0]) <= 1e-9 * max(np.linalg.norm(v), 1e-12)
 
+        # a rigid capsule's riser arms (NED, from the CG) and the inertias its modes'
+        # kinetic energies weigh: each canopy's across its riser (its mass and the
+        # normal air mass the model holds with it), the capsule's rotation's
+        r = self.coords.positions(x)
+        self.arms = self.ends - r[0]
+        self.confluence_arm = r[n + 1] - r[0] if self.harness else None
+        if self.rigid:
+            self.inertia = params.inertia
+            work, _ = evaluation(0.0, x, np.zeros(3), params)
+            glob, chutes, _ = params.packed
+            self.swing_masses = np.array([
+                c.mass + (work[i, W.air_normal] if has_air_mass(chutes, i) else 0.0)
+                for i, c in enumerate(params.chutes)])
+
+    def end_velocities(self, vector):
+        """Each riser's lower end's velocity in a vector of the linear state, to first
+        order: the capsule's, its attach point's v_0 + (R₀·ω) × R₀·ρ_k, or the
+        confluence's."""
+        v = self.coords.velocities(vector)
+        if self.harness:
+            return [v[self.n + 1]] * self.n
+        if not self.rigid:
+            return [v[0]] * self.n
+        omega = self.R0 @ vector[self.coords.rates]
+        return [v[0] + np.cross(omega, arm) for arm in self.arms]
+
+    def energies(self, vector, rel):
+        """Shares of a rigid capsule's mode's kinetic energy: ``rotation`` ½·ωᴴ·I·ω
+        (``axes``: each body axis's I_kk·|ω_k|²), ``swing`` Σ ½·m_i·|w_i|² (w_i the
+        canopy relative to its riser's lower end, m_i with its normal air mass),
+        ``confluence`` ½·m_c·|v_c − v_0 − ω × (r_c − r_0)|² and ``centre``
+        ½·M·|v_cm|²."""
+        omega = np.asarray(vector[self.coords.rates])
+        rotation = 0.5 * float(np.real(np.conj(omega) @ self.inertia @ omega))
+        swing = 0.5 * sum(m * float(np.linalg.norm(w)) ** 2
+                          for m, w in zip(self.swing_masses, rel))
+        confluence = 0.0
+        if self.harness:
+            v = self.coords.velocities(vector)
+            own = v[self.n + 1] - v[0] - np.cross(self.R0 @ omega, self.confluence_arm)
+            confluence = 0.5 * self.masses[-1] * float(np.linalg.norm(own)) ** 2
+        centre = 0.5 * float(np.sum(self.masses)) * float(np.linalg.norm(
+            _centre_of_mass_velocity(vector, self.masses))) ** 2
+        total = rotation + swing + confluence + centre or 1.0
+        return {"rotation": rotation / total, "swing": swing / total,
+                "confluence": confluence / total, "centre": centre / total,
+                "axes": np.diag(self.inertia) * np.abs(omega) ** 2}
+
     # -- symmetry operators on eigenvectors -------------------------------------
     def _apply(self, v, rot, perm):
         w = np.empty_like(v)
-        source, target = layout.bodies(v), layout.bodies(w)
-        for b_from, b_to in [(0, 0)] + [(k + 1, perm[k] + 1) for k in range(self.n)]:
+        count = self.coords.count
+        source, target = layout.bodies(v, count), layout.bodies(w, count)
+        pairs = [(0, 0)] + [(k + 1, perm[k] + 1) for k in range(self.n)]
+        if self.harness:
+            pairs.append((self.n + 1, self.n + 1))
+        for b_from, b_to in pairs:
             for part in range(2):       # position, velocity
                 target[b_to, part] = rot @ source[b_from, part]
+        if self.rigid:      # the capsule's turn and rates: pseudovectors, body axes
+            turn = np.linalg.det(rot) * (self.R0.T @ rot @ self.R0)
+            for part in (self.coords.rotation, self.coords.rates):
+                w[part] = turn @ v[part]
         return w
 
     def rotate(self, v):
@@ -247,15 +362,25 @@ class _Geometry:
             return self._apply(v, rot, perm)
         return self._apply(v, np.diag([-1.0, 1.0, 1.0]), list(range(self.n)))
 
+    def mirrors(self):
+        """The mirrors the eigenspaces split by: :meth:`mirror`; on one vertical under a
+        rigid capsule, East ↦ −East too (roll apart from pitch and yaw)."""
+        if not self.mirror_ok:
+            return []
+        if self.rigid and self.layout == "vertical":
+            east = lambda v: self._apply(v, np.diag([1.0, -1.0, 1.0]), list(range(self.n)))
+            return [self.mirror, east]
+        return [self.mirror]
+
     def classes(self):
         """The harmonic classes: (m, projector) with m = 0 … ⌊N/2⌋ for a cone; for one
         vertical m = 1 (the canopies together) and m = -1 (opposed)."""
         n = self.n
         if self.layout == "vertical":
             def together(v):
-                w = v.copy()
+                w = v.copy()      # the canopies' states (bodies 1..N) at their mean
                 for b in range(6):
-                    w[6 + b::6] = np.mean(v[6 + b::6])
+                    w[6 + b:6 * (n + 1):6] = np.mean(v[6 + b:6 * (n + 1):6])
                 return w
             return [(1, together), (-1, lambda v: v - together(v))] if n > 1 \
                 else [(1, lambda v: v)]
@@ -287,21 +412,24 @@ class _Geometry:
         return out
 
 
-def _relative(vector, n):
-    """Each canopy's velocity relative to the capsule in a state (or mode) vector."""
-    velocity = layout.velocities(vector)
-    return [velocity[i] - velocity[0] for i in range(1, n + 1)]
+def _relative(vector, geo):
+    """Each canopy's velocity relative to its riser's lower end (the capsule; a rigid
+    capsule's attach point, moving with its rates, or a harness's confluence) in a
+    state (or mode) vector of the linear state."""
+    velocity = geo.coords.velocities(vector)
+    ends = geo.end_velocities(vector)
+    return [velocity[i] - ends[i - 1] for i in range(1, geo.n + 1)]
 
 
 def _centre_of_mass_velocity(vector, masses):
-    velocity = layout.velocities(vector)
+    velocity = layout.velocities(vector, len(masses))
     return sum(m * velocity[b] for b, m in enumerate(masses)) / sum(masses)
 
 
 def _shape(vector, geo):
     """Fractions of the relative motion (and heave's share of the kinetic energy)."""
     n = geo.n
-    rel = _relative(vector, n)
+    rel = _relative(vector, geo)
     comps = geo.components(rel)
     mean = sum(rel) / n
     relative = sum(np.linalg.norm(r) ** 2 for r in rel) or 1.0
@@ -309,20 +437,36 @@ def _shape(vector, geo):
     v_cm = _centre_of_mass_velocity(vector, masses)
     down, level = abs(v_cm[2]) ** 2, abs(v_cm[0]) ** 2 + abs(v_cm[1]) ** 2
     per_canopy = sum(np.linalg.norm(r) ** 2 for r in rel) / n
-    return {"cm_down": down, "cm_level": level, "per_canopy": per_canopy,
-            "heave": down / (down + per_canopy or 1.0),"radial": float(np.sum(np.abs(comps[:, 0]) ** 2)) / relative,
-            "flyout": float(np.sum(np.abs(comps[:, 1]) ** 2)) / relative,
-            "azimuth": float(np.sum(np.abs(comps[:, 2]) ** 2)) / relative,
-            "common": n * np.linalg.norm(mean) ** 2 / relative,
-            "spread": sum(np.linalg.norm(r - mean) ** 2 for r in rel) / relative,
-            }, comps, mean
+    shape = {"cm_down": down, "cm_level": level, "per_canopy": per_canopy,
+             "heave": down / (down + per_canopy or 1.0),
+             "radial": float(np.sum(np.abs(comps[:, 0]) ** 2)) / relative,
+             "flyout": float(np.sum(np.abs(comps[:, 1]) ** 2)) / relative,
+             "azimuth": float(np.sum(np.abs(comps[:, 2]) ** 2)) / relative,
+             "common": n * np.linalg.norm(mean) ** 2 / relative,
+             "spread": sum(np.linalg.norm(r - mean) ** 2 for r in rel) / relative,
+             }
+    if geo.rigid:
+        shape.update(geo.energies(vector, rel))
+    return shape, comps, mean
 
 
 def _classify(vector, geo, m=None):
-    """(family, m, component, shape): family heave | stretch | swing; m the harmonic
-    (given when the vector was projected on its class, else the strongest); component
-    1 (in and out of the cone) or 2 (tangential) for a cone's swing."""
+    """(family, m, component, shape): family capsule | confluence | heave | stretch |
+    swing; m the harmonic (given when the vector was projected on its class, else the
+    strongest); component 1 (in and out of the cone) or 2 (tangential) for a cone's
+    swing; a rigid capsule's mode its axis (0, 1, 2: body x, y, z) as the component."""
     shape, comps, mean = _shape(vector, geo)
+    if geo.rigid:
+        # the kinetic energy the motion puts in the capsule's rotation, the risers'
+        # swing (each canopy relative to its lower end) and the confluence on its legs:
+        # the largest names the mode if it holds a tenth of the whole (with the centre
+        # of mass's, which a swing moves too: a drift's is nearly all of it)
+        parts = {key: shape[key] for key in ("rotation", "swing", "confluence")}
+        largest = max(parts, key=parts.get)
+        if largest == "rotation" and parts["rotation"] >= OWN_SHARE:
+            return "capsule", -1, int(np.argmax(shape["axes"])), shape
+        if largest == "confluence" and parts["confluence"] >= OWN_SHARE:
+            return "confluence", -1, None, shape
     # the centre of mass's motion against the canopies' relative motion (per canopy)
     if shape["cm_down"] > 10.0 * shape["per_canopy"] \
             or (shape["radial"] > 0.5 and shape["cm_down"] >= 0.1 * shape["per_canopy"]):
@@ -346,7 +490,7 @@ def _classify(vector, geo, m=None):
 
 
 def _plane(vector, geo, spread=False):
-    rel = _relative(vector, geo.n)
+    rel = _relative(vector, geo)
     mean = sum(rel) / geo.n
     if spread:
         north = sum(abs(r[0] - mean[0]) ** 2 for r in rel)
@@ -365,6 +509,10 @@ def _name(family, m, component, vector, geo, pair):
         member = (f"; member ({pair}) of the degenerate pair: "
                   + ("symmetric" if pair == "a" else "antisymmetric")
                   + " about canopy 1's vertical plane")
+    if family == "capsule":
+        return _capsule_name(component)
+    if family == "confluence":
+        return _confluence_name(vector, geo)
     if family == "heave":
         return "heave", "the centre of mass's Down motion, the risers stretching with it"
     if family == "drift":
@@ -380,7 +528,7 @@ def _name(family, m, component, vector, geo, pair):
             return "riser stretch", "along the risers, m=0: every riser together"
         return (f"riser stretch m={m}{suffix}",
                 f"along the risers, m={m} over the cluster{member}")
-    if m == 1 and _sliding(vector):
+    if m == 1 and _sliding(vector, geo):
         plane = _plane(vector, geo)
         return (f"lateral drift ({plane})",
                 f"the whole system sliding {plane}, the canopies leaning with it: capsule "
@@ -414,12 +562,41 @@ def _name(family, m, component, vector, geo, pair):
             f"tangential m={m}: neighbouring canopies closing on one another{member}")
 
 
-def _sliding(vector) -> bool:
+#: A rigid capsule's modes by the body axis its rotation holds most energy about.
+_CAPSULE_MODES = (
+    ("capsule roll rock", "the capsule rocking about its body x axis (roll), its "
+     "rotation holding most of the motion's kinetic energy"),
+    ("capsule pitch rock", "the capsule rocking about its body y axis (pitch), its "
+     "rotation holding most of the motion's kinetic energy"),
+    ("capsule yaw", "the capsule turning about its body z axis (its symmetry axis, "
+     "yaw), its rotation holding most of the motion's kinetic energy"))
+
+
+def _capsule_name(axis):
+    """Name and pattern of a rigid capsule's own mode about body ``axis`` (0, 1, 2)."""
+    return _CAPSULE_MODES[axis]
+
+
+def _confluence_name(vector, geo):
+    """Name and pattern of a harness's confluence moving on its legs: ``confluence
+    bounce`` along the Down axis, ``confluence sway (North|East)`` across it."""
+    v = geo.coords.velocities(vector)
+    omega = geo.R0 @ np.asarray(vector[geo.coords.rates])
+    own = np.abs(v[geo.n + 1] - v[0] - np.cross(omega, geo.confluence_arm)) ** 2
+    if own[2] >= own[0] + own[1]:
+        return ("confluence bounce", "the harness's confluence bouncing up and down on "
+                "its legs, relative to the capsule")
+    way = "North" if own[0] >= own[1] else "East"
+    return (f"confluence sway ({way})", f"the harness's confluence swaying {way} on its "
+            "legs, relative to the capsule")
+
+
+def _sliding(vector, geo) -> bool:
     """Whether capsule and canopies slide horizontally together: the canopies' mean
     horizontal velocity relative to the capsule's less than half their common one
     (a pendulum moves them against each other, about a point between or above)."""
-    v = layout.velocities(np.asarray(vector))[:, :2]
-    capsule, canopies = v[0], v[1:].mean(axis=0)
+    v = geo.coords.velocities(np.asarray(vector))[:, :2]
+    capsule, canopies = v[0], v[1:geo.n + 1].mean(axis=0)
     common = np.linalg.norm(capsule + canopies) / 2.0
     return common > 0.0 and np.linalg.norm(canopies - capsule) < 0.5 * common
 
@@ -456,25 +633,33 @@ def _split(group, geo, A, tol):
         if W.shape[1] == 0:
             continue
         paired = geo.layout == "cone" and 0 < m < geo.n / 2
-        if geo.mirror_ok:
-            parts = []
-            for sign, tag in ((1.0, "a"), (-1.0, "b")):
-                part = _basis(np.column_stack([(W[:, k] + sign * geo.mirror(W[:, k])) / 2
-                                               for k in range(W.shape[1])]), 1.0)
-                parts.append((part, tag if paired else ""))
-        else:
-            parts = [(W, "")]
+        parts = [(W, "")]
+        for number, mirror in enumerate(geo.mirrors()):
+            split = []
+            for part, tag in parts:
+                if not part.shape[1]:
+                    continue
+                for sign, half in ((1.0, "a"), (-1.0, "b")):
+                    basis = _basis(np.column_stack([(part[:, k] + sign * mirror(part[:, k]))
+                                                    / 2 for k in range(part.shape[1])]), 1.0)
+                    split.append((basis, half if paired and number == 0 else tag))
+            parts = split
         for basis, tag in parts:
             if basis.shape[1]:
                 members += [[lam, v, m, tag] for lam, v in _ritz(basis, A)]
     if len(members) != len(group):
         return [(lam, v, None, "") for lam, v in group]
+    if geo.rigid and any(np.linalg.norm(A @ v - lam * v) > tol * np.linalg.norm(v)
+                         for lam, v, _, _ in members):
+        # the operators are not symmetries of this capsule (its inertia, attach points
+        # or hang attitude): the parts are not eigenvectors
+        return [(lam, v, None, "") for lam, v in group]
     # a degenerate pendulum pair: the members swinging North-Down and East-Down
     pend = [k for k, (_, _, m, _) in enumerate(members) if m == 1 and geo.layout == "cone"]
     if len(pend) == 2 and abs(members[pend[0]][0] - members[pend[1]][0]) <= tol:
         a, b = members[pend[0]][1], members[pend[1]][1]
-        north = lambda v: sum(_relative(v, geo.n))[0]
-        east = lambda v: sum(_relative(v, geo.n))[1]
+        north = lambda v: sum(_relative(v, geo))[0]
+        east = lambda v: sum(_relative(v, geo))[1]
         va, vb = east(b) * a - east(a) * b, north(b) * a - north(a) * b
         if np.linalg.norm(va) > 1e-9 and np.linalg.norm(vb) > 1e-9:
             for k, v in zip(pend, (va, vb)):
@@ -511,7 +696,7 @@ def modes(trim, linear=None) -> list[Mode]:
     n = trim.params.n_chutes
     # the symmetries' zeros removed by their eigenvectors, every pole of the motion kept
     values, vectors, A = physical_poles(np.asarray(linear.A), trim.state, trim.params)
-    x = turning_to_inertial(trim.state, trim.rate)
+    x = turning_to_inertial(trim.state, trim.rate, trim.params)
     geo = _Geometry(x, trim.params, trim.rate)
     # the round-off of the eigenvalues: relative to each, and to the largest
     noise = NOISE * np.max(np.abs(values), initial=0.0)

@@ -12,8 +12,16 @@ nor its eigenvector alone can tell them apart near a crossing.
 They are told apart by the invariant subspace instead. The candidates are the
 displacements of the symmetries: the three common translations (positions only) and
 drifts (velocities only: neutral when q is prescribed), each canopy's position turned
-about the vertical through the capsule, and the whole state (positions and
-velocities) turned about the vertical. The symmetry subspace S is the part of their
+about the vertical through its riser's lower end (the capsule; a rigid capsule's
+attach point or a harness's confluence), and the whole state (positions and
+velocities) turned about the vertical. A rigid capsule (its attitude in the small
+rotations δθ of :mod:`.coordinates`) turns with the whole state, δθ = R₀ᵀ·ẑ·ε, its
+body rates unchanged (they are the body's own), and is not moved by a translation;
+and it adds its own turns about its three body axes, everything else held, which are
+symmetries where nothing turns it back (every riser at the CG and no aerodynamics of
+its own; about its axis when the risers end on it) — their rates are not candidates,
+so a free capsule's spin stays a neutral pole of the motion (λ = 0), as a cluster's
+undamped yaw does. The symmetry subspace S is the part of their
 span that A maps into itself: from the span G, the right singular vectors of the part
 of A·G outside G whose singular values are below ``NULL`` = 1e-8 times A's largest,
 again until nothing more is dropped (the exact symmetries give 5e-11 at most, the
@@ -36,6 +44,8 @@ from parafmu.model import layout
 from parafmu.model.choices import RiserModel
 from parafmu.model.dynamics import CONSTRAINT_RATE
 
+from .coordinates import Coordinates, riser_ends
+
 #: A candidate direction g is a symmetry when ‖A·g‖ ≤ NULL·‖A‖ (g unit): the exact
 #: symmetries give 1e-16 to 5e-11 (round-off of the central differences), the gravity's
 #: altitude gradient 1.5e-9 (neutral to the tools, and treated so), the density's
@@ -46,15 +56,16 @@ UNSTABLE = 1e-9
 
 
 def _candidates(x, params):
-    """The symmetries' displacements at state x, as columns (see the module text)."""
-    n_chutes = params.n_chutes
-    size = layout.state_size(n_chutes)
-    r0 = layout.positions(x)[0]
+    """The symmetries' displacements at state x, as columns of the linear state
+    (:mod:`.coordinates`; see the module text)."""
+    coords = Coordinates(params, x)
+    n_chutes, size = params.n_chutes, coords.size
+    r0 = coords.positions(x)[0]
     out = []
     # common translations; common drifts only where the aerodynamics ignore the speed
     # (q prescribed): a span of every state would leave nothing to tell apart
-    parts = (layout.positions, layout.velocities) if params.aero.q_fixed > 0.0 else (
-        layout.positions,)
+    parts = (coords.positions, coords.velocities) if params.aero.q_fixed > 0.0 else (
+        coords.positions,)
     for part in parts:
         for axis in range(3):
             g = np.zeros(size)
@@ -64,17 +75,24 @@ def _candidates(x, params):
     def turned(vectors):                        # ẑ × vector (Down axis)
         return np.column_stack([-vectors[:, 1], vectors[:, 0], np.zeros(len(vectors))])
 
-    rel = layout.positions(x) - r0
-    for i in range(1, n_chutes + 1):            # one canopy about the capsule's vertical
+    rel = coords.positions(x) - r0
+    ends = riser_ends(x, params)[0]
+    for i in range(1, n_chutes + 1):     # one canopy about its riser's lower end's vertical
         g = np.zeros(size)
-        layout.positions(g)[i] = turned(rel[i:i + 1])[0]
+        coords.positions(g)[i] = turned(coords.positions(x)[i:i + 1] - ends[i - 1:i])[0]
         out.append(g)
     g = np.zeros(size)                          # everything, velocities included
-    layout.positions(g)[:] = turned(rel)
-    layout.velocities(g)[:] = turned(layout.velocities(x))
+    coords.positions(g)[:] = turned(rel)
+    coords.velocities(g)[:] = turned(coords.velocities(x))
+    if coords.rigid:     # the capsule turned with it (body rates unchanged)
+        g[coords.rotation] = coords.rotation_of(x).T @ np.array([0.0, 0.0, 1.0])
+        for axis in range(3):    # the capsule alone turned, where no moment turns it back
+            h = np.zeros(size)
+            h[coords.rotation.start + axis] = 1.0
+            out.append(h)
     out.append(g)
     if params.riser.model == RiserModel.LOCKED:   # a canopy's offset is held, any offset
-        for k in range(layout.BODY_SIZE, size):
+        for k in range(layout.BODY_SIZE, layout.BODY_SIZE * (n_chutes + 1)):
             g = np.zeros(size)
             g[k] = 1.0
             out.append(g)

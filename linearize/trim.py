@@ -31,9 +31,27 @@ Canopies that inflate or reef are trimmed in one configuration, their drag areas
 (:mod:`.configuration`): by default the final one, full open; ``stage=k`` for reefed
 stage k.
 
+**A rigid capsule** (``capsule.model = rigid``) adds its attitude and, with a harness,
+the confluence to the unknowns: a small turn δθ of the capsule from its starting
+attitude (``init.phi|theta|psi``; body axes, q = q₀ ⊗ (1, δθ/2), :mod:`.coordinates`)
+and the confluence's position relative to the capsule's CG; each canopy's position is
+then taken relative to its riser's lower end (its attach point, or the confluence),
+so that the canopies turn with the capsule. The body rates are held at the frame's
+turn, ω = Rᵀ·Ω (zero but for a maypole), and the conditions gain the capsule's
+angular acceleration as the moment it leaves, I·ω̇, divided by the moment scale
+M_s = m_0·S_0·ρ_max (the capsule's force scale at its reach ρ_max, the farthest
+attach point or the aerodynamic reference length, at least 1 m), and the
+confluence's acceleration (by its own force scale: its weight, risers and legs). The
+capsule's turn about the vertical, like a canopy's azimuth, is neutral and pinned
+where it starts in the first solve. The hang attitude is the one in which the
+risers' and legs' pull passes through the CG (with the capsule's own aerodynamic
+moment, if any): a capsule whose attach point sits δ across and l above the CG hangs
+pitched by atan(δ/l).
+
 The residual is the largest |a_b|/S_b (relative to the canopy's own force scale, so
 that a 300 lb canopy carrying 7000 lb is held to the same relative accuracy as the
-capsule); a trim whose residual exceeds ``tolerance`` raises :class:`TrimError`.
+capsule), and |I·ω̇|/M_s for a rigid capsule's turn; a trim whose residual exceeds
+``tolerance`` raises :class:`TrimError`.
 """
 
 from __future__ import annotations
@@ -50,9 +68,12 @@ from parafmu.model.choices import AeroAngle, AlphaDot, RiserModel
 from parafmu.model.atmosphere import density
 from parafmu.model.initial import initial_state
 from parafmu.model.report_units import to_report
+from parafmu.model.workspace import A
 
 from .configuration import configured
-from .system import derivatives, nonlinear_system, output_list, outputs, turning_to_inertial
+from .coordinates import Coordinates, quaternion_product, riser_ends
+from .system import (derivatives, evaluation, input_names, nonlinear_system, output_list,
+                     outputs, turning_to_inertial)
 
 KINDS = ("descent", "glide", "flyout", "maypole")
 #: Default largest accepted residual, relative to each body's force scale.
@@ -80,10 +101,11 @@ class Trim:
         scale of its body (see the module text).
     system : control.NonlinearIOSystem
         The system the trim belongs to.
-    accelerations : ndarray, shape (N+1, 3)
-        Every body's acceleration at the trim [m/s2] (capsule first; in the turning
-        frame for a maypole).
-    scales : ndarray, shape (N+1,)
+    accelerations : ndarray, shape (B, 3)
+        Every body's acceleration at the trim [m/s2] (capsule first, then the N
+        canopies and a harness's confluence: B bodies; in the turning frame for a
+        maypole).
+    scales : ndarray, shape (B,)
         Each body's force scale S_b [m/s2].
     common_acceleration : ndarray, shape (3,)
         The capsule's acceleration when q is fixed (the prescribed q does not balance
@@ -93,6 +115,12 @@ class Trim:
     configuration : str
         The canopies' configuration, in words (:mod:`.configuration`); ``params`` are
         those of that configuration, every drag area held.
+    angular_acceleration : ndarray, shape (3,)
+        A rigid capsule's angular acceleration at the trim, body axes [rad/s2] (zeros
+        for a point capsule).
+    moment_scale : float
+        A rigid capsule's moment scale M_s [N m] (see the module text; 0 for a point
+        capsule).
     """
 
     kind: str
@@ -107,6 +135,8 @@ class Trim:
     common_acceleration: np.ndarray = field(default=None, repr=False)
     tolerance: float = TOLERANCE
     configuration: str = "full open (no inflation or reefing)"
+    angular_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    moment_scale: float = 0.0
 
     @property
     def q_fixed(self) -> bool:
@@ -118,7 +148,7 @@ class Trim:
         return dict(zip(output_list(self.params.n_chutes), y))
 
     def residual_accelerations(self) -> np.ndarray:
-        """The acceleration each body keeps at the trim [m/s2], shape (N+1, 3): every
+        """The acceleration each body keeps at the trim [m/s2], shape (B, 3): every
         acceleration when q is free; relative to the capsule (and the capsule's own
         common acceleration) when q is fixed."""
         if not self.q_fixed:
@@ -132,8 +162,8 @@ class Trim:
         import pandas as pd
 
         y = self.outputs()
-        x = turning_to_inertial(self.state, self.rate)
-        v = layout.velocities(x)[0]
+        x = turning_to_inertial(self.state, self.rate, self.params)
+        v = Coordinates(self.params).velocities(x)[0]
         speed = float(np.linalg.norm(v))
         path = math.atan2(math.hypot(v[0], v[1]), v[2])
         rows = [("descent speed", speed, "m/s"),
@@ -143,12 +173,21 @@ class Trim:
             rows += [(f"chute[{i}] flyout", y[f"chute[{i}].flyout"], "rad"),
                      (f"chute[{i}] angle of attack", y[f"chute[{i}].alpha"], "rad"),
                      (f"chute[{i}] riser tension", y[f"chute[{i}].tension"], "N")]
+        if self.params.rigid_capsule:
+            rows += [("capsule roll (3-2-1 Euler angles)", y["capsule.phi"], "rad"),
+                     ("capsule pitch", y["capsule.theta"], "rad"),
+                     ("capsule yaw", y["capsule.psi"], "rad"),
+                     ("capsule hang angle (body -z from the vertical)", y["capsule.tilt"],
+                      "rad")]
+            rows += [(f"harness.leg[{k}] tension", y[f"harness.leg[{k}].tension"], "N")
+                     for k in range(1, self.params.harness.legs + 1)]
         if self.rate:
             rows.append(("orbit rate", self.rate, "rad/s"))
         rows = [(name, value, unit, *to_report(value, unit)) for name, value, unit in rows]
         left = self.residual_accelerations()
-        for b in range(self.params.n_chutes + 1):
-            name = layout.body_name(b)
+        n = self.params.n_chutes
+        for b in range(len(left)):
+            name = layout.body_name(b, n)
             a = float(np.linalg.norm(left[b]))
             if b == 0 and self.q_fixed:
                 label = "common acceleration (q prescribed: not balanced)"
@@ -157,6 +196,10 @@ class Trim:
             else:
                 label = f"{name} residual acceleration"
             rows.append((label, a, "m/s2", a / self.params.environment.gravity, "g"))
+        if self.params.rigid_capsule:
+            turn = float(np.linalg.norm(self.angular_acceleration))
+            rows.append(("capsule residual angular acceleration", turn, "rad/s2", turn,
+                         "rad/s2"))
         rows.append(("trim residual (relative to the body's forces)", self.residual, "1",
                      self.residual, "1"))
         rows.append(("trim tolerance", self.tolerance, "1", self.tolerance, "1"))
@@ -225,87 +268,160 @@ def _guess_velocity(params, kind, angles) -> np.ndarray:
 
 
 class _Problem:
-    """The unknowns z → state map and the scaled conditions of one trim."""
+    """The unknowns z → state map and the scaled conditions of one trim.
+
+    z = (the free components of the common velocity, each canopy's position relative
+    to its riser's lower end (unless the risers are locked), then, for a rigid
+    capsule, its turn δθ from the starting attitude (body axes) and a harness's
+    confluence relative to the capsule's CG)."""
 
     def __init__(self, params, kind, rate, start):
         self.params, self.kind, self.rate = params, kind, rate
         self.n = params.n_chutes
         self.q_fixed = params.aero.q_fixed > 0.0
         self.start = start                      # state: capsule position, guesses
+        self.coords = Coordinates(params, start)
+        self.count = self.coords.count
+        self.rigid, self.harness = params.rigid_capsule, params.has_harness
         if self.q_fixed:
             self.free_velocity = []
         else:
             self.free_velocity = [1, 2] if kind == "glide" else [2]
         self.move_canopies = params.riser.model != RiserModel.LOCKED
-        self.u = np.zeros(3)
-        self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes])
-        self.scales = np.ones(self.n + 1)
+        self.u = np.zeros(len(input_names(params)))
+        self.masses = np.array([params.capsule.mass] + [c.mass for c in params.chutes]
+                               + ([params.harness.confluence_mass] if self.harness else []))
+        self.scales = np.ones(self.count)
+        self.moment_scale = 1.0
+        self.inertia = params.inertia if self.rigid else None
+        attach = [np.linalg.norm(row) for row in params.capsule.attach]
+        aero = [params.capsule.aero_ref_length] if params.capsule.aero_table else []
+        self.reach = max([1.0] + attach + aero)
         # the canopies' horizontal tangents at the guess: a canopy's azimuth is neutral
-        # (no force turns it), so the first solve pins it where it starts
+        # (no force turns it), so the first solve pins it where it starts; so is the
+        # capsule's turn about the vertical (δθ along R₀ᵀ·ẑ)
         self.pin = 0.0
         self.tangents = []
-        for d in layout.positions(start)[1:] - layout.positions(start)[0]:
+        ends = riser_ends(start, params)[0]
+        for d in self.coords.positions(start)[1:self.n + 1] - ends:
             horizontal = math.hypot(d[0], d[1])
             self.tangents.append(np.array([-d[1], d[0], 0.0]) / horizontal ** 2
                                  if horizontal > 1e-9 * np.linalg.norm(d) else np.zeros(3))
+        self.vertical = self.coords.rotation_of(start).T @ np.array([0.0, 0.0, 1.0])
+
+    # -- the unknowns -----------------------------------------------------------------
+    def _offsets(self):
+        """(where the canopies' unknowns start, where the turn's, the confluence's)."""
+        k = len(self.free_velocity)
+        turn = k + (3 * self.n if self.move_canopies else 0)
+        return k, turn, turn + (3 if self.rigid else 0)
 
     def z0(self):
-        r, v = layout.positions(self.start), layout.velocities(self.start)
+        r, v = self.coords.positions(self.start), self.coords.velocities(self.start)
         z = [v[0][j] for j in self.free_velocity]
         if self.move_canopies:
+            ends = riser_ends(self.start, self.params)[0]
             for i in range(1, self.n + 1):
-                z.extend(r[i] - r[0])
+                z.extend(r[i] - ends[i - 1])
+        if self.rigid:
+            z.extend([0.0, 0.0, 0.0])
+        if self.harness:
+            z.extend(r[self.n + 1] - r[0])
         return np.array(z, dtype=float)
 
     def state(self, z):
         x = self.start.copy()
-        r, velocity = layout.positions(x), layout.velocities(x)
+        r, velocity = self.coords.positions(x), self.coords.velocities(x)
         v = velocity[0].copy()
-        k = len(self.free_velocity)
+        k, turn, confluence = self._offsets()
         v[self.free_velocity] = z[:k]
-        for b in range(self.n + 1):
-            velocity[b] = v
-            if b and self.move_canopies:
-                r[b] = r[0] + z[k + 3 * (b - 1):k + 3 * b]
+        if self.rigid:
+            q = np.concatenate([[1.0], 0.5 * z[turn:turn + 3]])
+            attitude = layout.attitude(x, self.n, self.harness)
+            attitude[:4] = quaternion_product(self.coords.q0, q / np.linalg.norm(q))
+            # turning with the frame (a maypole) or not at all
+            R = self.coords.rotation_of(x)
+            attitude[4:] = R.T @ np.array([0.0, 0.0, self.rate])
+        if self.harness:
+            r[self.n + 1] = r[0] + z[confluence:confluence + 3]
+        velocity[:] = v
+        if self.move_canopies:
+            ends = riser_ends(x, self.params)[0]
+            for b in range(1, self.n + 1):
+                r[b] = ends[b - 1] + z[k + 3 * (b - 1):k + 3 * b]
         return x
 
+    # -- the conditions -----------------------------------------------------------------
     def accelerations(self, x):
+        """Every body's acceleration and a rigid capsule's angular acceleration (body
+        axes; zeros for a point capsule)."""
         xdot = derivatives(0.0, x, self.u, self.params, self.rate)
-        return layout.velocities(xdot).copy()
+        acc = self.coords.velocities(xdot).copy()
+        turn = (np.array(layout.attitude(xdot, self.n, self.harness)[4:]) if self.rigid
+                else np.zeros(3))
+        return acc, turn
 
     def force_scales(self, x, acc):
-        """S_b = (Σ |forces on body b|)/m_b: weight, riser tensions, aerodynamic force."""
+        """S_b = (Σ |forces on body b|)/m_b: weight, riser tensions, aerodynamic force
+        (a rigid capsule: its own loads, and a harness's legs; the confluence: its
+        weight, risers and legs); and a rigid capsule's moment scale."""
         y = outputs(0.0, x, self.u, self.params, self.rate)
         names = output_list(self.n)
-        xi = turning_to_inertial(x, self.rate) if self.rate else x
-        scales = np.empty(self.n + 1)
+        xi = turning_to_inertial(x, self.rate, self.params) if self.rate else x
+        scales = np.empty(self.count)
         g = self.params.environment.gravity
         capsule = self.masses[0] * g
+        ends = riser_ends(xi, self.params)[0]
+        risers = 0.0
         for i in range(1, self.n + 1):
             tension = y[names.index(f"chute[{i}].tension")]
-            d = layout.positions(xi)[i] - layout.positions(xi)[0]
+            d = self.coords.positions(xi)[i] - ends[i - 1]
             e = d / (np.linalg.norm(d) or 1.0)
             m = self.masses[i]
             aero = m * (acc[i] - np.array([0.0, 0.0, g])) + tension * e
             scales[i] = (m * g + abs(tension) + np.linalg.norm(aero)) / m
-            capsule += abs(tension)
-        scales[0] = capsule / self.masses[0]
-        return scales
+            risers += abs(tension)
+        if not self.rigid:
+            scales[0] = (capsule + risers) / self.masses[0]
+            return scales, 0.0
+        legs = sum(abs(y[names.index(f"harness.leg[{k}].tension")])
+                   for k in range(1, self.params.harness.legs + 1))
+        _, work_acc = evaluation(0.0, xi, self.u, self.params)
+        own = np.linalg.norm(work_acc[self.n + 1 + A.load_force])
+        scales[0] = (capsule + (legs if self.harness else risers) + own) / self.masses[0]
+        if self.harness:
+            mc = self.masses[-1]
+            scales[-1] = (mc * g + risers + legs) / mc
+        return scales, self.masses[0] * scales[0] * self.reach
 
-    def conditions(self, acc):
-        """The scaled conditions: every acceleration (q free), or the canopies'
-        accelerations relative to the capsule (q fixed)."""
+    def conditions(self, acc, turn):
+        """The scaled conditions: every acceleration (q free), or the accelerations
+        of the canopies and the confluence relative to the capsule (q fixed); and a
+        rigid capsule's unbalanced moment."""
         scaled = self.residual_matrix(acc)
-        return (scaled[1:] if self.q_fixed else scaled).ravel()
+        main = (scaled[1:] if self.q_fixed else scaled).ravel()
+        if self.rigid:
+            main = np.concatenate([main, self.turn_residual(turn)])
+        return main
+
+    def turn_residual(self, turn):
+        """I·ω̇/M_s: the capsule's unbalanced moment relative to its moment scale."""
+        return self.inertia @ turn / self.moment_scale
 
     def residual(self, z):
-        main = self.conditions(self.accelerations(self.state(z)))
-        if not (self.pin and self.move_canopies):
+        main = self.conditions(*self.accelerations(self.state(z)))
+        if not self.pin:
             return main
-        k = len(self.free_velocity)
-        turns = [t @ (z[k + 3 * i:k + 3 * i + 3] - self.z_start[k + 3 * i:k + 3 * i + 3])
-                 for i, t in enumerate(self.tangents)]
-        return np.concatenate([main, self.pin * np.array(turns)])
+        k, turn, _ = self._offsets()
+        pins = []
+        if self.move_canopies:
+            pins += [t @ (z[k + 3 * i:k + 3 * i + 3] - self.z_start[k + 3 * i:k + 3 * i + 3])
+                     for i, t in enumerate(self.tangents)]
+        if self.rigid:
+            pins.append(self.vertical @ (z[turn:turn + 3] - self.z_start[turn:turn + 3]))
+        if not pins:
+            return main
+        return np.concatenate([main, self.pin * np.array(pins)])
 
     def residual_matrix(self, acc):
         """Per body, the scaled acceleration the conditions leave (capsule first)."""
@@ -314,6 +430,14 @@ class _Problem:
             out[1:] = (acc[1:] - acc[0]) / self.scales[1:, None]
             return out
         return acc / self.scales[:, None]
+
+    def per_body(self, acc, turn):
+        """The residual of each body (capsule, canopies, confluence), then a rigid
+        capsule's turn."""
+        out = list(np.linalg.norm(self.residual_matrix(acc), axis=1))
+        if self.rigid:
+            out.append(float(np.linalg.norm(self.turn_residual(turn))))
+        return np.array(out)
 
 
 def trim(params, kind: str = "descent", rate: float | None = None,
@@ -368,13 +492,14 @@ def trim(params, kind: str = "descent", rate: float | None = None,
             best = found
         if found[1] <= tolerance:
             break
-    problem, residual, x, acc, worst = best
+    problem, residual, x, (acc, turn), worst = best
     if not np.isfinite(residual) or residual > tolerance:
-        raise _not_found(kind, problem, residual, acc, worst, tolerance)
+        raise _not_found(kind, problem, residual, acc, turn, worst, tolerance)
     common = acc[0].copy() if problem.q_fixed else np.zeros(3)
-    return Trim(kind, params, x, np.zeros(3), rate, float(residual),
+    return Trim(kind, params, x, problem.u.copy(), rate, float(residual),
                 nonlinear_system(params, rate=rate), acc, problem.scales.copy(), common,
-                float(tolerance), configuration)
+                float(tolerance), configuration, turn,
+                float(problem.moment_scale) if problem.rigid else 0.0)
 
 
 def _orbit_rate(params, kind, rate) -> float:
@@ -407,19 +532,24 @@ def _starting_states(params, kind):
     for v in velocities:
         start = initial_state(params.with_values({
             **values, "init.v_n": v[0], "init.v_e": v[1], "init.v_d": v[2]}))
-        layout.velocities(start)[:] = v
+        layout.velocities(start, layout.body_count(params.n_chutes, params.has_harness))[:] = v
         yield start
 
 
-def _not_found(kind, problem, residual, acc, worst, tolerance) -> "TrimError":
-    """The error of a solve that did not reach the tolerance, naming the worst body."""
-    body = layout.body_name(worst)
-    left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
+def _not_found(kind, problem, residual, acc, turn, worst, tolerance) -> "TrimError":
+    """The error of a solve that did not reach the tolerance, naming the worst body
+    (or a rigid capsule's turn)."""
+    if worst == problem.count:     # the capsule's turn
+        where = (f"largest at the capsule's turn, {np.linalg.norm(turn):.3g} rad/s2 "
+                 f"(moment {np.linalg.norm(problem.inertia @ turn):.3g} N m unbalanced)")
+    else:
+        body = layout.body_name(worst, problem.n)
+        left = np.linalg.norm(problem.residual_matrix(acc)[worst]) * problem.scales[worst]
+        where = (f"largest at the {body}, {left:.3g} m/s2"
+                 + (" relative to the capsule" if problem.q_fixed else ""))
     return TrimError(
         f"{kind} trim not found: residual {residual:.3g} (relative to the body's forces; "
-        f"largest at the {body}, {left:.3g} m/s2"
-        + (" relative to the capsule" if problem.q_fixed else "")
-        + f") after the solve (tolerance {tolerance:g})"
+        f"{where}) after the solve (tolerance {tolerance:g})"
         + ("" if np.isfinite(residual) else _singular_hint(problem.params)))
 
 
@@ -447,11 +577,13 @@ def _singular_hint(params) -> str:
 
 
 def _solve(problem, tolerance):
-    """Solve one trim problem; (problem, residual, state, accelerations, worst body)."""
+    """Solve one trim problem; (problem, residual, state, (accelerations, angular
+    acceleration), worst body)."""
     z0 = problem.z0()
     problem.z_start = z0.copy()
     x = problem.state(z0)
-    problem.scales = problem.force_scales(x, problem.accelerations(x))
+    problem.scales, problem.moment_scale = problem.force_scales(
+        x, problem.accelerations(x)[0])
     if z0.size:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -468,16 +600,21 @@ def _solve(problem, tolerance):
                 z0 = sol.x
                 x = problem.state(z0)
                 # the force scales at the solution: solve again if they moved
-                scales = problem.force_scales(x, problem.accelerations(x))
+                acc, turn = problem.accelerations(x)
+                scales, moment_scale = problem.force_scales(x, acc)
                 moved = np.max(np.abs(scales / problem.scales - 1.0))
-                problem.scales = scales
-                if pin and moved < 1e-6 and np.max(np.abs(problem.residual_matrix(
-                        problem.accelerations(x)))) <= 1e-3 * tolerance:
+                if problem.rigid:
+                    moved = max(moved, abs(moment_scale / problem.moment_scale - 1.0))
+                problem.scales, problem.moment_scale = scales, moment_scale
+                left = np.max(np.abs(problem.residual_matrix(acc)))
+                if problem.rigid:
+                    left = max(left, np.max(np.abs(problem.turn_residual(turn))))
+                if pin and moved < 1e-6 and left <= 1e-3 * tolerance:
                     break    # converged with the azimuths where they started
             problem.pin = 0.0
     x = problem.state(z0)
-    acc = problem.accelerations(x)
-    problem.scales = problem.force_scales(x, acc)
-    per_body = np.linalg.norm(problem.residual_matrix(acc), axis=1)
+    acc, turn = problem.accelerations(x)
+    problem.scales, problem.moment_scale = problem.force_scales(x, acc)
+    per_body = problem.per_body(acc, turn)
     worst = int(np.argmax(per_body))
-    return problem, float(np.max(per_body)), x, acc, worst
+    return problem, float(np.max(per_body)), x, (acc, turn), worst
