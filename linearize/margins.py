@@ -58,6 +58,7 @@ from parafmu.model.atmosphere import density
 from .modes import linearize
 from .crossing import Crossing, NoCrossing, first_crossing
 from .sweep import find_neutral
+from .coordinates import Coordinates, riser_ends
 from .system import turning_to_inertial
 from .configuration import configured
 from .trim import TOLERANCE, trim
@@ -94,7 +95,8 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
            * (y[f"chute[{i}].alpha"] - params.chutes[i - 1].alpha_trim) for i in range(1, n + 1)}})
     plant = trim(frozen, kind, tolerance=tolerance)
     A = linearize(plant).A
-    x0 = turning_to_inertial(plant.state, plant.rate)
+    x0 = turning_to_inertial(plant.state, plant.rate, plant.params)
+    coords = Coordinates(plant.params, x0)
     up = np.array([0.0, 0.0, 1.0])
 
     def riser_angle(d):
@@ -103,21 +105,24 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
     def angle_derivative(theta):   # ∂e/∂θ of a riser at θ in the plane
         return math.cos(theta) * plane + math.sin(theta) * up
 
-    r0 = layout.positions(x0)
+    r0 = coords.positions(x0)
+    ends0 = riser_ends(x0, plant.params)[0]
     column = np.zeros(A.shape[0])
     inertia = _normal_inertias(plant.params, x0)
     for i, chute in enumerate(params.chutes, 1):
         force = -y[f"chute[{i}].q"] * chute.reference_area * angle_derivative(
-            riser_angle(r0[i] - r0[0]))
-        layout.velocities(column)[i] = force / inertia[i - 1]
+            riser_angle(r0[i] - ends0[i - 1]))
+        coords.velocities(column)[i] = force / inertia[i - 1]
     B = column[:, np.newaxis]
 
     def signals(x):
-        """α_i and θ̇_i of every canopy (see the module text)."""
-        r, v = layout.positions(x), layout.velocities(x)
+        """α_i and θ̇_i of every canopy (see the module text), each riser from its
+        lower end (the capsule; a rigid capsule's attach point or confluence)."""
+        r, v = coords.positions(x), coords.velocities(x)
+        ends, end_rates = riser_ends(x, plant.params)
         out = []
         for i in range(1, n + 1):
-            d, w = r[i] - r[0], v[i] - v[0]
+            d, w = r[i] - ends[i - 1], v[i] - end_rates[i - 1]
             theta = riser_angle(d)
             theta_dot = (w @ angle_derivative(theta)) / math.sqrt(d @ d)
             if params.aero.angle == AeroAngle.GEOMETRIC:   # alpha is the riser angle itself
@@ -128,16 +133,18 @@ def loop_transfer_function(params, kind="descent", plane=(0.0, 1.0, 0.0),
 
     def flow_angles(x):
         """The flow's angle from the vertical in the plane at each canopy."""
-        v = layout.velocities(x)
+        v = coords.velocities(x)
         return np.array([math.atan2(-v[i] @ plane, v[i][2]) for i in range(1, n + 1)])
 
     C = np.zeros((2 * n, A.shape[0]))
     flow = np.zeros((n, A.shape[0]))
+    xi0 = coords.to_linear(x0)      # the linear state (a rigid capsule's minimal attitude)
     for k in range(A.shape[0]):
-        step = 1e-6 * max(1.0, abs(x0[k]))
-        up_x, down_x = x0.copy(), x0.copy()
+        step = 1e-6 * max(1.0, abs(xi0[k]))
+        up_x, down_x = xi0.copy(), xi0.copy()
         up_x[k] += step
         down_x[k] -= step
+        up_x, down_x = coords.to_full(up_x), coords.to_full(down_x)
         C[:, k] = (signals(up_x) - signals(down_x)) / (2 * step)
         flow[:, k] = (flow_angles(up_x) - flow_angles(down_x)) / (2 * step)
     D = np.zeros((2 * n, 1))

@@ -81,7 +81,7 @@ from parafmu.model.air_mass import has_air_mass
 from parafmu.model.workspace import W
 
 from .coordinates import Coordinates, riser_ends
-from .poles import physical_poles
+from .poles import lifted, physical_poles, symmetry_subspace
 from .steps import linear_steps
 from .system import derivatives, evaluation, outputs, signal, turning_to_inertial
 
@@ -92,8 +92,8 @@ DEGENERATE = 1e-6
 #: Round-off of a linearisation by finite differences, relative to the largest |λ|:
 #: imaginary parts and differences below NOISE·max|λ| are not resolved.
 NOISE = 1e-7
-#: A rigid capsule's (a confluence's) own mode: its rotation's (its motion's) share of
-#: the mode's kinetic energy is the largest and at least OWN_SHARE of the whole.
+#: A rigid capsule's own mode: its rotation holds more of the mode's kinetic energy than
+#: the risers' swing and at least OWN_SHARE of the whole.
 OWN_SHARE = 0.1
 #: Families of modes (``Mode.family``); ``swing`` are those of the canopies' angles.
 SWING_FAMILY = "swing"
@@ -287,11 +287,21 @@ class _Geometry:
         self.confluence_arm = r[n + 1] - r[0] if self.harness else None
         if self.rigid:
             self.inertia = params.inertia
+            self.reach = max([0.0] + [float(np.linalg.norm(a)) for a in self.arms]
+                             + ([float(np.linalg.norm(self.confluence_arm))]
+                                if self.harness else []))
             work, _ = evaluation(0.0, x, np.zeros(3), params)
             glob, chutes, _ = params.packed
             self.swing_masses = np.array([
                 c.mass + (work[i, W.air_normal] if has_air_mass(chutes, i) else 0.0)
                 for i, c in enumerate(params.chutes)])
+
+    def lift(self, vector):
+        """A mode's vector with the common translation and drift that go with it
+        (:func:`.poles.lifted`; set :attr:`full_A`, :attr:`symmetry` first)."""
+        vector = np.asarray(vector, dtype=complex)
+        lam = complex(np.vdot(vector, self.projected @ vector) / np.vdot(vector, vector))
+        return lifted(self.full_A, self.symmetry, vector, lam)
 
     def end_velocities(self, vector):
         """Each riser's lower end's velocity in a vector of the linear state, to first
@@ -310,7 +320,10 @@ class _Geometry:
         (``axes``: each body axis's I_kk·|ω_k|²), ``swing`` Σ ½·m_i·|w_i|² (w_i the
         canopy relative to its riser's lower end, m_i with its normal air mass),
         ``confluence`` ½·m_c·|v_c − v_0 − ω × (r_c − r_0)|² and ``centre``
-        ½·M·|v_cm|²."""
+        ½·M·|v_cm|²; and the speeds the confluence family compares: the
+        confluence's relative to the capsule's rigid motion, the largest of the other
+        bodies' relative to the centre of mass and of the capsule's turn at its
+        farthest riser or leg end."""
         omega = np.asarray(vector[self.coords.rates])
         rotation = 0.5 * float(np.real(np.conj(omega) @ self.inertia @ omega))
         swing = 0.5 * sum(m * float(np.linalg.norm(w)) ** 2
@@ -320,12 +333,19 @@ class _Geometry:
             v = self.coords.velocities(vector)
             own = v[self.n + 1] - v[0] - np.cross(self.R0 @ omega, self.confluence_arm)
             confluence = 0.5 * self.masses[-1] * float(np.linalg.norm(own)) ** 2
-        centre = 0.5 * float(np.sum(self.masses)) * float(np.linalg.norm(
-            _centre_of_mass_velocity(vector, self.masses))) ** 2
+        v_cm = _centre_of_mass_velocity(vector, self.masses)
+        centre = 0.5 * float(np.sum(self.masses)) * float(np.linalg.norm(v_cm)) ** 2
         total = rotation + swing + confluence + centre or 1.0
+        # speeds: the confluence's relative to the capsule's rigid motion; the other
+        # bodies' relative to the centre of mass, and the capsule's turn at its reach
+        v = self.coords.velocities(vector)
+        other = [float(np.linalg.norm(v[b] - v_cm)) for b in range(self.n + 1)]
+        other.append(float(np.linalg.norm(omega)) * self.reach)
         return {"rotation": rotation / total, "swing": swing / total,
                 "confluence": confluence / total, "centre": centre / total,
-                "axes": np.diag(self.inertia) * np.abs(omega) ** 2}
+                "axes": np.diag(self.inertia) * np.abs(omega) ** 2,
+                "confluence_speed": (2.0 * confluence / self.masses[-1]) ** 0.5
+                if self.harness else 0.0, "other_speed": max(other)}
 
     # -- symmetry operators on eigenvectors -------------------------------------
     def _apply(self, v, rot, perm):
@@ -446,7 +466,8 @@ def _shape(vector, geo):
              "spread": sum(np.linalg.norm(r - mean) ** 2 for r in rel) / relative,
              }
     if geo.rigid:
-        shape.update(geo.energies(vector, rel))
+        full = geo.lift(vector)
+        shape.update(geo.energies(full, _relative(full, geo)))
     return shape, comps, mean
 
 
@@ -457,16 +478,14 @@ def _classify(vector, geo, m=None):
     swing; a rigid capsule's mode its axis (0, 1, 2: body x, y, z) as the component."""
     shape, comps, mean = _shape(vector, geo)
     if geo.rigid:
-        # the kinetic energy the motion puts in the capsule's rotation, the risers'
-        # swing (each canopy relative to its lower end) and the confluence on its legs:
-        # the largest names the mode if it holds a tenth of the whole (with the centre
-        # of mass's, which a swing moves too: a drift's is nearly all of it)
-        parts = {key: shape[key] for key in ("rotation", "swing", "confluence")}
-        largest = max(parts, key=parts.get)
-        if largest == "rotation" and parts["rotation"] >= OWN_SHARE:
-            return "capsule", -1, int(np.argmax(shape["axes"])), shape
-        if largest == "confluence" and parts["confluence"] >= OWN_SHARE:
+        # a confluence moving on its legs, faster than any other body moves (the
+        # light fitting's own modes: the others barely move); else the capsule's own
+        # rotation when it holds more of the kinetic energy than the risers' swing
+        # (each canopy relative to its lower end) and at least OWN_SHARE of the whole
+        if geo.harness and shape["confluence_speed"] > shape["other_speed"]:
             return "confluence", -1, None, shape
+        if shape["rotation"] >= max(shape["swing"], OWN_SHARE):
+            return "capsule", -1, int(np.argmax(shape["axes"])), shape
     # the centre of mass's motion against the canopies' relative motion (per canopy)
     if shape["cm_down"] > 10.0 * shape["per_canopy"] \
             or (shape["radial"] > 0.5 and shape["cm_down"] >= 0.1 * shape["per_canopy"]):
@@ -698,6 +717,9 @@ def modes(trim, linear=None) -> list[Mode]:
     values, vectors, A = physical_poles(np.asarray(linear.A), trim.state, trim.params)
     x = turning_to_inertial(trim.state, trim.rate, trim.params)
     geo = _Geometry(x, trim.params, trim.rate)
+    if geo.rigid:    # the energies of a rigid capsule's modes, from the full vectors
+        geo.full_A, geo.projected = np.asarray(linear.A), A
+        geo.symmetry = symmetry_subspace(geo.full_A, trim.state, trim.params)
     # the round-off of the eigenvalues: relative to each, and to the largest
     noise = NOISE * np.max(np.abs(values), initial=0.0)
     kept = []

@@ -19,9 +19,13 @@ rotations δθ of :mod:`.coordinates`) turns with the whole state, δθ = R₀�
 body rates unchanged (they are the body's own), and is not moved by a translation;
 and it adds its own turns about its three body axes, everything else held, which are
 symmetries where nothing turns it back (every riser at the CG and no aerodynamics of
-its own; about its axis when the risers end on it) — their rates are not candidates,
-so a free capsule's spin stays a neutral pole of the motion (λ = 0), as a cluster's
-undamped yaw does. The symmetry subspace S is the part of their
+its own; about its axis when the risers end on it). Its body rates are not
+candidates (with them the capsule's own rocking, where nothing couples it to the rest,
+would be an invariant subspace of the span and be taken as a symmetry): S is extended
+instead, at the end, by the body rates that A sends into S — a free spin about an
+axis the capsule turns about freely, which adds only zeros (the rates' image is in
+S, to NULL of the rates' own image, not of ‖A‖, which a stiff harness makes 10⁸).
+The symmetry subspace S is the part of their
 span that A maps into itself: from the span G, the right singular vectors of the part
 of A·G outside G whose singular values are below ``NULL`` = 1e-8 times A's largest,
 again until nothing more is dropped (the exact symmetries give 5e-11 at most, the
@@ -118,7 +122,29 @@ def symmetry_subspace(A, x, params) -> np.ndarray:
         if keep.all():
             break
         V = V @ vt[keep].T
+    if params.rigid_capsule and V.shape[1]:
+        V = _with_free_spins(A, V, Coordinates(params, x))
     return V
+
+
+def _with_free_spins(A, V, coords):
+    """S extended by the body rates A sends into S (to ``NULL`` times the rates'
+    image's own norm, at least the unit turn each rate drives: ‖A‖ may be a stiff
+    harness's): the capsule spinning at a constant rate about an axis it turns about
+    freely. They add only zeros (A maps them into S), so no pole of the motion can be
+    taken with them."""
+    rates = np.zeros((coords.size, 3))
+    rates[coords.rates, :] = np.eye(3)
+    image = A @ rates
+    scale = np.linalg.norm(image, 2)
+    image -= V @ (V.T @ image)
+    _, sing, vt = np.linalg.svd(image)
+    free = rates @ vt[sing <= NULL * scale].T
+    if not free.shape[1]:
+        return V
+    free -= V @ (V.T @ free)
+    q, r = np.linalg.qr(free)
+    return np.column_stack([V, q[:, np.abs(np.diag(r)) > 1e-9]])
 
 
 def complement(S, size) -> np.ndarray:
@@ -151,6 +177,23 @@ def physical_poles(A, x, params):
     if params.riser.model == RiserModel.RIGID:
         keep = np.abs(values + CONSTRAINT_RATE) >= 1e-2
     return values[keep], vectors[:, keep], P @ reduced @ P.T
+
+
+def lifted(A, S, vector, lam) -> np.ndarray:
+    """The eigenvector of the full A of a pole λ from its vector orthogonal to the
+    symmetry subspace S (:func:`physical_poles`): v + S·z with
+    (λ − SᵀAS)·z = SᵀA·v, what the block-triangular form leaves out — the common
+    translation and drift that go with a motion (the bodies' absolute velocities, the
+    centre of mass's). ``vector`` itself where λ is one of S's own eigenvalues."""
+    vector = np.asarray(vector, dtype=complex)
+    if S.shape[1] == 0:
+        return vector
+    A = np.asarray(A, dtype=float)
+    block = lam * np.eye(S.shape[1]) - S.T @ A @ S
+    right = S.T @ (A @ vector)
+    if np.linalg.cond(block) > 1e10:
+        return vector
+    return vector + S @ np.linalg.solve(block, right)
 
 
 def unstable(lam) -> bool:
