@@ -1,17 +1,25 @@
 """Linearise the built FMU as a black box, through its parameters, outputs and state.
 
 Coordinates (rigid risers, any N): z = (v_cm,n, v_cm,e, v_cm,d, then per canopy
-a_i, b_i, ȧ_i, ḃ_i) with (a_i, b_i) the canopy's horizontal offset from the capsule
-over its riser length — the swing and flyout coordinates, free of the azimuth's
-singularity at zero flyout. Every z can be started through the FMU's parameters
-(``init.v_*`` and ``chute[i].init_flyout | init_azimuth | init_flyout_rate |
-init_azimuth_rate``) and read back from its outputs (positions and velocities).
+a_i, b_i, ȧ_i, ḃ_i) with (a_i, b_i) the canopy's horizontal offset from its riser's
+lower end (the capsule; a rigid capsule's attach point) over its riser length — the
+swing and flyout coordinates, free of the azimuth's singularity at zero flyout; a
+rigid capsule adds its 3-2-1 Euler angles and body rates (φ, θ, ψ, p, q, r), so
+that z has the attitude's three degrees of freedom and no more, as the model's own
+linear state (:mod:`.coordinates`). Every z can be started through the FMU's
+parameters (``init.v_*``, ``chute[i].init_flyout | init_azimuth | init_flyout_rate |
+init_azimuth_rate``, ``init.phi|theta|psi``, ``init.p|q|r``: the canopies' start is
+taken from their riser's lower end, moving with the capsule's rates) and read back
+from its outputs (positions and velocities, ``capsule.phi`` … ``capsule.r``). A
+harness's confluence is a body of the state the FMU neither starts anywhere but on
+its legs nor outputs: a harness is refused.
 
 For each coordinate j the FMU is started at z* ± δ·e_j; its time derivative there is
 the Richardson extrapolation ż ≈ [4(z(h) − z(0)) − (z(2h) − z(0))]/(2h), the two steps
 taken from the same state with ``fmi2GetFMUstate`` / ``fmi2SetFMUstate``; column j of
-A is the central difference of ż. Its eigenvalues are those of the swing, flyout and
-centre-of-mass motions, to compare with :func:`.modes.linearize` of the model.
+A is the central difference of ż. Its eigenvalues are those of the swing, flyout,
+capsule and centre-of-mass motions, to compare with :func:`.modes.linearize` of the
+model.
 """
 
 from __future__ import annotations
@@ -22,23 +30,62 @@ import numpy as np
 
 from parafmu.model import layout
 from parafmu.model.choices import RiserModel
+from parafmu.model.initial import euler_to_quaternion, quaternion_matrix
+
+#: The FMU outputs of a rigid capsule's attitude read into z (after the canopies).
+ATTITUDE_OUTPUTS = ("capsule.phi", "capsule.theta", "capsule.psi", "capsule.p",
+                    "capsule.q", "capsule.r")
+
+
+def _euler(R) -> np.ndarray:
+    """3-2-1 Euler angles (φ, θ, ψ) of R, body to NED."""
+    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))),
+                     math.atan2(R[1, 0], R[0, 0])])
+
+
+def _coordinates(r, v, attitude, params) -> np.ndarray:
+    """z of the bodies' positions r and velocities v (capsule, then the canopies) and a
+    rigid capsule's (φ, θ, ψ, p, q, r)."""
+    n = params.n_chutes
+    masses = [params.capsule.mass] + [c.mass for c in params.chutes]
+    v_cm = sum(m * v[b] for b, m in enumerate(masses)) / sum(masses)
+    R, omega = np.eye(3), np.zeros(3)
+    if params.rigid_capsule:
+        R = quaternion_matrix(euler_to_quaternion(*attitude[:3]))
+        omega = R @ np.asarray(attitude[3:], dtype=float)
+    z = list(v_cm)
+    for i, chute in enumerate(params.chutes, start=1):
+        arm = (R @ np.array(params.capsule.attach[chute.attach - 1], dtype=float)
+               if params.rigid_capsule and chute.attach else np.zeros(3))
+        length = chute.riser_length
+        d = r[i] - r[0] - arm
+        w = v[i] - v[0] - np.cross(omega, arm)
+        z += [d[0] / length, d[1] / length, w[0] / length, w[1] / length]
+    if params.rigid_capsule:
+        z += list(attitude)
+    return np.array(z)
 
 
 def reduced_coordinates(x, params) -> np.ndarray:
     """z of a model state x (inertial), see the module text."""
-    n = params.n_chutes
-    masses = [params.capsule.mass] + [c.mass for c in params.chutes]
-    r, v = layout.positions(x), layout.velocities(x)
-    v_cm = sum(m * v[b] for b, m in enumerate(masses)) / sum(masses)
-    z = list(v_cm)
-    for i in range(1, n + 1):
-        length = params.chutes[i - 1].riser_length
-        d, w = r[i] - r[0], v[i] - v[0]
-        z += [d[0] / length, d[1] / length, w[0] / length, w[1] / length]
-    return np.array(z)
+    _refuse_harness(params)
+    count = params.n_chutes + 1
+    attitude = None
+    if params.rigid_capsule:
+        q = layout.attitude(x, params.n_chutes)
+        attitude = np.concatenate([_euler(quaternion_matrix(q[:4])), q[4:]])
+    return _coordinates(layout.positions(x, count), layout.velocities(x, count), attitude,
+                        params)
 
 
-def _start_values(z, n) -> dict:
+def _refuse_harness(params):
+    if params.has_harness:
+        raise ValueError(f"harness.legs = {params.harness.legs}: the black-box "
+                         "coordinates need no harness (0): the FMU neither outputs nor "
+                         "starts the confluence's own state")
+
+
+def _start_values(z, n, rigid=False) -> dict:
     values = {"init.v_n": z[0], "init.v_e": z[1], "init.v_d": z[2],
               "init.equilibrium": False}
     for i in range(1, n + 1):
@@ -55,6 +102,9 @@ def _start_values(z, n) -> dict:
         values.update({f"chute[{i}].init_flyout": flyout, f"chute[{i}].init_azimuth": azimuth,
                        f"chute[{i}].init_flyout_rate": flyout_rate,
                        f"chute[{i}].init_azimuth_rate": azimuth_rate})
+    if rigid:
+        names = ("init.phi", "init.theta", "init.psi", "init.p", "init.q", "init.r")
+        values.update(dict(zip(names, z[3 + 4 * n:9 + 4 * n])))
     return values
 
 
@@ -67,9 +117,14 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
         The built FMU (its parameter list must match ``params``' number of canopies).
     params : Parameters
         The parameters the FMU runs with (rigid risers: the coordinates z hold the
-        whole relative state).
+        whole relative state; a rigid capsule without a harness).
     z_star : array_like
         The operating point in the coordinates of :func:`reduced_coordinates`.
+
+    Raises
+    ------
+    ValueError
+        ``riser.model`` is not rigid, or ``harness.legs`` is not 0.
     """
     from fmpy import extract, read_model_description
 
@@ -78,22 +133,33 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
 
     if params.riser.model != RiserModel.RIGID:
         raise ValueError("riser.model: the black-box coordinates need rigid risers (0)")
+    _refuse_harness(params)
     description = read_model_description(str(fmu))
     folder = extract(str(fmu))
     n = params.n_chutes
+    rigid = params.rigid_capsule
     base = start_values(params)
     z_star = np.asarray(z_star, dtype=float)
 
+    def read(inst):
+        state = inst.state_vector(n)
+        attitude = None
+        if rigid:
+            attitude = np.array(inst.slave.getReal(
+                [inst.vrs[name].valueReference for name in ATTITUDE_OUTPUTS]))
+        return _coordinates(layout.positions(state), layout.velocities(state), attitude,
+                            params)
+
     def rate(z, tag):
-        inst = Instance(description, folder, {**base, **_start_values(z, n)}, tag)
+        inst = Instance(description, folder, {**base, **_start_values(z, n, rigid)}, tag)
         try:
-            z0 = reduced_coordinates(inst.state_vector(n), params)
+            z0 = read(inst)
             state = inst.slave.getFMUstate()
             inst.slave.doStep(0.0, h)
-            z1 = reduced_coordinates(inst.state_vector(n), params)
+            z1 = read(inst)
             inst.slave.setFMUstate(state)
             inst.slave.doStep(0.0, 2 * h)
-            z2 = reduced_coordinates(inst.state_vector(n), params)
+            z2 = read(inst)
             inst.slave.freeFMUstate(state)
         finally:
             inst.close()

@@ -92,8 +92,9 @@ DEGENERATE = 1e-6
 #: Round-off of a linearisation by finite differences, relative to the largest |λ|:
 #: imaginary parts and differences below NOISE·max|λ| are not resolved.
 NOISE = 1e-7
-#: A rigid capsule's own mode: its rotation holds more of the mode's kinetic energy than
-#: the risers' swing and at least OWN_SHARE of the whole.
+#: A rigid capsule's own mode: its rotation holds more of the mode's kinetic energy (in
+#: the centre of mass's frame) than the canopies or its translation, and at least
+#: OWN_SHARE of the whole.
 OWN_SHARE = 0.1
 #: Families of modes (``Mode.family``); ``swing`` are those of the canopies' angles.
 SWING_FAMILY = "swing"
@@ -315,35 +316,33 @@ class _Geometry:
         omega = self.R0 @ vector[self.coords.rates]
         return [v[0] + np.cross(omega, arm) for arm in self.arms]
 
-    def energies(self, vector, rel):
-        """Shares of a rigid capsule's mode's kinetic energy: ``rotation`` ½·ωᴴ·I·ω
-        (``axes``: each body axis's I_kk·|ω_k|²), ``swing`` Σ ½·m_i·|w_i|² (w_i the
-        canopy relative to its riser's lower end, m_i with its normal air mass),
-        ``confluence`` ½·m_c·|v_c − v_0 − ω × (r_c − r_0)|² and ``centre``
-        ½·M·|v_cm|²; and the speeds the confluence family compares: the
-        confluence's relative to the capsule's rigid motion, the largest of the other
-        bodies' relative to the centre of mass and of the capsule's turn at its
-        farthest riser or leg end."""
+    def energies(self, vector):
+        """Shares of a rigid capsule's mode's kinetic energy, in the centre of mass's
+        frame: ``rotation`` ½·ωᴴ·I·ω (``axes``: each body axis's I_kk·|ω_k|²),
+        ``canopies`` Σ ½·m_i·|v_i − v_cm|² (m_i with the normal air mass the model
+        holds with it), ``translation`` the capsule's ½·m_0·|v_0 − v_cm|²,
+        ``confluence`` ½·m_c·|v_c − v_0 − ω × (r_c − r_0)|² (on its legs) and
+        ``centre`` ½·M·|v_cm|²; and the speeds the confluence family compares: the
+        confluence's on its legs, the largest of the other bodies' relative to the
+        centre of mass and of the capsule's turn at its farthest riser or leg end."""
         omega = np.asarray(vector[self.coords.rates])
+        v = self.coords.velocities(vector)
+        v_cm = _centre_of_mass_velocity(vector, self.masses)
         rotation = 0.5 * float(np.real(np.conj(omega) @ self.inertia @ omega))
-        swing = 0.5 * sum(m * float(np.linalg.norm(w)) ** 2
-                          for m, w in zip(self.swing_masses, rel))
+        canopies = 0.5 * sum(m * float(np.linalg.norm(v[i] - v_cm)) ** 2
+                             for i, m in enumerate(self.swing_masses, start=1))
+        translation = 0.5 * self.masses[0] * float(np.linalg.norm(v[0] - v_cm)) ** 2
         confluence = 0.0
         if self.harness:
-            v = self.coords.velocities(vector)
             own = v[self.n + 1] - v[0] - np.cross(self.R0 @ omega, self.confluence_arm)
             confluence = 0.5 * self.masses[-1] * float(np.linalg.norm(own)) ** 2
-        v_cm = _centre_of_mass_velocity(vector, self.masses)
         centre = 0.5 * float(np.sum(self.masses)) * float(np.linalg.norm(v_cm)) ** 2
-        total = rotation + swing + confluence + centre or 1.0
-        # speeds: the confluence's relative to the capsule's rigid motion; the other
-        # bodies' relative to the centre of mass, and the capsule's turn at its reach
-        v = self.coords.velocities(vector)
+        total = rotation + canopies + translation + confluence + centre or 1.0
         other = [float(np.linalg.norm(v[b] - v_cm)) for b in range(self.n + 1)]
         other.append(float(np.linalg.norm(omega)) * self.reach)
-        return {"rotation": rotation / total, "swing": swing / total,
-                "confluence": confluence / total, "centre": centre / total,
-                "axes": np.diag(self.inertia) * np.abs(omega) ** 2,
+        return {"rotation": rotation / total, "canopies": canopies / total,
+                "translation": translation / total, "confluence": confluence / total,
+                "centre": centre / total, "axes": np.diag(self.inertia) * np.abs(omega) ** 2,
                 "confluence_speed": (2.0 * confluence / self.masses[-1]) ** 0.5
                 if self.harness else 0.0, "other_speed": max(other)}
 
@@ -466,8 +465,7 @@ def _shape(vector, geo):
              "spread": sum(np.linalg.norm(r - mean) ** 2 for r in rel) / relative,
              }
     if geo.rigid:
-        full = geo.lift(vector)
-        shape.update(geo.energies(full, _relative(full, geo)))
+        shape.update(geo.energies(geo.lift(vector)))
     return shape, comps, mean
 
 
@@ -480,11 +478,11 @@ def _classify(vector, geo, m=None):
     if geo.rigid:
         # a confluence moving on its legs, faster than any other body moves (the
         # light fitting's own modes: the others barely move); else the capsule's own
-        # rotation when it holds more of the kinetic energy than the risers' swing
-        # (each canopy relative to its lower end) and at least OWN_SHARE of the whole
+        # rotation when it holds more of the kinetic energy (centre-of-mass frame) than
+        # the canopies and the capsule's translation, and at least OWN_SHARE of it
         if geo.harness and shape["confluence_speed"] > shape["other_speed"]:
             return "confluence", -1, None, shape
-        if shape["rotation"] >= max(shape["swing"], OWN_SHARE):
+        if shape["rotation"] >= max(shape["canopies"], shape["translation"], OWN_SHARE):
             return "capsule", -1, int(np.argmax(shape["axes"])), shape
     # the centre of mass's motion against the canopies' relative motion (per canopy)
     if shape["cm_down"] > 10.0 * shape["per_canopy"] \
