@@ -14,7 +14,9 @@ from its outputs (positions and velocities, ``capsule.phi`` … ``capsule.r``). 
 harness's confluence is a body of the state the FMU neither starts anywhere but on
 its legs nor outputs: a harness is refused.
 
-For each coordinate j the FMU is started at z* ± δ·e_j; its time derivative there is
+For each coordinate j the FMU is started at z* ± δ·e_j (a canopy whose offset at z*
+is under 1e-9 of its riser's length taken as vertical: the start's azimuth is
+singular there); its time derivative there is
 the Richardson extrapolation ż ≈ [4(z(h) − z(0)) − (z(2h) − z(0))]/(2h), the two steps
 taken from the same state with ``fmi2GetFMUstate`` / ``fmi2SetFMUstate``; column j of
 A is the central difference of ż. Its eigenvalues are those of the swing, flyout,
@@ -108,6 +110,24 @@ def _start_values(z, n, rigid=False) -> dict:
     return values
 
 
+#: A canopy's horizontal offset below this share of its riser's length is taken as
+#: none: the start's flyout and azimuth are singular at zero flyout, and a rate across
+#: an offset of 1e-12 would need an azimuth rate of 1e7 rad/s.
+VERTICAL = 1e-9
+
+
+def _vertical_where_nearly(z, n) -> np.ndarray:
+    """z with each canopy's offset (a_i, b_i) set to 0 where it is under
+    :data:`VERTICAL` (a trim's vertical riser, left at round-off): the operating point
+    moves by that much at most, and the starts at z ± δ·e_j are exact."""
+    z = z.copy()
+    for i in range(n):
+        offset = slice(3 + 4 * i, 5 + 4 * i)
+        if math.hypot(*z[offset]) < VERTICAL:
+            z[offset] = 0.0
+    return z
+
+
 def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     """The matrix A of ż = A·(z − z*) estimated from the FMU at ``fmu``.
 
@@ -139,7 +159,7 @@ def fmu_state_matrix(fmu, params, z_star, delta=1e-5, h=2e-4) -> np.ndarray:
     n = params.n_chutes
     rigid = params.rigid_capsule
     base = start_values(params)
-    z_star = np.asarray(z_star, dtype=float)
+    z_star = _vertical_where_nearly(np.asarray(z_star, dtype=float), n)
 
     def read(inst):
         state = inst.state_vector(n)
