@@ -381,14 +381,17 @@ class _Problem:
             aero = m * (acc[i] - np.array([0.0, 0.0, g])) + tension * e
             scales[i] = (m * g + abs(tension) + np.linalg.norm(aero)) / m
             risers += abs(tension)
+            capsule += abs(tension)     # (summed in this order: the point capsule's scale)
         if not self.rigid:
-            scales[0] = (capsule + risers) / self.masses[0]
+            scales[0] = capsule / self.masses[0]
             return scales, 0.0
         legs = sum(abs(y[names.index(f"harness.leg[{k}].tension")])
                    for k in range(1, self.params.harness.legs + 1))
+        if self.harness:     # the legs pull on the capsule, not the risers
+            capsule = self.masses[0] * g + legs
         _, work_acc = evaluation(0.0, xi, self.u, self.params)
         own = np.linalg.norm(work_acc[self.n + 1 + A.load_force])
-        scales[0] = (capsule + (legs if self.harness else risers) + own) / self.masses[0]
+        scales[0] = (capsule + own) / self.masses[0]
         if self.harness:
             mc = self.masses[-1]
             scales[-1] = (mc * g + risers + legs) / mc
