@@ -48,7 +48,21 @@ the member ``a``/``b`` of a degenerate pair, 0 < m < N/2):
   ``(East)``: the centre of mass moving horizontally with no relative motion to
   speak of (3 %; a turning frame shows it at the orbit rate);
 * canopies on one vertical: ``pendulum`` when they move together, ``scissors
-  (North-Down)`` / ``(East-Down)`` when opposed.
+  (North-Down)`` / ``(East-Down)`` when opposed;
+* a rigid capsule (``capsule.model = rigid``; its linear attitude in
+  :mod:`.coordinates`): ``capsule roll rock``, ``capsule pitch rock``, ``capsule yaw``
+  — the capsule's own modes, where its rotation holds more of the mode's kinetic
+  energy (in the centre of mass's frame, the mode's full eigenvector,
+  :func:`.poles.lifted`) than the canopies (with their normal air mass) or its
+  translation, and at least :data:`OWN_SHARE` of it, named by the body axis it turns
+  about most (the rocking couples to the pendulum of its plane); ``confluence
+  bounce`` / ``confluence sway (North|East)``: a harness's confluence moving on its
+  legs (relative to the capsule's rigid motion) faster than every other body moves,
+  along or across the vertical. The risers are then taken from their lower ends
+  (attach point or confluence); on one vertical the mirror East ↦ −East splits the
+  patterns further (roll from pitch and yaw), and a split is kept only where its
+  parts are eigenvectors (the operators are symmetries of that capsule). A point
+  capsule's names are unchanged.
 
 A class holds as many modes as it has states (the system pendulum, the canopies'
 own swing relative to the flow, their overdamped companions): after the first,
