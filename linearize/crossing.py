@@ -11,7 +11,9 @@ to find where it changes sign — so the search is:
   value trimmed; a trim that does not exist ends that direction's scan, and the
   search says which value failed and why if no crossing was found before it;
 * the first sign change of g (from the design's side) is bracketed between two
-  trims that exist and refined by Brent's method on max Re λ to ``xtol``;
+  trims that exist and refined by Brent's method on max Re λ to ``xtol`` (leaving out
+  a pole that is neutral, at one place, at both ends of the bracket: a turn nothing
+  resists, λ = 0 throughout, which would otherwise lead on the stable side);
 * the pole that crosses is named by :func:`.modes.modes` at the crossing (the modes
   whose eigenvalue is that pole's, every member of a degenerate set).
 
@@ -27,7 +29,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .modes import DEGENERATE, linearize, modes
-from .poles import growth, physical_poles
+from .poles import UNSTABLE, growth, physical_poles
 from .trim import trim
 
 
@@ -62,10 +64,11 @@ class NoCrossing(ValueError):
 
 
 def poles_at(params, kind, tolerance):
-    """(growth, its pole, the trim) of ``params`` at its trim of ``kind``."""
+    """(growth, its pole, the trim, every physical pole) of ``params`` at its trim of
+    ``kind``."""
     point = trim(params, kind, tolerance=tolerance)
     values = physical_poles(linearize(point).A, point.state, point.params)[0]
-    return (*growth(values), point)
+    return (*growth(values), point, values)
 
 
 def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance, name,
@@ -97,7 +100,7 @@ def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance,
             known[value] = poles_at(family(value), kind, tolerance)
         return known[value]
 
-    g0, lam0, _ = at(start)
+    g0, lam0, _, _ = at(start)
     stable0 = g0 <= 0.0
     sides = [s for s, stop in ((-1, stop_below), (1, stop_above)) if stop != start]
     last = {s: (start, g0) for s in sides}
@@ -114,7 +117,7 @@ def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance,
             value = start + s * k * step
             value = max(value, stop) if s < 0 else min(value, stop)
             try:
-                g, _, _ = at(value)
+                g, _, _, _ = at(value)
             except Exception as exc:          # no trim there: this direction ends
                 stopped[s] = f"no trim at {name} = {value:.6g} ({type(exc).__name__}: {exc})"
                 continue
@@ -143,15 +146,33 @@ def first_crossing(family, start, stop_below, stop_above, step, kind, tolerance,
                     bool(stable0))
 
 
+def _neutral(lam) -> bool:
+    """Whether λ is on the imaginary axis to the round-off allowance of :func:`unstable`."""
+    return abs(lam.real) <= UNSTABLE * max(1.0, abs(lam))
+
+
 def _refine(at, a, g_a, b, g_b, xtol):
-    """The root of g between a and b (Brent), and the crossing pole there."""
+    """The root of the crossing pole's Re λ between a and b (Brent), and that pole.
+
+    A pole neutral at both ends, and at one place (the rate of a turn nothing resists:
+    a cluster's undamped yaw, λ = 0 at every value), never crosses; on the stable side
+    it is the largest Re λ, whose zero Brent's method would find in its round-off, so
+    it is left out of the refinement (the crossing pole then leads on both sides)."""
+    same = lambda lam, mu: abs(lam - mu) <= 1e-6 * max(1.0, abs(lam))
+    neutral = [lam for lam in at(a)[3] if _neutral(lam)
+               and any(_neutral(mu) and same(lam, mu) for mu in at(b)[3])]
+
+    def leading(c):
+        values = [lam for lam in at(c)[3] if not any(same(lam, nu) for nu in neutral)]
+        return growth(values)[1] if values else at(c)[1]
+
     stable_end = a if g_a <= 0.0 else b
     # a pole neutral to round-off at the stable end (an undamped pendulum): that end
-    raw = at(stable_end)[1].real
+    raw = leading(stable_end).real
     if raw >= 0.0:
-        return stable_end, at(stable_end)[1]
-    value = brentq(lambda c: at(c)[1].real, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps)
-    return value, at(value)[1]
+        return stable_end, leading(stable_end)
+    value = brentq(lambda c: leading(c).real, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps)
+    return value, leading(value)
 
 
 def _names(found, lam) -> tuple[str, complex]:

@@ -130,6 +130,18 @@ def test_neutral_cn_alphadot_is_zero_for_the_geometric_model():
     assert abs(neutral_cn_alphadot(case("case06a").params)) < 1e-9
 
 
+def test_neutral_cn_alphadot_is_found_beside_an_undamped_yaw():
+    """Case 7's cone (geometric model) keeps a yaw neutral at 0 for every C_N_alphadot
+    (nothing resists the cluster's turning): it does not cross, and the refinement
+    finds the swing's crossing, 0 for the geometric model, from a design of 0.25."""
+    from parafmu.linearize.sweep import find_neutral
+    p = case("case07").params.with_values({"chute[1].CN_alphadot": 0.25,
+                                           "chute[2].CN_alphadot": 0.25})
+    neutral = find_neutral(p, "flyout")
+    assert abs(neutral.value) < 1e-9 and neutral.unstable_side == "below"
+    assert "yaw" not in neutral.mode and neutral.mode
+
+
 def test_neutral_cn_alphadot_of_the_physical_model():
     """Negative, near -2 C_N_alpha L / D0, where the canopy weathercock mode is neutral."""
     from parafmu.linearize.sweep import _with_cn_alphadot, least_damped_swing, neutral_cn_alphadot
