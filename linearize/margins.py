@@ -52,7 +52,6 @@ import control
 import numpy as np
 
 from parafmu.model.choices import AeroAngle, AlphaDot
-from parafmu.model import layout
 from parafmu.model.atmosphere import density
 
 from .modes import linearize
