@@ -356,7 +356,6 @@ def test_command_line_trims_linearises_and_names_a_rigid_capsules_modes(capsys, 
                                          "capsule_moment_ext_z"]
 
 
-@pytest.mark.slow
 def test_command_line_sweeps_and_margins_of_a_rigid_capsule(capsys, case_file):
     """The geometric pendulum's neutral C_Nα̇ is 0 (it damps the rocking too)."""
     code, out = run(capsys, "sweep", str(case_file), "--values=0:0.3:2", "--json")
