@@ -143,12 +143,15 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     rigid = is_rigid(glob)
     for i in range(chutes.shape[0]):
         b = body(i + 1)
-        if rigid:   # the riser's lower end: an attach point, or the confluence
-            x0, x1, x2 = work[i, W.end_n], work[i, W.end_e], work[i, W.end_d]
-            v0, v1, v2 = work[i, W.end_vn], work[i, W.end_ve], work[i, W.end_vd]
-        d0, d1, d2 = X[r, b + S.r_n] - x0, X[r, b + S.r_e] - x1, X[r, b + S.r_d] - x2
         cn, ce, cd = X[r, b + S.v_n], X[r, b + S.v_e], X[r, b + S.v_d]
-        w0, w1, w2 = cn - v0, ce - v1, cd - v2
+        if rigid:   # the riser's lower end: an attach point, or the confluence
+            d0 = X[r, b + S.r_n] - work[i, W.end_n]
+            d1 = X[r, b + S.r_e] - work[i, W.end_e]
+            d2 = X[r, b + S.r_d] - work[i, W.end_d]
+            w0, w1, w2 = cn - work[i, W.end_vn], ce - work[i, W.end_ve], cd - work[i, W.end_vd]
+        else:   # the capsule's centre of gravity
+            d0, d1, d2 = X[r, b + S.r_n] - x0, X[r, b + S.r_e] - x1, X[r, b + S.r_d] - x2
+            w0, w1, w2 = cn - v0, ce - v1, cd - v2
         dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
         e0, e1, e2, r0, r1, r2 = _riser_axis(d0, d1, d2, w0, w1, w2, dist)
