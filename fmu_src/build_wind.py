@@ -30,14 +30,8 @@ def build_wind_fmu(out_dir="dist", progress=lambda message: None) -> Path:
 def main(argv=None) -> int:
     """``python -m parafmu.fmu_src.build_wind [OUT_DIR]``: build ``OUT_DIR/WindGust.fmu``
     (default ``dist``)."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m parafmu.fmu_src.build_wind",
-                                     description="Build the WindGust wind-source FMU.")
-    parser.add_argument("out_dir", nargs="?", default="dist", help="destination folder")
-    args = parser.parse_args(argv)
-    build_wind_fmu(args.out_dir, progress=print)
-    return 0
+    return packaging.build_command(argv, module="build_wind", what="WindGust wind-source FMU",
+                                   build_fmu=build_wind_fmu)
 
 
 if __name__ == "__main__":

@@ -43,16 +43,10 @@ def build_yaw_damper_fmu(out_dir="dist", progress=lambda message: None) -> Path:
 
 
 def main(argv=None) -> int:
-    """``python -m parafmu.fmu_src.build_yaw_damper [OUT_DIR]``: build
-    ``OUT_DIR/YawDamper.fmu`` (default ``dist``)."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m parafmu.fmu_src.build_yaw_damper",
-                                     description="Build the YawDamper controller FMU.")
-    parser.add_argument("out_dir", nargs="?", default="dist", help="destination folder")
-    args = parser.parse_args(argv)
-    build_yaw_damper_fmu(args.out_dir, progress=print)
-    return 0
+    """``python -m parafmu.fmu_src.build_yaw_damper [OUT_DIR]``: build ``OUT_DIR/YawDamper.fmu``
+    (default ``dist``)."""
+    return packaging.build_command(argv, module="build_yaw_damper", what="YawDamper controller FMU",
+                                   build_fmu=build_yaw_damper_fmu)
 
 
 if __name__ == "__main__":

@@ -356,3 +356,17 @@ def build(out_dir, *, model_identifier: str, slave_module: Path, slave_class: st
         os.replace(partial, target)
     progress(f"wrote {target}")
     return target
+
+
+def build_command(argv, *, module: str, what: str, build_fmu) -> int:
+    """``python -m parafmu.fmu_src.<module> [OUT_DIR]`` of a small FMU: build it into
+    OUT_DIR (default ``dist``) with ``build_fmu(out_dir, progress=print)``; ``what``
+    names it in the help."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog=f"python -m parafmu.fmu_src.{module}",
+                                     description=f"Build the {what}.")
+    parser.add_argument("out_dir", nargs="?", default="dist", help="destination folder")
+    args = parser.parse_args(argv)
+    build_fmu(args.out_dir, progress=print)
+    return 0

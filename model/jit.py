@@ -52,7 +52,7 @@ corrupt them.
 (:func:`compile_core`: a short simulation through every kernel and the FMU's C step),
 so that a cold cache costs one wait, announced on stderr::
 
-    parafmu: compiling the numerical core (first run, about 45 s)...
+    parafmu: compiling the numerical core (first run, about 75 s)...
     parafmu: ... done in 41.2 s
 
 Nothing is printed when everything is loaded from the cache. **Processes starting
@@ -87,9 +87,10 @@ from pathlib import Path
 _HERE = Path(__file__).parent
 #: The package's import name (``parafmu.model``, or the FMU copy's ``_parafmu_core_…``).
 _PACKAGE = __name__.rpartition(".")[0] or __name__
-#: How long compiling the whole core takes on a cold cache (42 s of CPU measured on a
-#: 2-core machine, ``benchmarks/compile_profile.py``); only the estimate the message gives.
-COLD_SECONDS = 45
+#: How long compiling the whole core takes on a cold cache (74 s of CPU measured on a
+#: 2-core machine with the rigid capsule's kernels, 48 s without them,
+#: ``benchmarks/compile_profile.py``); only the estimate the message gives.
+COLD_SECONDS = 75
 
 
 def _relative_imports(path: Path) -> set:
