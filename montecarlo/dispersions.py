@@ -35,21 +35,36 @@ Distributions and their arguments (quantities in the key's unit):
 ``uniform``             ``low``, ``high`` (low < high)
 ``truncnormal``         ``mean``, ``std``, ``low``, ``high``: the normal restricted
                         to [low, high], drawn by inverting its CDF
-``lognormal``           ``median`` (> 0), ``sigma`` (> 0, plain): ln X is normal
-                        with mean ln(median) and std sigma
+``lognormal``           ``median`` (> 0) or ``mean`` (> 0), and ``sigma`` (> 0,
+                        plain): ln X is normal with mean ln(median) and std sigma;
+                        a mean is converted, median = mean·exp(−sigma²/2)
+``triangular``          ``low``, ``mode``, ``high`` (low < high, low <= mode <= high)
+``bernoulli``           ``p`` (plain, 0 <= p <= 1): true with probability p; flags
+                        only
 ``choice``              ``values`` (a list), optional ``weights`` (numbers >= 0):
-                        the only one for enumerations and flags
+                        enumerations and flags
 ======================  =======================================================
 
+Flags take ``bernoulli`` or ``choice``, enumerations ``choice`` only, real keys any
+other. Two ``normal`` keys are correlated by an array of tables::
+
+    [[correlation]]
+    pair = ["chute.CA", "capsule.mass"]
+    rho = 0.6                 # -1 < rho < 1
+
+each key in one pair at most (and not ``independent = true``).
+
 Every run draws from its own stream, ``numpy.random.default_rng([seed, run])``, the
-dispersions in file order: a run's inputs depend on the seed and its number only.
+dispersions in file order: a run's inputs depend on the seed and its number only. The
+second key of a correlated pair (in file order) draws its own standard normal Z2 at its
+place and takes mean + std·(rho·Z1 + sqrt(1 − rho²)·Z2), Z1 the first key's.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,15 +75,26 @@ from ..model.parameters import GROUPS, MAX_CHUTES, TABLES, ChuteParameters
 from ..model.units import UnitError, read
 from ..model.units import shown as _shown
 
-#: Each distribution's arguments (all required except ``weights``).
+#: Each distribution's arguments (all required except ``weights``; lognormal's
+#: ``median`` or ``mean``, one of them).
 DISTRIBUTIONS = {
     "normal": ("mean", "std"),
     "uniform": ("low", "high"),
     "truncnormal": ("mean", "std", "low", "high"),
-    "lognormal": ("median", "sigma"),
+    "lognormal": ("median", "mean", "sigma"),
+    "triangular": ("low", "mode", "high"),
+    "bernoulli": ("p",),
     "choice": ("values", "weights"),
 }
 _OPTIONAL = {"weights", "independent"}
+#: The arguments of which one is required.
+_ONE_OF = {"lognormal": ("median", "mean")}
+#: The distributions each kind of parameter takes.
+KINDS = {"real": ("normal", "uniform", "truncnormal", "lognormal", "triangular"),
+         "bool": ("bernoulli", "choice"),
+         "enum": ("choice",)}
+#: The top-level array of tables of correlated pairs.
+CORRELATION = "correlation"
 #: The key that scales the case's wind profile.
 PROFILE_SCALE = "windfield.profile_scale"
 _PROFILE_SCALE_META = dict(kind="real", unit="1", low=-math.inf, high=math.inf,
@@ -99,6 +125,9 @@ class Dispersion:
         of the case for ``chute.KEY``, filled in by :meth:`for_chutes`).
     independent : bool
         ``chute.KEY`` only: one draw per canopy instead of one for all.
+    correlated : tuple
+        For a key of a correlated pair: (the other key, rho, whether this key comes
+        first in file order); empty otherwise.
     """
 
     key: str
@@ -107,6 +136,7 @@ class Dispersion:
     unit: str
     chutes: tuple = ()
     independent: bool = False
+    correlated: tuple = ()
 
     @property
     def field(self) -> str:
@@ -151,6 +181,10 @@ class Dispersion:
             return min(max(x, a["low"]), a["high"])   # rounding of ndtri at the ends
         if self.dist == "lognormal":
             return float(a["median"] * math.exp(a["sigma"] * rng.standard_normal()))
+        if self.dist == "triangular":
+            return float(rng.triangular(a["low"], a["mode"], a["high"]))
+        if self.dist == "bernoulli":
+            return bool(rng.random() < a["p"])
         values, weights = a["values"], a["weights"]
         return values[int(rng.choice(len(values), p=weights))]
 
@@ -233,18 +267,35 @@ def _parse(path: Path, key: str, table: dict) -> Dispersion:
         if arg not in accepted:
             raise DispersionError(f"{path}: [\"{key}\"] {arg}: unknown argument of {dist} "
                                   f"(accepted: {', '.join(sorted(accepted - {'dist'}))})")
+    one_of = _ONE_OF.get(dist, ())
+    listed = ", ".join(" or ".join(one_of) if one_of and a == one_of[0] else a
+                       for a in DISTRIBUTIONS[dist] if a not in one_of[1:])
     for arg in DISTRIBUTIONS[dist]:
-        if arg not in table and arg not in _OPTIONAL:
+        if arg not in table and arg not in _OPTIONAL and arg not in one_of:
             raise DispersionError(f"{path}: [\"{key}\"]: {dist} needs {arg} "
-                                  f"(its arguments: {', '.join(DISTRIBUTIONS[dist])})")
+                                  f"(its arguments: {listed})")
+    given = [a for a in one_of if a in table]
+    if one_of and not given:
+        raise DispersionError(f"{path}: [\"{key}\"]: {dist} needs {' or '.join(one_of)} "
+                              f"(its arguments: {listed})")
+    if len(given) > 1:
+        raise DispersionError(f"{path}: [\"{key}\"]: {dist} takes {' or '.join(one_of)}, "
+                              f"not both ({', '.join(f'{a} = {_shown(table[a])}' for a in given)})")
     independent = table.get("independent", False)
     if not isinstance(independent, bool):
         raise DispersionError(f"{path}: [\"{key}\"] independent = {_shown(independent)}: "
                               "must be true or false")
-    if meta["kind"] != "real" and dist != "choice":
+    if dist not in KINDS[meta["kind"]]:
+        if meta["kind"] == "real":
+            unit = f" in {meta['unit']}" if meta["unit"] not in ("", "1") else ""
+            raise DispersionError(f"{path}: [\"{key}\"] dist = \"{dist}\": {key} is a real "
+                                  f"quantity{unit}, not a flag (true/false): one of "
+                                  f"{', '.join(KINDS['real'])}")
         raise DispersionError(f"{path}: [\"{key}\"] dist = \"{dist}\": {key} is "
                               f"{'an enumeration' if meta['kind'] == 'enum' else 'a flag'}: "
-                              "dist = \"choice\" with its values")
+                              + ("dist = \"choice\" with its values" if meta["kind"] == "enum"
+                                 else "dist = \"bernoulli\" with p (the probability of "
+                                      "true), or dist = \"choice\" with its values"))
 
     def fail(arg, text):
         raise DispersionError(f"{path}: [\"{key}\"] {arg} = {_shown(table[arg])}: {text}")
@@ -267,14 +318,31 @@ def _parse(path: Path, key: str, table: dict) -> Dispersion:
     if dist == "truncnormal" and not args["low"] <= args["mean"] <= args["high"]:
         fail("mean", "must lie within low .. high")
     if dist == "lognormal":
-        args["median"] = _quantity(path, key, "median", table["median"], meta, in_range=True)
-        if not args["median"] > 0.0:
-            fail("median", "must be > 0 (a lognormal quantity is positive)")
         sigma = table["sigma"]
         if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) \
                 or not (math.isfinite(sigma) and sigma > 0):
             fail("sigma", "must be a plain number > 0 (the standard deviation of ln X)")
         args["sigma"] = float(sigma)
+        center = given[0]
+        value = _quantity(path, key, center, table[center], meta, in_range=True)
+        if not value > 0.0:
+            fail(center, "must be > 0 (a lognormal quantity is positive)")
+        # the median exp(mu) from the mean exp(mu + sigma^2/2)
+        args["median"] = value if center == "median" else value * math.exp(-0.5 * sigma**2)
+    if dist == "triangular":
+        for arg in ("low", "mode", "high"):
+            args[arg] = _quantity(path, key, arg, table[arg], meta, in_range=True)
+        if not args["low"] < args["high"]:
+            fail("high", f"must be above low = {_shown(table['low'])}")
+        if not args["low"] <= args["mode"] <= args["high"]:
+            fail("mode", f"must lie within low .. high ({_shown(table['low'])} .. "
+                         f"{_shown(table['high'])})")
+    if dist == "bernoulli":
+        prob = table["p"]
+        if isinstance(prob, bool) or not isinstance(prob, (int, float)) \
+                or not 0.0 <= prob <= 1.0:
+            fail("p", "must be a plain number within 0 .. 1 (the probability of true)")
+        args["p"] = float(prob)
     if dist == "choice":
         values = table["values"]
         if not isinstance(values, list) or not values:
@@ -318,6 +386,7 @@ def load_dispersions(path) -> tuple:
         data = _read_toml(path)
     except CaseError as exc:
         raise DispersionError(str(exc)) from None
+    pairs = data.pop(CORRELATION, [])
     tables = _flatten(path, data)
     if not tables:
         raise DispersionError(f"{path}: no dispersions (a table per dispersed key, "
@@ -329,7 +398,61 @@ def load_dispersions(path) -> tuple:
     except CaseError as exc:
         raise DispersionError(str(exc)) from None
     _check_overlap(path, dispersions)
-    return dispersions
+    return _correlate(path, dispersions, pairs)
+
+
+def _correlate(path: Path, dispersions: tuple, pairs) -> tuple:
+    """The dispersions with the correlated pairs of the ``[[correlation]]`` tables."""
+    if isinstance(pairs, dict):
+        raise DispersionError(f"{path}: [{CORRELATION}]: write each correlated pair as an "
+                              f"array table [[{CORRELATION}]] with pair = [\"key1\", "
+                              "\"key2\"] and rho")
+    if not isinstance(pairs, list) or not all(isinstance(t, dict) for t in pairs):
+        raise DispersionError(f"{path}: {CORRELATION} = {_shown(pairs)}: expected "
+                              f"[[{CORRELATION}]] tables with pair = [\"key1\", \"key2\"] "
+                              "and rho")
+    by_key = {d.key: d for d in dispersions}
+    partners = {}
+    for number, table in enumerate(pairs, 1):
+        where = f"{path}: [[{CORRELATION}]] {number}"
+        for arg in table:
+            if arg not in ("pair", "rho"):
+                raise DispersionError(f"{where}: {arg}: unknown argument (accepted: pair, rho)")
+        for arg in ("pair", "rho"):
+            if arg not in table:
+                raise DispersionError(f"{where}: needs {arg} (pair = [\"key1\", \"key2\"], "
+                                      "rho, -1 < rho < 1)")
+        pair, rho = table["pair"], table["rho"]
+        if not (isinstance(pair, list) and len(pair) == 2
+                and all(isinstance(k, str) for k in pair) and pair[0] != pair[1]):
+            raise DispersionError(f"{where}: pair = {_shown(pair)}: must be two different "
+                                  "dispersed keys, [\"key1\", \"key2\"]")
+        where = f"{where} (pair = {_shown(pair)})"
+        if isinstance(rho, bool) or not isinstance(rho, (int, float)) \
+                or not -1.0 < rho < 1.0:
+            raise DispersionError(f"{where}: rho = {_shown(rho)}: must be a plain number "
+                                  "with -1 < rho < 1 (|rho| = 1 is one key, not two)")
+        for key in pair:
+            d = by_key.get(key)
+            if d is None:
+                raise DispersionError(f"{where}: {key} is not dispersed in this file (a "
+                                      "correlated key needs its own table with dist = "
+                                      "\"normal\")")
+            if d.dist != "normal":
+                raise DispersionError(f"{where}: {key} has dist = \"{d.dist}\": only "
+                                      "normal keys are correlated")
+            if d.independent:
+                raise DispersionError(f"{where}: {key} has independent = true: correlate "
+                                      "a single draw (chute.<i>.key per canopy)")
+            if key in partners:
+                raise DispersionError(f"{where}: {key} is already correlated with "
+                                      f"{partners[key][0]} (each key in one pair at most)")
+        order = [d.key for d in dispersions]
+        first, second = sorted(pair, key=order.index)
+        partners[first] = (second, float(rho), True)
+        partners[second] = (first, float(rho), False)
+    return tuple(replace(d, correlated=partners[d.key]) if d.key in partners else d
+                 for d in dispersions)
 
 
 def _check_overlap(path: Path, dispersions) -> None:
@@ -373,8 +496,16 @@ def sample(dispersions, seed: int, run: int, n_chutes: int) -> dict:
         One entry per :meth:`Dispersion.columns`, in file order.
     """
     rng = np.random.default_rng([seed, run])
-    values = {}
+    values, normals = {}, {}
     for d in dispersions:
+        if d.correlated:
+            other, rho, leads = d.correlated
+            z = float(rng.standard_normal())
+            if not leads:
+                z = rho * normals[other] + math.sqrt(1.0 - rho * rho) * z
+            normals[d.key] = z
+            values[d.key] = d.args["mean"] + d.args["std"] * z
+            continue
         for column in d.columns(n_chutes):
             values[column] = d.draw(rng)
     return values
