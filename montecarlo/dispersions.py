@@ -102,6 +102,17 @@ _PROFILE_SCALE_META = dict(kind="real", unit="1", low=-math.inf, high=math.inf,
                            valid_high=100.0, why="a factor on the profile's winds")
 
 
+def _written(value) -> str:
+    """A TOML value as written: strings quoted, lists of short values in brackets (for
+    the arguments whose type matters: a probability "0.5" is no number)."""
+    if isinstance(value, str):
+        return f'"{_shown(value)}"'
+    if isinstance(value, list) and len(value) <= 4 and all(
+            isinstance(v, (str, int, float)) for v in value):
+        return f"[{', '.join(_written(v) for v in value)}]"
+    return _shown(value)
+
+
 class DispersionError(CaseError):
     """A dispersion file is malformed; the message names the file and the key."""
 
@@ -341,7 +352,8 @@ def _parse(path: Path, key: str, table: dict) -> Dispersion:
         prob = table["p"]
         if isinstance(prob, bool) or not isinstance(prob, (int, float)) \
                 or not 0.0 <= prob <= 1.0:
-            fail("p", "must be a plain number within 0 .. 1 (the probability of true)")
+            raise DispersionError(f"{path}: [\"{key}\"] p = {_written(prob)}: must be a plain "
+                                  "number within 0 .. 1 (the probability of true)")
         args["p"] = float(prob)
     if dist == "choice":
         values = table["values"]
@@ -408,7 +420,7 @@ def _correlate(path: Path, dispersions: tuple, pairs) -> tuple:
                               f"array table [[{CORRELATION}]] with pair = [\"key1\", "
                               "\"key2\"] and rho")
     if not isinstance(pairs, list) or not all(isinstance(t, dict) for t in pairs):
-        raise DispersionError(f"{path}: {CORRELATION} = {_shown(pairs)}: expected "
+        raise DispersionError(f"{path}: {CORRELATION} = {_written(pairs)}: expected "
                               f"[[{CORRELATION}]] tables with pair = [\"key1\", \"key2\"] "
                               "and rho")
     by_key = {d.key: d for d in dispersions}
@@ -425,12 +437,12 @@ def _correlate(path: Path, dispersions: tuple, pairs) -> tuple:
         pair, rho = table["pair"], table["rho"]
         if not (isinstance(pair, list) and len(pair) == 2
                 and all(isinstance(k, str) for k in pair) and pair[0] != pair[1]):
-            raise DispersionError(f"{where}: pair = {_shown(pair)}: must be two different "
+            raise DispersionError(f"{where}: pair = {_written(pair)}: must be two different "
                                   "dispersed keys, [\"key1\", \"key2\"]")
-        where = f"{where} (pair = {_shown(pair)})"
+        where = f"{where} (pair = {_written(pair)})"
         if isinstance(rho, bool) or not isinstance(rho, (int, float)) \
                 or not -1.0 < rho < 1.0:
-            raise DispersionError(f"{where}: rho = {_shown(rho)}: must be a plain number "
+            raise DispersionError(f"{where}: rho = {_written(rho)}: must be a plain number "
                                   "with -1 < rho < 1 (|rho| = 1 is one key, not two)")
         for key in pair:
             d = by_key.get(key)
