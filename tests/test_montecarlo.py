@@ -149,6 +149,73 @@ def test_the_same_table_on_one_or_two_workers(small_case, client):
     assert (two["status"] == "ok").all() and two["landing_n"].std() > 10.0   # the wind
 
 
+NEW_KINDS = """
+["capsule.mass"]
+dist = "lognormal"
+mean = "9463 kg"
+sigma = 0.03
+["chute.CA"]
+dist = "triangular"
+low = 0.80
+mode = 0.85
+high = 0.90
+independent = true
+["init.h"]
+dist = "truncnormal"
+mean = "1000 ft"
+std = "50 ft"
+low = "900 ft"
+high = "1100 ft"
+["windfield.n"]
+dist = "normal"
+mean = "5 ft/s"
+std = "3 ft/s"
+["windfield.e"]
+dist = "normal"
+mean = "0 ft/s"
+std = "3 ft/s"
+["init.equilibrium"]
+dist = "bernoulli"
+p = 0.5
+[[correlation]]
+pair = ["windfield.n", "windfield.e"]
+rho = 0.5
+"""
+
+
+@pytest.mark.slow
+def test_the_new_distributions_on_one_or_two_workers(tmp_path, small_case, client):
+    """Lognormal, triangular (per canopy), truncnormal, a correlated wind pair and a
+    Bernoulli flag: 16 runs in chunks of 3 on the 2-worker cluster and of 50 on a
+    1-worker one are the same, bit for bit; every sampled value is a column of
+    runs.parquet, as sample() draws it (the flag as a Boolean), with its unit."""
+    from distributed import Client, LocalCluster
+
+    from parafmu.montecarlo.dispersions import sample
+    d = dispersions(tmp_path, NEW_KINDS)
+    two = run_study(small_case, d, 16, 8, client=client, chunk=3)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster, Client(cluster) as one_client:
+        one = run_study(small_case, d, 16, 8, client=one_client, chunk=50)
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
+    assert (two["status"] == "ok").all()
+    inputs = ["capsule.mass", "chute.1.CA", "chute.2.CA", "init.h", "windfield.n",
+              "windfield.e", "init.equilibrium"]
+    assert list(two.columns[2:9]) == inputs
+    out = tmp_path / "study"
+    write_study(two, d, out, "new distributions")
+    back = pd.read_parquet(out / "runs.parquet")
+    assert back["init.equilibrium"].dtype == bool
+    assert set(back["init.equilibrium"]) == {True, False}
+    for run in range(16):
+        assert back.loc[run, inputs].to_dict() == sample(d, 8, run, 2)
+    import json
+
+    import pyarrow.parquet as pq
+    units = json.loads(pq.read_schema(out / "runs.parquet").metadata[b"parafmu.units"])
+    assert [units[c] for c in inputs] == ["kg", "1", "1", "m", "m/s", "m/s", "1"]
+
+
 def test_failed_runs_are_rows_with_their_reason(tmp_path, small_case, client):
     d = dispersions(tmp_path, """
 ["chute.CA"]
