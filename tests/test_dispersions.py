@@ -307,9 +307,51 @@ high = 1.5
 def test_the_documented_example_loads(tmp_path):
     import re
     text = (CASES.parent / "docs" / "dispersion-files.md").read_text()
-    path = write(tmp_path, re.search(r"```toml\n(.*?)```", text, re.S).group(1))
-    assert [d.key for d in load_dispersions(path)] == [
+    first, second = re.findall(r"```toml\n(.*?)```", text, re.S)
+    assert [d.key for d in load_dispersions(write(tmp_path, first))] == [
         "capsule.mass", "chute.CA", "chute.2.reef1_disreef", "riser.model"]
+    d = load_dispersions(write(tmp_path, second))
+    assert [(x.key, x.dist) for x in d] == [
+        ("capsule.mass", "lognormal"), ("chute.CA", "triangular"),
+        ("init.equilibrium", "bernoulli"), ("windfield.n", "normal"),
+        ("windfield.e", "normal")]
+    assert d[3].correlated == ("windfield.e", 0.5, True)
+    nominal = load_case(CASES / "case01_constant_density.toml").params
+    params = apply(nominal, d, sample(d, 1, 0, nominal.n_chutes))
+    assert type(params.init.equilibrium) is bool
+
+
+def test_the_documented_errors_are_the_errors(tmp_path):
+    """Each message of docs/dispersion-files.md's error list is the loader's for a file
+    made to provoke it (the file name d.toml)."""
+    import re
+    text = (CASES.parent / "docs" / "dispersion-files.md").read_text()
+    block = text.split("## Errors", 1)[1]
+    documented = re.search(r"```\n(.*?)```", block, re.S).group(1).splitlines()
+    files = {
+        "lognormal takes": '["init.h"]\ndist = "lognormal"\nmedian = "1000 ft"\n'
+                           'mean = "1100 ft"\nsigma = 0.1',
+        "mode = 0.95": '["chute.CA"]\ndist = "triangular"\nlow = 0.8\nmode = 0.95\n'
+                       'high = 0.9',
+        "p = 1.5": '["init.equilibrium"]\ndist = "bernoulli"\np = 1.5',
+        '"bernoulli": capsule.mass': '["capsule.mass"]\ndist = "bernoulli"\np = 0.5',
+        '"uniform": init.equilibrium': '["init.equilibrium"]\ndist = "uniform"\nlow = 0\n'
+                                       'high = 1',
+        "rho = 1.0": NORMALS + '[[correlation]]\npair = ["windfield.n", "windfield.e"]\n'
+                               'rho = 1.0',
+        "only normal": NORMALS + '[[correlation]]\npair = ["windfield.n", "init.h"]\n'
+                                 'rho = 0.5',
+        "already correlated": NORMALS + '[[correlation]]\npair = ["windfield.n", '
+                              '"windfield.e"]\nrho = 0.5\n[[correlation]]\n'
+                              'pair = ["windfield.d", "windfield.n"]\nrho = 0.5',
+    }
+    for marker, body in files.items():
+        line, = [x for x in documented if marker in x]
+        path = tmp_path / "d.toml"
+        path.write_text(body)
+        with pytest.raises(DispersionError) as info:
+            load_dispersions(path)
+        assert str(info.value) == line.replace("d.toml", str(path), 1), marker
 
 
 N_DRAWS = 10_000
