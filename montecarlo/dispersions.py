@@ -290,8 +290,9 @@ def _parse(path: Path, key: str, table: dict) -> Dispersion:
         raise DispersionError(f"{path}: [\"{key}\"]: {dist} needs {' or '.join(one_of)} "
                               f"(its arguments: {listed})")
     if len(given) > 1:
+        both = ", ".join(f"{a} = {_shown(table[a])}" for a in given)
         raise DispersionError(f"{path}: [\"{key}\"]: {dist} takes {' or '.join(one_of)}, "
-                              f"not both ({', '.join(f'{a} = {_shown(table[a])}' for a in given)})")
+                              f"not both ({both})")
     independent = table.get("independent", False)
     if not isinstance(independent, bool):
         raise DispersionError(f"{path}: [\"{key}\"] independent = {_shown(independent)}: "
@@ -512,10 +513,11 @@ def sample(dispersions, seed: int, run: int, n_chutes: int) -> dict:
     for d in dispersions:
         if d.correlated:
             other, rho, leads = d.correlated
-            z = float(rng.standard_normal())
+            z = float(rng.standard_normal())   # at its place in file order
             if not leads:
                 z = rho * normals[other] + math.sqrt(1.0 - rho * rho) * z
-            normals[d.key] = z
+            if leads:
+                normals[d.key] = z
             values[d.key] = d.args["mean"] + d.args["std"] * z
             continue
         for column in d.columns(n_chutes):
