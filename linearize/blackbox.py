@@ -32,6 +32,7 @@ import numpy as np
 
 from parafmu.model import layout
 from parafmu.model.choices import RiserModel
+from parafmu.model.capsule import euler_of
 from parafmu.model.initial import euler_to_quaternion, quaternion_matrix
 
 #: The FMU outputs of a rigid capsule's attitude read into z (after the canopies).
@@ -40,9 +41,8 @@ ATTITUDE_OUTPUTS = ("capsule.phi", "capsule.theta", "capsule.psi", "capsule.p",
 
 
 def _euler(R) -> np.ndarray:
-    """3-2-1 Euler angles (φ, θ, ψ) of R, body to NED."""
-    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))),
-                     math.atan2(R[1, 0], R[0, 0])])
+    """3-2-1 Euler angles (φ, θ, ψ) of R, body to NED (the model's outputs')."""
+    return np.array(euler_of(tuple(float(c) for c in np.ravel(R)))[:3])
 
 
 def _coordinates(r, v, attitude, params) -> np.ndarray:

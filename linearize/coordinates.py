@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from parafmu.model import layout
+from parafmu.model.initial import quaternion_matrix
 
 #: (name, unit, description) of a rigid capsule's linear attitude states, in order.
 LINEAR_ATTITUDE_STATES = (
@@ -57,14 +58,6 @@ def quaternion_product(a, b) -> np.ndarray:
 
 def _conjugate(q) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def rotation_matrix(q) -> np.ndarray:
-    """R(q), body to NED, of a quaternion (normalised first), as the model has it."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 class Coordinates:
@@ -161,7 +154,7 @@ class Coordinates:
         """R (body to NED) of a model state x (the identity for a point capsule)."""
         if not self.rigid:
             return np.eye(3)
-        return rotation_matrix(self._attitude(x)[:4])
+        return quaternion_matrix(self._attitude(x)[:4])
 
     def body_rates(self, x) -> np.ndarray:
         """The body rates ω (body axes) of a model state x (zeros for a point capsule)."""

@@ -134,6 +134,21 @@ def _inertia_times(glob, w0, w1, w2):
             + glob[G.capsule_inertia_zz] * w2)
 
 
+@inline
+def relative(X, r, i, glob, work):
+    """Canopy i's position and velocity relative to its riser's lower end, in row r of
+    X: the capsule's CG, or for a rigid capsule the attach point or the confluence
+    (work[i, W.end_*], from :func:`capsule_loads`)."""
+    b = body(i + 1)
+    if is_rigid(glob):
+        return (X[r, b + S.r_n] - work[i, W.end_n], X[r, b + S.r_e] - work[i, W.end_e],
+                X[r, b + S.r_d] - work[i, W.end_d], X[r, b + S.v_n] - work[i, W.end_vn],
+                X[r, b + S.v_e] - work[i, W.end_ve], X[r, b + S.v_d] - work[i, W.end_vd])
+    return (X[r, b + S.r_n] - X[r, S.r_n], X[r, b + S.r_e] - X[r, S.r_e],
+            X[r, b + S.r_d] - X[r, S.r_d], X[r, b + S.v_n] - X[r, S.v_n],
+            X[r, b + S.v_e] - X[r, S.v_e], X[r, b + S.v_d] - X[r, S.v_d])
+
+
 @kernel
 def _attach_point(tables, k, R):
     """Attach point k's offset from the CG in NED, R·ρ_k (0 for k = 0, the CG)."""
@@ -181,6 +196,12 @@ def capsule_loads(t, X, r, u, glob, chutes, tables, work, acc):
                 tension = max(0.0, glob[G.harness_leg_stiffness] * stretch
                               + glob[G.harness_leg_damping] * rate)
             acc[extra + A.legs1 + k // 3, k % 3] = tension
+            # the leg's pull on the capsule at its attach point, NED (0 when slack):
+            # capsule_accelerations turns it into body axes, the tensions read it
+            scale = tension / length if tension > 0.0 else 0.0
+            acc[extra + A.attach1 + k, 0] = scale * d0
+            acc[extra + A.attach1 + k, 1] = scale * d1
+            acc[extra + A.attach1 + k, 2] = scale * d2
     else:
         for i in range(n):
             a0, a1, a2 = _attach_point(tables, int(chutes[i, C.attach]), R)
@@ -193,13 +214,14 @@ def capsule_loads(t, X, r, u, glob, chutes, tables, work, acc):
     if u.shape[0] >= N_INPUTS:   # (a caller may give the wind alone)
         f0, f1, f2 = u[FORCE_INPUT], u[FORCE_INPUT + 1], u[FORCE_INPUT + 2]
         m0, m1, m2 = u[MOMENT_INPUT], u[MOMENT_INPUT + 1], u[MOMENT_INPUT + 2]
-    alpha_total, drag = _flow_angle(t, X, r, u, glob, tables, R)
     rows = count_rows(tables, CAPSULE_AERO)
     if rows > 0:
         fa0, fa1, fa2, ma0, ma1, ma2, alpha_total, drag = _aerodynamics(
             t, X, r, u, glob, tables, rows, R, p, q, rr)
         f0, f1, f2 = f0 + fa0, f1 + fa1, f2 + fa2
         m0, m1, m2 = m0 + ma0, m1 + ma1, m2 + ma2
+    else:
+        alpha_total, drag = _flow_angle(t, X, r, u, glob, tables, R)
     acc[extra + A.load_force, 0], acc[extra + A.load_force, 1] = f0, f1
     acc[extra + A.load_force, 2] = f2
     acc[extra + A.load_moment, 0], acc[extra + A.load_moment, 1] = m0, m1
@@ -268,40 +290,33 @@ def capsule_accelerations(glob, chutes, tables, work, acc, X, r):
                   acc[extra + A.load_force, 2])
     m0, m1, m2 = (acc[extra + A.load_moment, 0], acc[extra + A.load_moment, 1],
                   acc[extra + A.load_moment, 2])
-    for k in range(8):
+    legs = harness_legs(glob)
+    for k in range(legs, 8):   # (a harness's legs hold their pull, NED: below)
         for j in range(3):
             acc[extra + A.attach1 + k, j] = 0.0
-    legs = harness_legs(glob)
     for i in range(n):   # the air-mass couples (the capsule takes −F_couple)
         if has_air_mass(chutes, i):
             f0 -= work[i, W.couple_n]
             f1 -= work[i, W.couple_e]
             f2 -= work[i, W.couple_d]
     if legs > 0:
-        c = body(n + 1)
-        x0, x1, x2 = X[r, S.r_n], X[r, S.r_e], X[r, S.r_d]
         c0, c1, c2 = 0.0, 0.0, glob[G.harness_confluence_mass] * glob[G.environment_gravity]
         for i in range(n):
             t = work[i, W.tension]
             c0 += t * work[i, W.axis_n]
             c1 += t * work[i, W.axis_e]
             c2 += t * work[i, W.axis_d]
-        for k in range(legs):
-            a0, a1, a2 = _attach_point(tables, k + 1, R)
-            d0 = X[r, c + S.r_n] - x0 - a0
-            d1 = X[r, c + S.r_e] - x1 - a1
-            d2 = X[r, c + S.r_d] - x2 - a2
-            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            t = acc[extra + A.legs1 + k // 3, k % 3]
-            if t == 0.0 or length == 0.0:
+        for k in range(legs):   # each leg's pull on the capsule, NED (capsule_loads)
+            l0, l1, l2 = (acc[extra + A.attach1 + k, 0], acc[extra + A.attach1 + k, 1],
+                          acc[extra + A.attach1 + k, 2])
+            if l0 == 0.0 and l1 == 0.0 and l2 == 0.0:   # slack: 0 in body axes too
                 continue
-            l0, l1, l2 = t * d0 / length, t * d1 / length, t * d2 / length
             c0, c1, c2 = c0 - l0, c1 - l1, c2 - l2
             f0, f1, f2 = f0 + l0, f1 + l1, f2 + l2
-            lb0, lb1, lb2 = _rotate_back(R, l0, l1, l2)
-            acc[extra + A.attach1 + k, 0] += lb0
-            acc[extra + A.attach1 + k, 1] += lb1
-            acc[extra + A.attach1 + k, 2] += lb2
+            lb0, lb1, lb2 = _rotate_back(R, l0, l1, l2)   # the row now in body axes
+            acc[extra + A.attach1 + k, 0] = lb0
+            acc[extra + A.attach1 + k, 1] = lb1
+            acc[extra + A.attach1 + k, 2] = lb2
             t0, t1, t2 = _cross(tables[ATTACH, k, 0], tables[ATTACH, k, 1],
                                 tables[ATTACH, k, 2], lb0, lb1, lb2)
             m0, m1, m2 = m0 + t0, m1 + t1, m2 + t2
@@ -310,6 +325,9 @@ def capsule_accelerations(glob, chutes, tables, work, acc, X, r):
         acc[extra + A.confluence, 1] = c1 * inverse
         acc[extra + A.confluence, 2] = c2 * inverse
     else:
+        for k in range(8):
+            for j in range(3):
+                acc[extra + A.attach1 + k, j] = 0.0
         for i in range(n):
             t = work[i, W.tension]
             l0, l1, l2 = t * work[i, W.axis_n], t * work[i, W.axis_e], t * work[i, W.axis_d]
@@ -352,18 +370,10 @@ def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix):
     ri0, ri1, ri2 = 0.0, 0.0, 0.0
     if legs > 0:
         mobility = 1.0 / glob[G.harness_confluence_mass]
-        c = body(n + 1)
         for k in range(legs):   # the legs pull the confluence toward the capsule
-            a0, a1, a2 = _attach_point(tables, k + 1, R)
-            d0 = X[r, c + S.r_n] - X[r, S.r_n] - a0
-            d1 = X[r, c + S.r_e] - X[r, S.r_e] - a1
-            d2 = X[r, c + S.r_d] - X[r, S.r_d] - a2
-            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            t = acc[extra + A.legs1 + k // 3, k % 3]
-            if t > 0.0 and length > 0.0:
-                b0 -= mobility * t * d0 / length
-                b1 -= mobility * t * d1 / length
-                b2 -= mobility * t * d2 / length
+            b0 -= mobility * acc[extra + A.attach1 + k, 0]
+            b1 -= mobility * acc[extra + A.attach1 + k, 1]
+            b2 -= mobility * acc[extra + A.attach1 + k, 2]
     else:
         mobility = 1.0 / glob[G.capsule_mass]
         # the capsule's accelerations from everything but the risers
@@ -384,13 +394,7 @@ def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix):
         mi = chutes[i, C.mass]
         if has_air_mass(chutes, i):
             mi = mi + work[i, W.air_axial]
-        b = body(i + 1)
-        d0 = X[r, b + S.r_n] - work[i, W.end_n]
-        d1 = X[r, b + S.r_e] - work[i, W.end_e]
-        d2 = X[r, b + S.r_d] - work[i, W.end_d]
-        w0 = X[r, b + S.v_n] - work[i, W.end_vn]
-        w1 = X[r, b + S.v_e] - work[i, W.end_ve]
-        w2 = X[r, b + S.v_d] - work[i, W.end_vd]
+        d0, d1, d2, w0, w1, w2 = relative(X, r, i, glob, work)
         if legs == 0:   # the attach point's acceleration without the risers
             ri0, ri1, ri2 = _attach_point(tables, int(chutes[i, C.attach]), R)
             s0, s1, s2 = _cross(ao0, ao1, ao2, ri0, ri1, ri2)
@@ -419,24 +423,33 @@ def rigid_capsule_tensions(X, r, glob, chutes, tables, work, acc, matrix):
 
 
 @kernel
-def attitude_rates(X, r, out, n, glob, acc):
-    """The attitude's derivative into row ``out`` of X: q̇ = ½·q ⊗ (0, ω) and ω̇."""
+def attitude_rates(X, r, Y, out, n, glob, acc):
+    """The attitude's derivative at X[r] into row ``out`` of Y: q̇ = ½·q ⊗ (0, ω) and
+    ω̇."""
     at = attitude_start(n, harness_legs(glob) > 0)
     w, x, y, z = (X[r, at + Q.quat_w], X[r, at + Q.quat_x], X[r, at + Q.quat_y],
                   X[r, at + Q.quat_z])
     p, q, rr = X[r, at + Q.p], X[r, at + Q.q], X[r, at + Q.r]
-    X[out, at + Q.quat_w] = 0.5 * (-x * p - y * q - z * rr)
-    X[out, at + Q.quat_x] = 0.5 * (w * p + y * rr - z * q)
-    X[out, at + Q.quat_y] = 0.5 * (w * q + z * p - x * rr)
-    X[out, at + Q.quat_z] = 0.5 * (w * rr + x * q - y * p)
+    Y[out, at + Q.quat_w] = 0.5 * (-x * p - y * q - z * rr)
+    Y[out, at + Q.quat_x] = 0.5 * (w * p + y * rr - z * q)
+    Y[out, at + Q.quat_y] = 0.5 * (w * q + z * p - x * rr)
+    Y[out, at + Q.quat_z] = 0.5 * (w * rr + x * q - y * p)
     for j in range(3):
-        X[out, at + Q.p + j] = acc[n + 1 + A.angular, j]
+        Y[out, at + Q.p + j] = acc[n + 1 + A.angular, j]
 
 
 @kernel
 def euler_angles(X, r, n, glob):
-    """(φ, θ, ψ) 3-2-1 Euler angles [rad] and the tilt of body −z from the vertical."""
+    """(φ, θ, ψ) 3-2-1 Euler angles [rad] and the tilt of body −z from the vertical of
+    the capsule in row r of X."""
     R, _, _, _ = _attitude(X, r, n, glob)
+    return euler_of(R)
+
+
+@kernel
+def euler_of(R):
+    """(φ, θ, ψ) 3-2-1 Euler angles [rad] of R (nine floats, row by row, body to NED) and
+    the tilt of body −z from the vertical."""
     pitch = math.asin(max(-1.0, min(1.0, -R[6])))
     return (math.atan2(R[7], R[8]), pitch, math.atan2(R[3], R[0]),
             math.atan2(math.sqrt(R[2] * R[2] + R[5] * R[5]), R[8]))

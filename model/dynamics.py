@@ -62,7 +62,7 @@ from .air_mass import (air_force, air_masses, apply_inverse, has_air_mass, solve
                        volume_scale)
 from .atmosphere import density, density_slope
 from .capsule import (attitude_rates, capsule_accelerations, capsule_loads, harness_legs,
-                      is_rigid, rigid_capsule_tensions)
+                      is_rigid, relative, rigid_capsule_tensions)
 from .choices import AeroAngle, AlphaDot, RiserModel
 from .jit import inline, kernel, variable
 from .layout import FORCE_INPUT, N_INPUTS, VELOCITY, S, bodies_of, body, state_size
@@ -138,20 +138,10 @@ def canopy_loads(t, X, r, u, glob, chutes, tables, work):
     table_rows = count_rows(tables, AERO)
     profile_rows = count_rows(tables, PROFILE)
     base_n, base_e, base_d = wind_base(t, u, glob)
-    x0, x1, x2 = X[r, S.r_n], X[r, S.r_e], X[r, S.r_d]
-    v0, v1, v2 = X[r, S.v_n], X[r, S.v_e], X[r, S.v_d]
-    rigid = is_rigid(glob)
     for i in range(chutes.shape[0]):
         b = body(i + 1)
         cn, ce, cd = X[r, b + S.v_n], X[r, b + S.v_e], X[r, b + S.v_d]
-        if rigid:   # the riser's lower end: an attach point, or the confluence
-            d0 = X[r, b + S.r_n] - work[i, W.end_n]
-            d1 = X[r, b + S.r_e] - work[i, W.end_e]
-            d2 = X[r, b + S.r_d] - work[i, W.end_d]
-            w0, w1, w2 = cn - work[i, W.end_vn], ce - work[i, W.end_ve], cd - work[i, W.end_vd]
-        else:   # the capsule's centre of gravity
-            d0, d1, d2 = X[r, b + S.r_n] - x0, X[r, b + S.r_e] - x1, X[r, b + S.r_d] - x2
-            w0, w1, w2 = cn - v0, ce - v1, cd - v2
+        d0, d1, d2, w0, w1, w2 = relative(X, r, i, glob, work)
         dist = norm3(d0, d1, d2)
         work[i, W.length] = dist
         e0, e1, e2, r0, r1, r2 = _riser_axis(d0, d1, d2, w0, w1, w2, dist)
@@ -337,30 +327,14 @@ def _solve(a, work, column):
 
 
 @inline
-def _relative(X, r, i):
-    """Canopy i's position and velocity relative to the capsule, in row r of X."""
-    b = body(i + 1)
-    return (X[r, b + S.r_n] - X[r, S.r_n], X[r, b + S.r_e] - X[r, S.r_e],
-            X[r, b + S.r_d] - X[r, S.r_d], X[r, b + S.v_n] - X[r, S.v_n],
-            X[r, b + S.v_e] - X[r, S.v_e], X[r, b + S.v_d] - X[r, S.v_d])
-
-
-@inline
 def elastic_tensions(X, r, glob, chutes, work):
     """Spring–damper risers, slack in compression (see the module text)."""
-    rigid = is_rigid(glob)
     for i in range(chutes.shape[0]):
         stretch = work[i, W.length] - chutes[i, C.riser_length]
         if stretch <= 0.0:
             work[i, W.tension] = 0.0
             continue
-        if rigid:   # relative to the riser's lower end
-            b = body(i + 1)
-            w0 = X[r, b + S.v_n] - work[i, W.end_vn]
-            w1 = X[r, b + S.v_e] - work[i, W.end_ve]
-            w2 = X[r, b + S.v_d] - work[i, W.end_vd]
-        else:
-            _, _, _, w0, w1, w2 = _relative(X, r, i)
+        _, _, _, w0, w1, w2 = relative(X, r, i, glob, work)
         rate = w0 * work[i, W.axis_n] + w1 * work[i, W.axis_e] + w2 * work[i, W.axis_d]
         work[i, W.tension] = max(0.0, chutes[i, C.riser_stiffness] * stretch
                                  + chutes[i, C.riser_damping] * rate)
@@ -380,7 +354,7 @@ def rigid_tension_system(X, r, glob, chutes, work, matrix):
         mi = chutes[i, C.mass]
         if has_air_mass(chutes, i):
             mi = mi + work[i, W.air_axial]
-        d0, d1, d2, w0, w1, w2 = _relative(X, r, i)
+        d0, d1, d2, w0, w1, w2 = relative(X, r, i, glob, work)
         gdot = d0 * w0 + d1 * w1 + d2 * w2
         # canopy minus capsule specific force: gravity cancels
         d_dot_f = (d0 * work[i, W.force_n] + d1 * work[i, W.force_e]
@@ -593,21 +567,21 @@ def evaluate_row(t, X, r, u, glob, chutes, tables, work, acc, matrix):
 def rhs_row(t, X, r, out, u, glob, chutes, tables, work, acc, matrix):
     """The right-hand side f(t, X[r], u), written into row ``out`` of X (≠ r)."""
     evaluate_row(t, X, variable(r), u, glob, chutes, tables, work, acc, matrix)
-    write_rates(X, r, out, glob, chutes, acc)
+    write_rates(X, r, X, out, glob, chutes, acc)
 
 
 @inline
-def write_rates(X, r, out, glob, chutes, acc):
-    """ẋ at X[r] into row ``out`` of X, from the accelerations in acc: every body's
+def write_rates(X, r, Y, out, glob, chutes, acc):
+    """ẋ at X[r] into row ``out`` of Y, from the accelerations in acc: every body's
     velocity and acceleration (capsule, canopies, confluence), and a rigid capsule's
     attitude rates."""
     n = chutes.shape[0]
     for b in range(bodies_of(n, harness_legs(glob) > 0)):
         for j in range(3):
-            X[out, body(b) + S.r_n + j] = X[r, body(b) + VELOCITY + j]
-            X[out, body(b) + VELOCITY + j] = acc[b, j]
+            Y[out, body(b) + S.r_n + j] = X[r, body(b) + VELOCITY + j]
+            Y[out, body(b) + VELOCITY + j] = acc[b, j]
     if is_rigid(glob):
-        attitude_rates(X, r, out, n, glob, acc)
+        attitude_rates(X, r, Y, out, n, glob, acc)
 
 
 @inline
@@ -622,13 +596,8 @@ def rhs(t, x, u, glob, chutes, tables, xdot, work, acc, matrix):
     """The right-hand side ẋ = f(t, x, u), written into ``xdot`` (work, acc, matrix:
     scratch from :func:`.workspace.workspace`)."""
     evaluate(t, x, u, glob, chutes, tables, work, acc, matrix)
-    size = x.shape[0]
-    pair = np.empty((2, size))
-    for j in range(size):
-        pair[0, j] = x[j]
-    write_rates(pair, 0, 1, glob, chutes, acc)
-    for j in range(size):
-        xdot[j] = pair[1, j]
+    write_rates(x.reshape((1, x.shape[0])), 0, xdot.reshape((1, xdot.shape[0])), 0, glob,
+                chutes, acc)
 
 
 @kernel

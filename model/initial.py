@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from .capsule import dcm
 from .choices import RiserModel
 from .layout import Q, S, attitude, body_count, positions, state_size, velocities
 from .outputs import evaluate_kernel
@@ -55,11 +56,9 @@ def euler_to_quaternion(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def quaternion_matrix(q) -> np.ndarray:
-    """R(q), body to NED, of a quaternion (w, x, y, z) (normalised first)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """R(q), body to NED, of a quaternion (w, x, y, z), normalised: the model's own
+    (:func:`.capsule.dcm`), as a 3×3 array."""
+    return np.array(dcm(*(float(c) for c in q))).reshape(3, 3)
 
 
 def _rigid_frame(params: Parameters, angles=None):

@@ -311,7 +311,7 @@ def step_into(t, x, dt, max_step, u, glob, chutes, tables, stages, work, acc, ma
     stages[CACHE_KEY, 1] = t_end
     for j in range(min(u.shape[0], N_INPUTS)):
         stages[CACHE_KEY, 2 + j] = u[j]
-    write_rates(stages, STAGE, CACHE_RATE, glob, chutes, acc)   # STAGE holds x
+    write_rates(stages, STAGE, stages, CACHE_RATE, glob, chutes, acc)   # STAGE holds x
     for j in range(n):
         stages[CACHE_KEY, 2 + N_INPUTS + j] = x[j]
     return OK

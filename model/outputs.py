@@ -29,7 +29,7 @@ import math
 from enum import IntEnum
 
 from .atmosphere import density
-from .capsule import euler_angles, harness_legs, is_rigid
+from .capsule import euler_angles, harness_legs, is_rigid, relative
 from .choices import MAX_ATTACH_POINTS
 from .dynamics import evaluate, evaluate_row
 from .jit import inline, kernel, variable
@@ -221,14 +221,7 @@ def _chute_outputs(t, X, r, i, glob, chutes, work, y, k):
     for j in range(3):
         y[k + OC.r_n + j] = X[r, b + S.r_n + j]
         y[k + OC.v_n + j] = X[r, b + VELOCITY + j]
-    if is_rigid(glob):   # from the riser's lower end: an attach point, the confluence
-        dn = X[r, b + S.r_n] - work[i, W.end_n]
-        de = X[r, b + S.r_e] - work[i, W.end_e]
-        dd = X[r, b + S.r_d] - work[i, W.end_d]
-    else:
-        dn = X[r, b + S.r_n] - X[r, S.r_n]
-        de = X[r, b + S.r_e] - X[r, S.r_e]
-        dd = X[r, b + S.r_d] - X[r, S.r_d]
+    dn, de, dd, _, _, _ = relative(X, r, i, glob, work)   # from the riser's lower end
     y[k + OC.alpha] = work[i, W.alpha]
     y[k + OC.flyout] = _angle_from_vertical(dn, de, dd)
     y[k + OC.azimuth] = math.atan2(de, dn)
